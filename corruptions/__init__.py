@@ -1,0 +1,1 @@
+"""Deterministic camera corruptions for frame sequences: frame drop, sunlight, fog, rain."""

@@ -1,0 +1,9 @@
+"""``reliocc calibrate``: placeholder until its issue lands."""
+
+from __future__ import annotations
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``calibrate`` command to the root app."""

@@ -1,0 +1,9 @@
+"""``reliocc evaluate ...``: placeholder until its issue lands."""
+
+from __future__ import annotations
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add this command to the ``evaluate`` group."""

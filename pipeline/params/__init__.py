@@ -1,0 +1,106 @@
+"""``params.yaml`` -> validated, frozen models; ``--set key.path=value`` overrides.
+
+The whole file is validated at once; a typo (``data.sequnces``) or a wrong type gives one line
+naming the file, the key and what was expected. Each section's model lives in its own module.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from pipeline.params.base import StrictModel
+from pipeline.params.corruptions import CorruptionsParams
+from pipeline.params.data import DataParams
+from pipeline.params.models import CalibrateParams, ModelsParams, TrainParams
+from pipeline.params.evaluation import EvaluateParams, ReportParams
+
+__all__ = ["Params", "ParamsError", "load_params", "parse_override", "params_hash"]
+
+
+class ParamsError(Exception):
+    """The params file is unreadable, or a key or value in it (or in an override) is invalid."""
+
+
+class Params(StrictModel):
+    """Every value the pipeline uses; see the comments in ``params.yaml`` for meanings and units."""
+
+    seed: int
+    device: str
+    data: DataParams
+    corruptions: CorruptionsParams
+    models: ModelsParams
+    train: TrainParams
+    calibrate: CalibrateParams
+    evaluate: EvaluateParams
+    report: ReportParams
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Split ``"a.b.c=value"`` into (["a", "b", "c"], value parsed as YAML)."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ParamsError(f"--set {text!r}: expected key.path=value")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError as exc:
+        raise ParamsError(f"--set {text!r}: value is not valid YAML ({exc.__class__.__name__})") from None
+    return key.strip().split("."), value
+
+
+def _apply_override(tree: dict[str, Any], keys: list[str], value: Any, text: str) -> None:
+    node: Any = tree
+    for i, key in enumerate(keys[:-1]):
+        if not isinstance(node, dict) or key not in node:
+            raise ParamsError(f"--set {text!r}: unknown key {'.'.join(keys[: i + 1])!r}")
+        node = node[key]
+    if not isinstance(node, dict) or keys[-1] not in node:
+        raise ParamsError(f"--set {text!r}: unknown key {'.'.join(keys)!r}")
+    node[keys[-1]] = value
+
+
+def _format_error(path: Path, err: dict[str, Any]) -> str:
+    loc = ".".join(str(p) for p in err["loc"]) or "<root>"
+    if err["type"] == "extra_forbidden":
+        return f"{path}: {loc}: unknown key"
+    if err["type"] == "missing":
+        return f"{path}: {loc}: missing key"
+    return f"{path}: {loc}: {err['msg']} (got {err.get('input')!r})"
+
+
+def load_params(path: str | Path = "params.yaml", overrides: list[str] | tuple[str, ...] = ()) -> Params:
+    """Read, override and validate a params file.
+
+    Raises:
+        ParamsError: one line naming the file, the key and what was expected.
+    """
+    path = Path(path)
+    try:
+        tree = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ParamsError(f"{path}: params file not found") from None
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParamsError(f"{path}: cannot read params file ({exc.__class__.__name__}: {exc})".splitlines()[0]) from None
+    if not isinstance(tree, dict):
+        raise ParamsError(f"{path}: expected a mapping of sections at the top level")
+    for text in overrides:
+        keys, value = parse_override(text)
+        _apply_override(tree, keys, value, text)
+    try:
+        return Params.model_validate(tree)
+    except ValidationError as exc:
+        errors = exc.errors()
+        first = _format_error(path, errors[0])
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise ParamsError(first + more) from None
+
+
+def params_hash(params: StrictModel) -> str:
+    """Stable sha256 (hex, 16 chars) of a params model or section, for provenance."""
+    blob = json.dumps(params.model_dump(mode="json"), sort_keys=True).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]

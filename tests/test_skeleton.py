@@ -1,0 +1,46 @@
+"""The project skeleton: params validation and the root command line."""
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from pipeline.cli import app
+from pipeline.params import ParamsError, load_params
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("path", ["params.yaml", "configs/tiny.yaml"])
+def test_params_files_validate(path: str) -> None:
+    params = load_params(ROOT / path)
+    assert params.data.window >= 0
+
+
+def test_unknown_key_is_one_line_error(tmp_path: Path) -> None:
+    text = (ROOT / "params.yaml").read_text().replace("  window:", "  windoww:", 1)
+    bad = tmp_path / "params.yaml"
+    bad.write_text(text)
+    with pytest.raises(ParamsError) as info:
+        load_params(bad)
+    message = str(info.value)
+    assert "\n" not in message and "data.windoww" in message and str(bad) in message
+
+
+def test_wrong_type_names_key_and_value(tmp_path: Path) -> None:
+    with pytest.raises(ParamsError, match=r"data\.window.*'many'"):
+        load_params(ROOT / "params.yaml", ["data.window=many"])
+
+
+def test_override_unknown_key_rejected() -> None:
+    with pytest.raises(ParamsError, match="data.sequnces"):
+        load_params(ROOT / "params.yaml", ["data.sequnces=3"])
+
+
+def test_override_applies() -> None:
+    assert load_params(ROOT / "params.yaml", ["data.window=2"]).data.window == 2
+
+
+def test_root_app_help() -> None:
+    result = CliRunner().invoke(app, ["--help"])
+    assert result.exit_code == 0 and "data" in result.output
