@@ -6,6 +6,7 @@ naming the file, the key and what was expected. Each section's model lives in it
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
 from pathlib import Path
@@ -94,8 +95,14 @@ def load_params(path: str | Path = "params.yaml", overrides: list[str] | tuple[s
     try:
         return Params.model_validate(tree)
     except ValidationError as exc:
-        errors = exc.errors()
+        # A typo shows up as an unknown key plus a missing one: report the typo, with a hint.
+        errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
         first = _format_error(path, errors[0])
+        if errors[0]["type"] == "extra_forbidden":
+            missing = [e["loc"][-1] for e in errors if e["type"] == "missing" and e["loc"][:-1] == errors[0]["loc"][:-1]]
+            close = difflib.get_close_matches(str(errors[0]["loc"][-1]), [str(m) for m in missing], n=1)
+            if close:
+                first += f" (did you mean {close[0]!r}?)"
         more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
         raise ParamsError(first + more) from None
 
