@@ -3,7 +3,11 @@
     CorruptionError(Exception)
     ├── UnknownCorruption(KeyError)     a corruption name not in the registry
     ├── BadSeverity(ValueError)         a severity not defined for that corruption
-    └── BadImage(ValueError)            wrong dtype, not a frame sequence, depth of the wrong size, unreadable
+    ├── BadParameter(ValueError)        a severity table value out of its domain, a bad seed or key
+    ├── BadImage(ValueError)            wrong dtype, not a frame sequence, depth of the wrong size, unreadable
+    └── BadRecord(ValueError)           a parameter record that is malformed or does not fit the frames
+
+Each message is one line naming the value and what was expected.
 """
 
 from __future__ import annotations
@@ -24,5 +28,13 @@ class BadSeverity(CorruptionError, ValueError):
     """A severity that is not defined for the corruption."""
 
 
+class BadParameter(CorruptionError, ValueError):
+    """A value of a severity table (or a seed, sequence id, frame index) outside its domain."""
+
+
 class BadImage(CorruptionError, ValueError):
     """Frames or depth of the wrong dtype or shape, or an image that cannot be read."""
+
+
+class BadRecord(CorruptionError, ValueError):
+    """A sampled parameter record that is malformed or does not match the frames it is applied to."""

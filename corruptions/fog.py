@@ -1,0 +1,89 @@
+"""Fog: Koschmieder's homogeneous scattering model, depth-aware.
+
+    I = J * t + A * (1 - t),    t = exp(-beta * l)
+
+``J`` the clean image, ``A`` the airlight (grey level, drawn once per sequence), ``l`` the distance
+along the ray in metres (the per-pixel depth when given, sky = inf -> pure airlight; otherwise the
+flat-road fallback of :mod:`corruptions.geometry`). Meteorological visibility is about 3 / beta.
+The same ``beta`` and ``A`` hold for every frame of a sequence.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from corruptions.base import NoFrameParams, Record, Window, check_interval, check_number
+from corruptions.blend import affine_u8, row_strips, three_channels
+from corruptions.geometry import distance_maps, transmission
+from corruptions.keys import Keys
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FogSeverity:
+    """One fog level.
+
+    Attributes:
+        beta_per_m: extinction coefficient, 1/m (visibility ~ 3 / beta).
+        airlight: [low, high] grey level of the airlight in [0, 1], drawn per sequence.
+        fallback_camera_height_m: camera height above the road for the depth-free fallback.
+        fallback_max_distance_m: distance given to the horizon and above when there is no depth.
+    """
+
+    beta_per_m: float
+    airlight: tuple[float, float]
+    fallback_camera_height_m: float
+    fallback_max_distance_m: float
+
+    def __post_init__(self) -> None:
+        check_number("fog.beta_per_m", self.beta_per_m, 0.0, 10.0)
+        check_interval("fog.airlight", self.airlight, 0.0, 1.0)
+        check_number("fog.fallback_camera_height_m", self.fallback_camera_height_m, 0.01, 100.0)
+        check_number("fog.fallback_max_distance_m", self.fallback_max_distance_m, 1.0, 1.0e6)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FogParams:
+    """Sampled fog of one sequence: extinction (1/m), airlight grey level in [0, 1], fallback geometry."""
+
+    beta_per_m: float
+    airlight: float
+    fallback_camera_height_m: float
+    fallback_max_distance_m: float
+
+
+def sample(keys: Keys, window: Window, severity: FogSeverity) -> tuple[FogParams, tuple[NoFrameParams, ...]]:
+    """Draw the sequence's airlight; fog has no per-frame randomness."""
+    u = float(keys.sequence_rng().random())
+    lo, hi = severity.airlight
+    params = FogParams(
+        beta_per_m=float(severity.beta_per_m),
+        airlight=lo + (hi - lo) * u,
+        fallback_camera_height_m=float(severity.fallback_camera_height_m),
+        fallback_max_distance_m=float(severity.fallback_max_distance_m),
+    )
+    return params, tuple(NoFrameParams() for _ in window.frames)
+
+
+def fog_maps(distance_m: np.ndarray, p: FogParams) -> tuple[np.ndarray, np.ndarray]:
+    """Gain ``t`` and offset ``255 A (1 - t)``, (H, W, 3) float32, from distance (H, W) metres."""
+    t = transmission(distance_m, p.beta_per_m)
+    air = 255.0 * p.airlight
+    offset = cv2.addWeighted(t, -air, t, 0.0, air)
+    return three_channels(t), three_channels(offset)
+
+
+def apply(
+    frames: np.ndarray, record: Record, depth: np.ndarray | None, intrinsics: np.ndarray | None
+) -> np.ndarray:
+    """Fog on (T, H, W, 3) uint8 frames; inputs already validated."""
+    p: FogParams = record.sequence_params
+    n, h, w = frames.shape[:3]
+    dists = distance_maps(depth, n, h, w, intrinsics, p.fallback_camera_height_m, p.fallback_max_distance_m)
+    out = np.empty_like(frames)
+    for i in range(n):
+        for rows in row_strips(h, w):
+            out[i, rows] = affine_u8(frames[i, rows], *fog_maps(dists[i][rows], p))
+    return out

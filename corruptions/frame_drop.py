@@ -1,0 +1,115 @@
+"""Frame drop: sensor failure. Each stored frame is lost with probability ``probability``.
+
+The loss of frame ``k`` is drawn from the generator of (seed, corruption, severity, sequence, k),
+so a frame is lost or kept whatever window reads it. A lost frame becomes black (``mode:
+black``, as RoboBEV and MultiCorrupt do), or repeats the last kept frame of the sequence before
+it (``mode: stale``, a frozen driver buffer; black when no earlier frame was kept). The pattern is
+in the record (``Record.dropped()``), for model inputs and reports.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from corruptions.base import Record, Window, check_number
+from corruptions.errors import BadImage, BadParameter
+from corruptions.keys import Keys
+
+MODES = ("black", "stale")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FrameDropSeverity:
+    """One frame-drop level: loss probability per frame (0..1) and what a lost frame shows."""
+
+    probability: float
+    mode: str
+
+    def __post_init__(self) -> None:
+        check_number("frame_drop.probability", self.probability, 0.0, 1.0)
+        if self.mode not in MODES:
+            raise BadParameter(f"frame_drop.mode must be one of {', '.join(MODES)}; got {self.mode!r}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FrameDropParams:
+    """The level applied to the sequence."""
+
+    probability: float
+    mode: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FrameDropFrameParams:
+    """One frame: lost or not; for a lost frame in stale mode, the stored frame it repeats (or None)."""
+
+    dropped: bool
+    source: int | None
+
+
+def is_dropped(keys: Keys, frame: int, probability: float) -> bool:
+    """Whether stored frame ``frame`` is lost (one uniform draw of its own generator)."""
+    return bool(keys.frame_rng(frame).random() < probability)
+
+
+def sample(
+    keys: Keys, window: Window, severity: FrameDropSeverity
+) -> tuple[FrameDropParams, tuple[FrameDropFrameParams, ...]]:
+    """Draw each window frame's loss; for stale frames walk back to the last kept frame."""
+    p = float(severity.probability)
+    memo: dict[int, bool] = {}
+
+    def dropped(frame: int) -> bool:
+        if frame not in memo:
+            memo[frame] = is_dropped(keys, frame, p)
+        return memo[frame]
+
+    entries = []
+    for frame in window.frames:
+        if not dropped(frame):
+            entries.append(FrameDropFrameParams(dropped=False, source=None))
+            continue
+        source = None
+        if severity.mode == "stale":
+            j = frame - 1
+            while j >= 0 and dropped(j):
+                j -= 1
+            source = j if j >= 0 else None
+        entries.append(FrameDropFrameParams(dropped=True, source=source))
+    return FrameDropParams(probability=p, mode=severity.mode), tuple(entries)
+
+
+def source_positions(record: Record) -> list[int | None]:
+    """For each window frame, the window position whose clean pixels it shows (None = black).
+
+    Raises:
+        BadImage: a stale frame repeats a stored frame that is not in the window.
+    """
+    position = {f: i for i, f in enumerate(record.frames)}
+    out: list[int | None] = []
+    for i, (frame, fp) in enumerate(zip(record.frames, record.frame_params)):
+        if not fp.dropped:
+            out.append(i)
+        elif fp.source is None:
+            out.append(None)
+        elif fp.source in position:
+            out.append(position[fp.source])
+        else:
+            raise BadImage(
+                f"frame_drop stale: frame {frame} of sequence {record.sequence} repeats frame {fp.source}, "
+                f"which is not among the given frames; pass frames from {fp.source} on"
+            )
+    return out
+
+
+def apply(
+    frames: np.ndarray, record: Record, depth: np.ndarray | None, intrinsics: np.ndarray | None
+) -> np.ndarray:
+    """Black or stale frames where the record says lost; kept frames unchanged."""
+    out = np.zeros_like(frames)
+    for i, src in enumerate(source_positions(record)):
+        if src is not None:
+            out[i] = frames[src]
+    return out

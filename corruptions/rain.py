@@ -1,0 +1,239 @@
+"""Rain: a rain veil (extinction, overcast light, lens haze) plus streaks drawn at several depths.
+
+Veil, fixed along a sequence:
+
+    x1 = g x t + A (1 - t),  t = exp(-beta l),  beta = 0.312 R^0.67 / km   (R in mm/h)
+    x2 = x1 (1 - h) + A h
+
+with ``g`` the overcast illumination gain, ``A`` the veil grey level (drawn per sequence), ``l``
+the distance along the ray (depth, or the flat-road fallback) and ``h`` the haze of water on the
+lens. Streaks: per frame, ``streak_density`` streaks per megapixel shared equally by depth layers at
+``layer_distances_m`` (the far layers stand for many small drops, whose growing number with
+distance is absorbed into the veil, as in layered rain renderers); length and opacity shrink as
+d0 / d and sqrt(d0 / d). All streaks of a sequence fall at one angle; their
+positions are redrawn every frame from the frame's recorded ``noise_seed``. A streak point is
+hidden where the scene is nearer than its layer. The streak layer is blurred and blended in:
+``out = x2 (1 - S) + b S``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from corruptions.base import Record, Window, check_interval, check_number
+from corruptions.blend import affine_u8, row_strips
+from corruptions.errors import BadParameter
+from corruptions.geometry import distance_maps, transmission
+from corruptions.keys import Keys, noise_rng
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RainSeverity:
+    """One rain level.
+
+    Attributes:
+        rain_rate_mm_h: rain rate R, mm/h; sets the veil's extinction 0.312 R^0.67 per km.
+        illumination: gain (0..1) of scene light under rain clouds.
+        airlight: [low, high] grey level (0..1) of the veil and overcast sky, drawn per sequence.
+        lens_haze: blend (0..1) towards the veil grey by water on the lens.
+        streak_density: streaks per megapixel of frame, all layers together.
+        streak_length: [low, high] length of a nearest-layer streak / H.
+        angle_deg: streaks fall within +-angle of vertical (one angle per sequence), degrees.
+        streak_alpha: opacity (0..1) of a nearest-layer streak.
+        streak_brightness: grey level (0..1) of a streak.
+        blur_sigma: Gaussian blur of the streak layer / W.
+        layer_distances_m: distances of the streak layers, metres, nearest first.
+        fallback_camera_height_m, fallback_max_distance_m: depth-free fallback (see geometry).
+    """
+
+    rain_rate_mm_h: float
+    illumination: float
+    airlight: tuple[float, float]
+    lens_haze: float
+    streak_density: float
+    streak_length: tuple[float, float]
+    angle_deg: float
+    streak_alpha: float
+    streak_brightness: float
+    blur_sigma: float
+    layer_distances_m: tuple[float, ...]
+    fallback_camera_height_m: float
+    fallback_max_distance_m: float
+
+    def __post_init__(self) -> None:
+        check_number("rain.rain_rate_mm_h", self.rain_rate_mm_h, 0.0, 1000.0)
+        check_number("rain.illumination", self.illumination, 0.0, 1.0)
+        check_interval("rain.airlight", self.airlight, 0.0, 1.0)
+        check_number("rain.lens_haze", self.lens_haze, 0.0, 1.0)
+        check_number("rain.streak_density", self.streak_density, 0.0, 1.0e5)
+        check_interval("rain.streak_length", self.streak_length, 0.0, 2.0)
+        check_number("rain.angle_deg", self.angle_deg, 0.0, 80.0)
+        check_number("rain.streak_alpha", self.streak_alpha, 0.0, 1.0)
+        check_number("rain.streak_brightness", self.streak_brightness, 0.0, 1.0)
+        check_number("rain.blur_sigma", self.blur_sigma, 0.0, 0.05)
+        layers = self.layer_distances_m
+        if not isinstance(layers, tuple) or not 1 <= len(layers) <= 8:
+            raise BadParameter(f"rain.layer_distances_m must list 1 to 8 distances; got {layers!r}")
+        for i, d in enumerate(layers):
+            check_number(f"rain.layer_distances_m[{i}]", d, 0.05, 1000.0)
+        if list(layers) != sorted(layers):
+            raise BadParameter(f"rain.layer_distances_m must be nearest first (increasing); got {list(layers)}")
+        check_number("rain.fallback_camera_height_m", self.fallback_camera_height_m, 0.01, 100.0)
+        check_number("rain.fallback_max_distance_m", self.fallback_max_distance_m, 1.0, 1.0e6)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RainParams:
+    """Sampled rain of one sequence (see RainSeverity); ``angle_rad`` from vertical, + to the right."""
+
+    beta_per_m: float
+    illumination: float
+    airlight: float
+    lens_haze: float
+    streak_density: float
+    streak_length: tuple[float, float]
+    angle_rad: float
+    streak_alpha: float
+    streak_brightness: float
+    blur_sigma: float
+    layer_distances_m: tuple[float, ...]
+    fallback_camera_height_m: float
+    fallback_max_distance_m: float
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RainFrameParams:
+    """The seed of one frame's streak positions (see :func:`corruptions.keys.noise_rng`)."""
+
+    noise_seed: int
+
+
+def extinction_per_m(rain_rate_mm_h: float) -> float:
+    """Rain extinction coefficient, 1/m: 0.312 R^0.67 per km (rain-rendering's veil model)."""
+    return 0.312 * rain_rate_mm_h**0.67 / 1000.0
+
+
+def sample(keys: Keys, window: Window, severity: RainSeverity) -> tuple[RainParams, tuple[RainFrameParams, ...]]:
+    """Draw the sequence's veil grey and fall angle, and each frame's streak seed."""
+    u_air, u_angle = (float(x) for x in keys.sequence_rng().random(2))
+    lo, hi = severity.airlight
+    params = RainParams(
+        beta_per_m=extinction_per_m(severity.rain_rate_mm_h),
+        illumination=float(severity.illumination),
+        airlight=lo + (hi - lo) * u_air,
+        lens_haze=float(severity.lens_haze),
+        streak_density=float(severity.streak_density),
+        streak_length=(float(severity.streak_length[0]), float(severity.streak_length[1])),
+        angle_rad=math.radians(severity.angle_deg) * (2.0 * u_angle - 1.0),
+        streak_alpha=float(severity.streak_alpha),
+        streak_brightness=float(severity.streak_brightness),
+        blur_sigma=float(severity.blur_sigma),
+        layer_distances_m=tuple(float(d) for d in severity.layer_distances_m),
+        fallback_camera_height_m=float(severity.fallback_camera_height_m),
+        fallback_max_distance_m=float(severity.fallback_max_distance_m),
+    )
+    return params, tuple(RainFrameParams(noise_seed=keys.noise_seed(f)) for f in window.frames)
+
+
+@dataclass(frozen=True, slots=True)
+class StreakLayer:
+    """Rasterised streak points of one depth layer: rows, columns (int64), opacity, distance (m)."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    alpha: float
+    distance_m: float
+
+
+def streak_layers(p: RainParams, noise_seed: int, height: int, width: int) -> list[StreakLayer]:
+    """The streak pixels of one frame, far layer first; shared by both backends (exact integers)."""
+    rng = noise_rng(noise_seed)
+    layers = np.asarray(p.layer_distances_m, dtype=np.float64)
+    per_layer = int(round(p.streak_density * height * width / 1.0e6 / len(layers)))
+    sin_a, cos_a = math.sin(p.angle_rad), math.cos(p.angle_rad)
+    out = []
+    for index in range(len(layers) - 1, -1, -1):
+        scale = float(layers[0] / layers[index])
+        draws = rng.random((per_layer, 3))
+        if per_layer == 0:
+            continue
+        lo, hi = (p.streak_length[0] * height * scale, p.streak_length[1] * height * scale)
+        length = lo + (hi - lo) * draws[:, 2]
+        dx, dy = length * sin_a, length * cos_a
+        x_lo, x_hi = min(0.0, -float(np.max(dx))), max(float(width), width - float(np.min(dx)))
+        x0 = x_lo + (x_hi - x_lo) * draws[:, 0]
+        y0 = -float(np.max(dy)) + (height + float(np.max(dy))) * draws[:, 1]
+        steps = max(2, int(math.ceil(hi)) + 1)
+        t = np.linspace(0.0, 1.0, steps)
+        cols = np.floor(x0[:, None] + t[None, :] * dx[:, None] + 0.5).astype(np.int64).ravel()
+        rows = np.floor(y0[:, None] + t[None, :] * dy[:, None] + 0.5).astype(np.int64).ravel()
+        keep = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+        out.append(
+            StreakLayer(rows=rows[keep], cols=cols[keep], alpha=p.streak_alpha * math.sqrt(scale), distance_m=float(layers[index]))
+        )
+    return out
+
+
+def blur_kernel_size(sigma_px: float) -> int:
+    """Odd Gaussian kernel size covering +-3 sigma (both backends use it)."""
+    return 2 * int(math.ceil(3.0 * sigma_px)) + 1
+
+
+def line_peak(sigma_px: float) -> float:
+    """Peak of a 1-px line after the blur: the kernel's centre weight (1 without blur)."""
+    if sigma_px <= 0.0:
+        return 1.0
+    k = blur_kernel_size(sigma_px)
+    x = np.arange(k, dtype=np.float64) - k // 2
+    w = np.exp(-(x**2) / (2.0 * sigma_px**2))
+    return float(w[k // 2] / w.sum())
+
+
+def streak_mask(p: RainParams, frame: RainFrameParams, distance: np.ndarray) -> np.ndarray:
+    """Opacity of the streaks of one frame, (H, W) float32 in [0, 1]; ``distance`` (H, W) metres."""
+    height, width = distance.shape
+    sigma = p.blur_sigma * width
+    gain = 1.0 / line_peak(sigma)  # a blurred 1-px line keeps its opacity
+    mask = np.zeros((height, width), dtype=np.float32)
+    for layer in streak_layers(p, frame.noise_seed, height, width):
+        visible = distance[layer.rows, layer.cols] > layer.distance_m
+        rows, cols = layer.rows[visible], layer.cols[visible]
+        mask[rows, cols] = np.maximum(mask[rows, cols], np.float32(layer.alpha * gain))
+    if sigma > 0.0:
+        k = blur_kernel_size(sigma)
+        mask = cv2.GaussianBlur(mask, (k, k), sigma, sigmaY=sigma, borderType=cv2.BORDER_REPLICATE)
+    np.minimum(mask, 1.0, out=mask)
+    return mask
+
+
+def rain_maps(p: RainParams, t: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gain and offset (H, W) float32 of veil + streaks, from t (H, W) and streak opacity S (H, W).
+
+    ``gain = g t (1 - h)(1 - S)``; ``offset = A (1 - S)(1 - t (1 - h)) + b S`` (grey levels).
+    """
+    clear = cv2.addWeighted(mask, -1.0, mask, 0.0, 1.0)  # 1 - S
+    gain = cv2.multiply(t, clear, scale=p.illumination * (1.0 - p.lens_haze))
+    veil = cv2.addWeighted(t, -(1.0 - p.lens_haze), t, 0.0, 1.0)  # 1 - t (1 - h)
+    offset = cv2.multiply(veil, clear, scale=255.0 * p.airlight)
+    offset = cv2.scaleAdd(mask, 255.0 * p.streak_brightness, offset)
+    return gain, offset
+
+
+def apply(
+    frames: np.ndarray, record: Record, depth: np.ndarray | None, intrinsics: np.ndarray | None
+) -> np.ndarray:
+    """Rain on (T, H, W, 3) uint8 frames; inputs already validated."""
+    p: RainParams = record.sequence_params
+    n, h, w = frames.shape[:3]
+    dists = distance_maps(depth, n, h, w, intrinsics, p.fallback_camera_height_m, p.fallback_max_distance_m)
+    out = np.empty_like(frames)
+    for i in range(n):
+        mask = streak_mask(p, record.frame_params[i], dists[i])
+        for rows in row_strips(h, w):
+            t = transmission(dists[i][rows], p.beta_per_m)
+            out[i, rows] = affine_u8(frames[i, rows], *rain_maps(p, t, mask[rows]))
+    return out

@@ -1,0 +1,214 @@
+"""Strong sunlight: a low sun in the frame with its glare, drawn as light added to the image.
+
+Four parts, all fixed along a sequence (the sun stays put):
+
+- core: a Gaussian of sigma ``sun_sigma * W`` at the sun, scaled to ``core_gain`` and clipped to
+  1, blended towards white (3D_Corruptions_AD's sun; gain 1.5 saturates it inside ~0.9 sigma);
+- halo (bloom): light ``halo_strength / (1 + (r / (halo_radius * sigma))^2)``, the inverse-square
+  fall-off of disability glare (Stiles-Holladay: veiling luminance ~ E / theta^2);
+- veil: uniform veiling glare ``veil`` over the whole frame (lens scatter), which lowers contrast;
+- ghosts: soft discs of tinted light on the line from the sun through the image centre.
+
+Light is added by a screen blend ``x + L (1 - x)`` (never darkens), then the core by
+``x (1 - a) + a``; together ``1 - out = (1 - x)(1 - L)(1 - a)``, one gain map computed once per
+sequence. Positions and sizes are fractions of the frame, so a record applies to
+any frame size.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import functools
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from corruptions.base import NoFrameParams, Record, Window, check_interval, check_number
+from corruptions.blend import row_strips
+from corruptions.errors import BadParameter
+from corruptions.keys import Keys
+
+GHOST_SOFT_EDGE = 0.35  # fraction of a ghost's radius over which it fades to 0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SunlightSeverity:
+    """One sunlight level (fractions of the frame width / height unless said otherwise).
+
+    Attributes:
+        centre_u: [low, high] sun x / W, drawn per sequence.
+        centre_v: [low, high] sun y / H, drawn per sequence.
+        sun_sigma: Gaussian sigma of the sun / W.
+        core_gain: peak of the scaled Gaussian before clipping to 1.
+        halo_strength: light (0..1) of the halo at the sun.
+        halo_radius: half-intensity radius of the halo, in sun sigmas.
+        veil: uniform veiling glare (0..1) added over the frame.
+        ghosts: [low, high] number of ghost flares.
+        ghost_radius: [low, high] ghost radius / W.
+        ghost_alpha: [low, high] ghost light (0..1).
+        colour: RGB (0..1) of the sunlight in halo and veil.
+    """
+
+    centre_u: tuple[float, float]
+    centre_v: tuple[float, float]
+    sun_sigma: float
+    core_gain: float
+    halo_strength: float
+    halo_radius: float
+    veil: float
+    ghosts: tuple[int, int]
+    ghost_radius: tuple[float, float]
+    ghost_alpha: tuple[float, float]
+    colour: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        check_interval("sunlight.centre_u", self.centre_u, -1.0, 2.0)
+        check_interval("sunlight.centre_v", self.centre_v, -1.0, 2.0)
+        check_number("sunlight.sun_sigma", self.sun_sigma, 1e-4, 1.0)
+        check_number("sunlight.core_gain", self.core_gain, 0.0, 100.0)
+        check_number("sunlight.halo_strength", self.halo_strength, 0.0, 1.0)
+        check_number("sunlight.halo_radius", self.halo_radius, 1e-3, 1000.0)
+        check_number("sunlight.veil", self.veil, 0.0, 1.0)
+        check_interval("sunlight.ghosts", self.ghosts, 0, 64, integer=True)
+        check_interval("sunlight.ghost_radius", self.ghost_radius, 1e-4, 1.0)
+        check_interval("sunlight.ghost_alpha", self.ghost_alpha, 0.0, 1.0)
+        if not isinstance(self.colour, tuple) or len(self.colour) != 3:
+            raise BadParameter(f"sunlight.colour must be [r, g, b] in [0, 1]; got {self.colour!r}")
+        for i, c in enumerate(self.colour):
+            check_number(f"sunlight.colour[{i}]", c, 0.0, 1.0)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SunlightParams:
+    """Sampled sun of one sequence; ``ghost_*`` are parallel tuples, one entry per ghost."""
+
+    centre_u: float
+    centre_v: float
+    sun_sigma: float
+    core_gain: float
+    halo_strength: float
+    halo_radius: float
+    veil: float
+    colour: tuple[float, float, float]
+    ghost_u: tuple[float, ...]
+    ghost_v: tuple[float, ...]
+    ghost_radius: tuple[float, ...]
+    ghost_alpha: tuple[float, ...]
+    ghost_rgb: tuple[tuple[float, float, float], ...]
+
+
+def _lerp(pair: tuple[float, float], u: float) -> float:
+    return float(pair[0] + (pair[1] - pair[0]) * u)
+
+
+def sample(
+    keys: Keys, window: Window, severity: SunlightSeverity
+) -> tuple[SunlightParams, tuple[NoFrameParams, ...]]:
+    """Draw the sun position and the ghosts once per sequence; nothing per frame."""
+    rng = keys.sequence_rng()
+    u, v, count_u = (float(x) for x in rng.random(3))
+    cu, cv = _lerp(severity.centre_u, u), _lerp(severity.centre_v, v)
+    lo, hi = severity.ghosts
+    count = min(hi, lo + int(math.floor(count_u * (hi - lo + 1))))
+    gu, gv, radius, alpha, rgb = [], [], [], [], []
+    for draw in rng.random((count, 5)):
+        t = 0.4 + 1.5 * float(draw[0])  # along sun -> centre: 1 at the centre, 2 at the mirror point
+        gu.append(cu + t * (0.5 - cu))
+        gv.append(cv + t * (0.5 - cv))
+        radius.append(_lerp(severity.ghost_radius, float(draw[1])))
+        alpha.append(_lerp(severity.ghost_alpha, float(draw[2])))
+        r, g, b = colorsys.hsv_to_rgb(float(draw[3]), 0.25 + 0.35 * float(draw[4]), 1.0)
+        rgb.append((float(r), float(g), float(b)))
+    params = SunlightParams(
+        centre_u=cu,
+        centre_v=cv,
+        sun_sigma=float(severity.sun_sigma),
+        core_gain=float(severity.core_gain),
+        halo_strength=float(severity.halo_strength),
+        halo_radius=float(severity.halo_radius),
+        veil=float(severity.veil),
+        colour=tuple(float(c) for c in severity.colour),  # type: ignore[arg-type]
+        ghost_u=tuple(gu),
+        ghost_v=tuple(gv),
+        ghost_radius=tuple(radius),
+        ghost_alpha=tuple(alpha),
+        ghost_rgb=tuple(rgb),
+    )
+    return params, tuple(NoFrameParams() for _ in window.frames)
+
+
+CORE_REACH_SIGMAS = 4.5  # the core is computed within 4.5 sigma of the sun (1.5 exp(-10.1) < 1e-4 beyond)
+
+
+def glare_gain(p: SunlightParams, height: int, width: int) -> np.ndarray:
+    """The sunlight's gain on ``255 - x``: (H, W, 3) float32 in [0, 1], read-only and cached.
+
+    With light ``L`` (halo + veil + ghosts, per channel, clipped to 1) and core opacity ``a``,
+    ``out = 255 - (255 - x) * (1 - L) (1 - a)``, which is the screen blend of ``L`` followed by
+    the blend towards white. Pixel (row y, column x) has centre (x, y); the sun is at (u W, v H).
+    The gain depends on the sequence's parameters only, so a sequence pays for it once.
+    """
+    return _glare_gain(p, int(height), int(width))
+
+
+@functools.lru_cache(maxsize=8)
+def _glare_gain(p: SunlightParams, height: int, width: int) -> np.ndarray:
+    xs = np.arange(width, dtype=np.float64)
+    ys = np.arange(height, dtype=np.float64)
+    sigma = p.sun_sigma * width
+    sx, sy = p.centre_u * width, p.centre_v * height
+    dx2 = (xs - sx) ** 2
+    dy2 = (ys - sy) ** 2
+    inv_r2 = 1.0 / (p.halo_radius * sigma) ** 2
+    gain = np.empty((height, width, 3), dtype=np.float32)
+    scaled_dx2 = (dx2 * inv_r2).astype(np.float32)[None, :]
+    for rows in row_strips(height, width):
+        # halo: strength / (1 + r^2 / R^2); per channel 1 - L = 1 - c (halo + veil), L clipped to 1
+        halo = cv2.divide(np.float32(p.halo_strength), (dy2[rows] * inv_r2 + 1.0).astype(np.float32)[:, None] + scaled_dx2)
+        planes = [cv2.addWeighted(halo, -float(c), halo, 0.0, 1.0 - float(c) * p.veil) for c in p.colour]
+        gain[rows] = cv2.max(cv2.merge(planes), 0.0)
+    for gu, gv, gr, ga, rgb in zip(p.ghost_u, p.ghost_v, p.ghost_radius, p.ghost_alpha, p.ghost_rgb):
+        radius = gr * width
+        x0, x1, y0, y1 = pixel_box(gu * width, gv * height, radius, width, height)
+        if x0 >= x1 or y0 >= y1:
+            continue
+        d = np.sqrt((ys[y0:y1, None] - gv * height) ** 2 + (xs[None, x0:x1] - gu * width) ** 2) / radius
+        profile = np.clip((1.0 - d) / GHOST_SOFT_EDGE, 0.0, 1.0).astype(np.float32) * np.float32(ga)
+        box = gain[y0:y1, x0:x1]
+        box -= cv2.merge([profile * np.float32(c) for c in rgb])
+        np.maximum(box, 0.0, out=box)
+    x0, x1, y0, y1 = pixel_box(sx, sy, CORE_REACH_SIGMAS * sigma, width, height)
+    if x0 < x1 and y0 < y1:
+        gy = (p.core_gain * np.exp(-dy2[y0:y1] / (2 * sigma**2))).astype(np.float32)
+        gx = np.exp(-dx2[x0:x1] / (2 * sigma**2)).astype(np.float32)
+        keep = 1.0 - np.minimum(np.outer(gy, gx), np.float32(1.0))
+        gain[y0:y1, x0:x1] *= cv2.merge([keep, keep, keep])
+    gain.setflags(write=False)
+    return gain
+
+
+def screen_u8(frame: np.ndarray, gain: np.ndarray) -> np.ndarray:
+    """``255 - round((255 - frame) * gain)``: (H, W, 3) uint8 frame, (H, W, 3) float32 gain."""
+    return np.subtract(255, cv2.convertScaleAbs(cv2.multiply(255 - frame, gain, dtype=cv2.CV_32F)), dtype=np.uint8)
+
+
+def pixel_box(cx: float, cy: float, reach: float, width: int, height: int) -> tuple[int, int, int, int]:
+    """Pixel bounds [x0, x1) x [y0, y1) of the square of half-side ``reach`` around (cx, cy), clipped."""
+    x0, x1 = max(0, int(math.floor(cx - reach))), min(width, int(math.ceil(cx + reach)) + 1)
+    y0, y1 = max(0, int(math.floor(cy - reach))), min(height, int(math.ceil(cy + reach)) + 1)
+    return x0, x1, y0, y1
+
+
+def apply(
+    frames: np.ndarray, record: Record, depth: np.ndarray | None, intrinsics: np.ndarray | None
+) -> np.ndarray:
+    """Sunlight on (T, H, W, 3) uint8 frames; the gain is built once for the sequence."""
+    n, h, w = frames.shape[:3]
+    gain = glare_gain(record.sequence_params, h, w)
+    out = np.empty_like(frames)
+    for i in range(n):
+        for rows in row_strips(h, w):
+            out[i, rows] = screen_u8(frames[i, rows], gain[rows])
+    return out

@@ -1,0 +1,190 @@
+"""The torch backend: every corruption on float ``(T, 3, H, W)`` tensors in [0, 1], any device.
+
+It replays the same numpy-sampled :class:`~corruptions.base.Record` as the OpenCV/numpy reference
+and draws nothing itself (rain streak pixels come from the shared integer rasteriser), so the two
+backends agree within ``PARITY_TOLERANCE`` grey levels after quantisation. Only functional torch
+and kornia ops are used (never kornia augmentation modules, whose randomness is global). The
+device and dtype follow the input frames; maps are computed in float32.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import kornia
+import numpy as np
+import torch
+
+from corruptions import frame_drop, rain
+from corruptions.base import MIN_SIDE_PX, Record
+from corruptions.errors import BadImage
+from corruptions.geometry import default_intrinsics
+from corruptions.sunlight import CORE_REACH_SIGMAS, GHOST_SOFT_EDGE, SunlightParams, pixel_box
+
+PARITY_TOLERANCE = 2  # grey levels (of 255): max |torch - numpy| after quantisation
+
+
+def to_tensor(frames: np.ndarray, device: str | torch.device = "cpu") -> torch.Tensor:
+    """(T, H, W, 3) uint8 -> (T, 3, H, W) float32 in [0, 1] on ``device``."""
+    return torch.from_numpy(np.ascontiguousarray(frames)).to(device).permute(0, 3, 1, 2).float().div_(255.0)
+
+
+def to_uint8(frames: torch.Tensor) -> np.ndarray:
+    """(T, 3, H, W) float in [0, 1] -> (T, H, W, 3) uint8, rounded to nearest (ties to even) like the reference."""
+    q = torch.round(frames.detach().float().clamp(0.0, 1.0) * 255.0).to(torch.uint8)
+    return q.permute(0, 2, 3, 1).cpu().numpy()
+
+
+def check_frames(frames: Any) -> tuple[int, int, int]:
+    """Validate float (T, 3, H, W) frames; return (T, H, W)."""
+    if not isinstance(frames, torch.Tensor):
+        raise BadImage(f"frames must be a torch tensor (T, 3, H, W); got {type(frames).__name__}")
+    if not frames.is_floating_point():
+        raise BadImage(f"torch frames must be floating point in [0, 1]; got dtype {frames.dtype}")
+    if frames.ndim != 4 or frames.shape[1] != 3:
+        raise BadImage(f"torch frames must have shape (T, 3, H, W); got {tuple(frames.shape)}")
+    t, _, h, w = frames.shape
+    if t < 1 or h < MIN_SIDE_PX or w < MIN_SIDE_PX:
+        raise BadImage(f"frames need T >= 1 and H, W >= {MIN_SIDE_PX} px; got {tuple(frames.shape)}")
+    return int(t), int(h), int(w)
+
+
+def check_depth(depth: Any, shape: tuple[int, int, int], device: torch.device) -> torch.Tensor | None:
+    """Validate (T, H, W) depth (metres, inf = sky), as float32 on the frames' device."""
+    if depth is None:
+        return None
+    if isinstance(depth, np.ndarray):
+        depth = torch.from_numpy(depth)
+    if not isinstance(depth, torch.Tensor) or not depth.is_floating_point():
+        raise BadImage("depth must be a floating point tensor (T, H, W) of metres")
+    if tuple(depth.shape) != shape:
+        raise BadImage(f"depth must have shape {shape} (T, H, W) like the frames; got {tuple(depth.shape)}")
+    depth = depth.to(device=device, dtype=torch.float32)
+    if not bool((depth >= 0).all()):  # NaN fails the comparison too
+        raise BadImage("depth must be >= 0 metres (inf for sky); found NaN or negative values")
+    return depth
+
+
+def ground_plane_distance(
+    height: int, width: int, intrinsics: np.ndarray | None, camera_height_m: float, max_distance_m: float,
+    device: torch.device,
+) -> torch.Tensor:
+    """Twin of :func:`corruptions.geometry.ground_plane_distance`, (H, W) float32 metres."""
+    k = default_intrinsics(height, width) if intrinsics is None else np.asarray(intrinsics, dtype=np.float64)
+    fx, cx, fy, cy = (float(v) for v in (k[0, 0], k[0, 2], k[1, 1], k[1, 2]))
+    x = (torch.arange(width, dtype=torch.float64, device=device) - cx) / fx
+    y = (torch.arange(height, dtype=torch.float64, device=device) - cy) / fy
+    below = y > 0
+    z = torch.where(below, camera_height_m / torch.where(below, y, torch.ones_like(y)), torch.full_like(y, math.inf))
+    dist = z[:, None] * torch.sqrt(1.0 + x[None, :] ** 2 + y[:, None] ** 2)
+    return torch.clamp(dist, max=max_distance_m).to(torch.float32)
+
+
+def _distances(depth: torch.Tensor | None, h: int, w: int, intrinsics: Any, p: Any, device: torch.device) -> torch.Tensor:
+    """(T, H, W) depth, or the (1, H, W) fallback distance along the ray, metres (inf = sky)."""
+    if depth is None:
+        return ground_plane_distance(h, w, intrinsics, p.fallback_camera_height_m, p.fallback_max_distance_m, device)[None]
+    return depth
+
+
+def transmission(distance: torch.Tensor, beta_per_m: float) -> torch.Tensor:
+    """Twin of :func:`corruptions.geometry.transmission`."""
+    if beta_per_m == 0.0:
+        return torch.ones_like(distance)
+    return torch.exp(distance * -beta_per_m)
+
+
+def _affine(frames: torch.Tensor, gain: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
+    """``frames * gain + offset`` clamped to [0, 1]; offset in [0, 1] units; back to the frames' dtype."""
+    return torch.addcmul(offset, frames.float(), gain).clamp_(0.0, 1.0).to(frames.dtype)
+
+
+def clean_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
+    return frames.clone()
+
+
+def frame_drop_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
+    out = torch.zeros_like(frames)
+    for i, src in enumerate(frame_drop.source_positions(record)):
+        if src is not None:
+            out[i] = frames[src]
+    return out
+
+
+def fog_torch(frames: torch.Tensor, record: Record, depth: torch.Tensor | None, intrinsics: Any) -> torch.Tensor:
+    p = record.sequence_params
+    _, _, h, w = frames.shape
+    t = transmission(_distances(depth, h, w, intrinsics, p, frames.device), p.beta_per_m)[:, None]
+    return _affine(frames, t, p.airlight * (1.0 - t))
+
+
+def glare_gain(p: SunlightParams, height: int, width: int, device: torch.device) -> torch.Tensor:
+    """Twin of :func:`corruptions.sunlight.glare_gain`: (3, H, W) float32 gain on ``1 - x``."""
+    xs = torch.arange(width, dtype=torch.float64, device=device)
+    ys = torch.arange(height, dtype=torch.float64, device=device)
+    sigma = p.sun_sigma * width
+    sx, sy = p.centre_u * width, p.centre_v * height
+    dx2, dy2 = (xs - sx) ** 2, (ys - sy) ** 2
+    inv_r2 = 1.0 / (p.halo_radius * sigma) ** 2
+    denominator = (dy2 * inv_r2 + 1.0).float()[:, None] + (dx2 * inv_r2).float()[None, :]
+    halo = p.halo_strength / denominator
+    colour = torch.tensor(p.colour, dtype=torch.float32, device=device)[:, None, None]
+    planes = 1.0 - colour * (halo[None] + p.veil)
+    for gu, gv, gr, ga, rgb in zip(p.ghost_u, p.ghost_v, p.ghost_radius, p.ghost_alpha, p.ghost_rgb):
+        radius = gr * width
+        x0, x1, y0, y1 = pixel_box(gu * width, gv * height, radius, width, height)
+        if x0 >= x1 or y0 >= y1:
+            continue
+        d = torch.sqrt((ys[y0:y1, None] - gv * height) ** 2 + (xs[None, x0:x1] - gu * width) ** 2) / radius
+        profile = torch.clamp((1.0 - d) / GHOST_SOFT_EDGE, 0.0, 1.0).float() * ga
+        tint = torch.tensor(rgb, dtype=torch.float32, device=device)[:, None, None]
+        planes[:, y0:y1, x0:x1] -= tint * profile[None]
+    planes = planes.clamp_(min=0.0)
+    x0, x1, y0, y1 = pixel_box(sx, sy, CORE_REACH_SIGMAS * sigma, width, height)
+    if x0 < x1 and y0 < y1:
+        core = (p.core_gain * torch.exp(-dy2[y0:y1] / (2 * sigma**2)))[:, None] * torch.exp(-dx2[x0:x1] / (2 * sigma**2))[None, :]
+        planes[:, y0:y1, x0:x1] *= (1.0 - torch.clamp(core, max=1.0)).float()[None]
+    return planes
+
+
+def sunlight_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
+    _, _, h, w = frames.shape
+    gain = glare_gain(record.sequence_params, h, w, frames.device)[None]
+    return _affine(frames, gain, 1.0 - gain)  # 1 - (1 - x) g
+
+
+def streak_masks(p: rain.RainParams, frames: tuple[rain.RainFrameParams, ...], distance: torch.Tensor) -> torch.Tensor:
+    """Twin of :func:`corruptions.rain.streak_mask` for every frame: (T, H, W) float32.
+
+    ``distance`` is (T, H, W) or (1, H, W) metres; the blur runs once on the whole batch.
+    """
+    n = len(frames)
+    height, width = distance.shape[-2:]
+    sigma = p.blur_sigma * width
+    gain = 1.0 / rain.line_peak(sigma)
+    masks = torch.zeros((n, height, width), dtype=torch.float32, device=distance.device)
+    for i, frame in enumerate(frames):
+        dist, mask = distance[i if distance.shape[0] == n else 0], masks[i]
+        for layer in rain.streak_layers(p, frame.noise_seed, height, width):
+            rows = torch.from_numpy(layer.rows).to(distance.device)
+            cols = torch.from_numpy(layer.cols).to(distance.device)
+            visible = dist[rows, cols] > layer.distance_m
+            rows, cols = rows[visible], cols[visible]
+            mask[rows, cols] = torch.clamp(mask[rows, cols], min=float(np.float32(layer.alpha * gain)))
+    if sigma > 0.0:
+        k = rain.blur_kernel_size(sigma)
+        masks = kornia.filters.gaussian_blur2d(masks[:, None], (k, k), (sigma, sigma), border_type="replicate")[:, 0]
+    return masks.clamp_(max=1.0)
+
+
+def rain_torch(frames: torch.Tensor, record: Record, depth: torch.Tensor | None, intrinsics: Any) -> torch.Tensor:
+    p: rain.RainParams = record.sequence_params
+    _, _, h, w = frames.shape
+    dist = _distances(depth, h, w, intrinsics, p, frames.device)
+    t = transmission(dist, p.beta_per_m)[:, None]  # (T or 1, 1, H, W)
+    mask = streak_masks(p, record.frame_params, dist)[:, None]
+    clear = 1.0 - mask
+    gain = (p.illumination * (1.0 - p.lens_haze)) * t * clear
+    offset = p.airlight * (1.0 - (1.0 - p.lens_haze) * t) * clear + p.streak_brightness * mask
+    return _affine(frames, gain, offset)

@@ -1,0 +1,253 @@
+"""Files of ``reliocc corrupt``: find an input's frames, read them with depth, corrupt them in chunks.
+
+Frames are read and corrupted ``CHUNK_FRAMES`` at a time, so a long sequence never sits in memory
+whole; a stale frame-drop frame whose source lies before its chunk has the source read too, so
+every frame's output is what a whole-sequence call would give.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import corruptions
+from corruptions.errors import BadImage
+from reliocc.atomic import atomic_dir, write_json
+from reliocc.data import semantickitti as sk
+from reliocc.data.dataset import dataset_for_split
+from reliocc.data.manifest import resolve_tree, splits_for
+
+__all__ = [
+    "FrameSource", "discover", "read_frames", "corrupt_window", "corrupt_frames", "write_single",
+    "val_frames", "val_sequences", "atomic_dir", "write_json", "write_image",
+]
+
+CHUNK_FRAMES = 32
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+DEPTH_SUFFIXES = (".png", ".npy")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FrameSource:
+    """The frames of one input: ``kind`` image | folder | sequence; ``names`` are output paths
+    relative to the output folder; ``depth`` maps frames to depth files (may be empty)."""
+
+    kind: str
+    path: Path
+    sequence: str
+    images: dict[int, Path]
+    names: dict[int, str]
+    depth: dict[int, Path] = field(default_factory=dict)
+    intrinsics: np.ndarray | None = None
+
+
+def write_image(path: Path, image: np.ndarray) -> None:
+    """Write an RGB PNG atomically, creating folders."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sk.write_image(path, image)
+
+
+def _frame_numbers(paths: Sequence[Path]) -> list[int]:
+    """Frame indices from all-digit file stems, else positions in name order."""
+    stems = [p.stem for p in paths]
+    if all(s.isdigit() for s in stems) and len({int(s) for s in stems}) == len(stems):
+        return [int(s) for s in stems]
+    return list(range(len(paths)))
+
+
+def _depth_files(folder: Path, images: dict[int, Path]) -> dict[int, Path]:
+    found = {}
+    for f, image in images.items():
+        for suffix in DEPTH_SUFFIXES:
+            candidate = folder / f"{image.stem}{suffix}"
+            if candidate.is_file():
+                found[f] = candidate
+                break
+        else:
+            raise BadImage(f"{folder}: no depth file {image.stem}.png or {image.stem}.npy for {image.name}")
+    return found
+
+
+def _in_sequence(folder: Path) -> Path | None:
+    """The sequence folder when ``folder`` is the ``image_2/`` of a SemanticKITTI sequence."""
+    return folder.parent if folder.name == "image_2" else None
+
+
+def _intrinsics(sequence_folder: Path | None) -> np.ndarray | None:
+    calib = sequence_folder / "calib.txt" if sequence_folder is not None else None
+    return sk.read_calib(calib).K2 if calib is not None and calib.is_file() else None
+
+
+def discover(path: Path, *, depth: Path | None, sequence: str | None) -> FrameSource:
+    """Find the frames of an image, a folder of images, or a sequence folder (with image_2/).
+
+    An image or folder inside a sequence's ``image_2/`` gets that sequence's id, its ``depth_2/``
+    and its ``calib.txt``, so it is corrupted exactly as the whole sequence would be. A dataset
+    folder (``manifest.json``) or a tree (``sequences/``) stands for its first val sequence.
+    """
+    if path.is_dir() and (path / "manifest.json").is_file():
+        root, names = val_sequences(path)
+        path = sk.sequence_dir(root, names[0])
+    elif path.is_dir() and (path / "sequences").is_dir():
+        names = sorted(p.name for p in (path / "sequences").iterdir() if (p / "image_2").is_dir())
+        if not names:
+            raise BadImage(f"{path / 'sequences'}: no sequence folder with image_2/")
+        path = path / "sequences" / names[0]
+    if path.is_file():
+        frame = int(path.stem) if path.stem.isdigit() else 0
+        seq_folder = _in_sequence(path.parent)
+        depths: dict[int, Path] = {}
+        if depth is not None:
+            if not depth.is_file():
+                raise BadImage(f"{depth}: depth for one image must be a file (.png uint16 mm or .npy metres)")
+            depths = {frame: depth}
+        elif seq_folder is not None and (seq_folder / "depth_2" / f"{path.stem}.png").is_file():
+            depths = {frame: seq_folder / "depth_2" / f"{path.stem}.png"}
+        name = sequence or (seq_folder.name if seq_folder is not None else path.parent.resolve().name) or "0"
+        return FrameSource(kind="image", path=path, sequence=name, images={frame: path}, names={frame: path.name},
+                           depth=depths, intrinsics=_intrinsics(seq_folder))
+    if not path.is_dir():
+        raise BadImage(f"{path}: no such image or folder")
+    if _in_sequence(path) is not None and (path.parent / "calib.txt").is_file():
+        path = path.parent  # sequences/SS/image_2 -> sequences/SS
+    if (path / "image_2").is_dir():
+        files = sorted((path / "image_2").glob("*.png"))
+        images = dict(zip(_frame_numbers(files), files))
+        if not images:
+            raise BadImage(f"{path / 'image_2'}: no PNG frames")
+        depth_dir = depth if depth is not None else path / "depth_2"
+        return FrameSource(
+            kind="sequence", path=path, sequence=sequence or path.resolve().name, images=images,
+            names={f: f"image_2/{p.name}" for f, p in images.items()},
+            depth=_depth_files(depth_dir, images) if depth_dir.is_dir() else {},
+            intrinsics=_intrinsics(path),
+        )
+    files = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
+    if not files:
+        raise BadImage(f"{path}: no images ({', '.join(IMAGE_SUFFIXES)}) and no image_2/ folder")
+    images = dict(zip(_frame_numbers(files), files))
+    if depth is not None and not depth.is_dir():
+        raise BadImage(f"{depth}: depth for a folder of frames must be a folder of depth files")
+    return FrameSource(
+        kind="folder", path=path, sequence=sequence or path.resolve().name, images=images,
+        names={f: f"{p.stem}.png" for f, p in images.items()},
+        depth=_depth_files(depth, images) if depth is not None else {},
+    )
+
+
+def _read_depth(path: Path) -> np.ndarray:
+    if path.suffix == ".npy":
+        try:
+            depth = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise BadImage(f"{path}: not a readable .npy depth file ({exc.__class__.__name__})") from None
+        if depth.ndim != 2 or not np.issubdtype(depth.dtype, np.floating):
+            raise BadImage(f"{path}: depth must be (H, W) floating point metres; got {depth.dtype} {depth.shape}")
+        return depth.astype(np.float32)
+    return sk.read_depth(path)
+
+
+def read_frames(source: FrameSource, frames: Sequence[int]) -> tuple[np.ndarray, np.ndarray | None]:
+    """(T, H, W, 3) uint8 RGB frames and (T, H, W) depth in metres (None without depth files)."""
+    images = []
+    for f in frames:
+        if f not in source.images:
+            raise BadImage(f"{source.path}: frame {f} is needed but not there")
+        image = sk.read_image(source.images[f])
+        if images and image.shape != images[0].shape:
+            raise BadImage(f"{source.images[f]}: size {image.shape[1]}x{image.shape[0]} differs from "
+                           f"{images[0].shape[1]}x{images[0].shape[0]} of the other frames")
+        images.append(image)
+    if not source.depth:
+        return np.stack(images), None
+    depths = []
+    for f, image in zip(frames, images):
+        depth = _read_depth(source.depth[f])
+        if depth.shape != image.shape[:2]:
+            raise BadImage(f"{source.depth[f]}: depth is {depth.shape[1]}x{depth.shape[0]}, expected "
+                           f"{image.shape[1]}x{image.shape[0]} like {source.images[f].name}")
+        depths.append(depth)
+    return np.stack(images), np.stack(depths)
+
+
+def corrupt_window(
+    source: FrameSource, frames: Sequence[int], corruption: str, severity_name: str, table: Any, seed: int
+) -> tuple[np.ndarray, corruptions.Record]:
+    """Corrupt some frames of a source: (T, H, W, 3) uint8 outputs and their record."""
+    frames = list(frames)
+    record = corruptions.sample(corruption, severity_name, table, seed=seed, sequence=source.sequence, frames=frames)
+    sources = {getattr(p, "source", None) for p in record.frame_params} - {None} - set(frames)
+    missing = sorted(sources - set(source.images))  # type: ignore[operator]
+    if missing:
+        raise BadImage(f"{source.path}: a stale frame_drop frame repeats frame {missing[0]}, which the input "
+                       "lacks; give the earlier frames too")
+    window = sorted(set(frames) | sources)  # type: ignore[arg-type]
+    full = record if not sources else corruptions.sample(
+        corruption, severity_name, table, seed=seed, sequence=source.sequence, frames=window
+    )
+    images, depth = read_frames(source, window)
+    out = corruptions.apply(images, full, depth=depth, intrinsics=source.intrinsics)
+    position = {f: i for i, f in enumerate(window)}
+    return out[[position[f] for f in frames]], record
+
+
+def corrupt_frames(
+    source: FrameSource,
+    frames: Sequence[int],
+    corruption: str,
+    severity_name: str,
+    table: Any,
+    seed: int,
+    *,
+    write: Callable[[int, np.ndarray], None],
+) -> corruptions.Record:
+    """Corrupt frames chunk by chunk, handing each output to ``write(frame, image)``; the merged record."""
+    record = None
+    frames = list(frames)
+    for start in range(0, len(frames), CHUNK_FRAMES):
+        chunk = frames[start : start + CHUNK_FRAMES]
+        out, part = corrupt_window(source, chunk, corruption, severity_name, table, seed)
+        for f, image in zip(chunk, out):
+            write(f, image)
+        record = part if record is None else record.merged(part)
+    if record is None:
+        raise BadImage(f"{source.path}: no frames to corrupt")
+    return record
+
+
+def write_single(output: Path, image: np.ndarray, document: dict[str, Any]) -> None:
+    """One corrupted image and its record ``OUTPUT.json`` (each written atomically)."""
+    if output.suffix.lower() != ".png":
+        raise BadImage(f"{output}: the output of one image must be a .png file (lossless, so it replays exactly)")
+    if output.is_dir():
+        raise BadImage(f"{output}: is a folder; one image needs an output file")
+    write_image(output, image)
+    write_json(output.with_suffix(".json"), document)
+
+
+def val_frames(data: Path, window: int, image_size: tuple[int, int], grid_downsample: int) -> tuple[Path, dict[str, list[int]]]:
+    """The tree of a dataset folder and, per val sequence, every stored frame its samples read.
+
+    The val ``OccupancyDataset`` itself says which frames a sample reads (its labelled frame and
+    the ``window`` previous ones, clamped at the sequence's first frame).
+    """
+    dataset = dataset_for_split(data, "val", window=window, image_size=image_size, grid_downsample=grid_downsample)
+    root, manifest = resolve_tree(data)
+    wanted: dict[str, set[int]] = {seq: set() for seq in splits_for(root, manifest, "val")}
+    first = {seq: sk.list_frames(root, seq)[0] for seq in wanted}
+    for seq, frame in dataset.items:
+        wanted[seq].update(dataset.frame_window(frame, first[seq]))
+    empty = [seq for seq, frames in wanted.items() if not frames]
+    if empty:
+        raise BadImage(f"{sk.sequence_dir(root, empty[0])}: val sequence without labelled frames (voxels/*.label)")
+    return root, {seq: sorted(frames) for seq, frames in wanted.items()}
+
+
+def val_sequences(data: Path) -> tuple[Path, list[str]]:
+    """The tree behind a prepared dataset folder (``manifest.json``) and its val sequences."""
+    root, manifest = resolve_tree(data)
+    return root, splits_for(root, manifest, "val")
