@@ -1,0 +1,151 @@
+"""The report-ready result of ``OccupancyMetrics.compute()``: fractions, labelled, JSON-friendly.
+
+Every metric is a fraction in [0, 1] (PRR in [-1, 1]); tables multiply by 100. NaN marks an
+undefined metric and ``undefined`` says why (``reliocc.atomic.write_json`` writes NaN as null).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from reliocc.metrics import functional as F
+from reliocc.metrics.binning import ece_bin_edges
+from reliocc.metrics.definitions import (
+    DEFINITIONS_VERSION,
+    FIXED_POINT_BITS,
+    FINE_BIN_OCTAVES,
+    PROBABILITY_SUM_TOLERANCE,
+    REPORTED_VIEWS,
+    sigma_confidence_description,
+)
+
+DESCRIPTIONS: dict[str, str] = {
+    "num_voxels": "valid voxels pooled over the split (label != 255)",
+    "iou": "completion IoU of occupancy (class != 0), dataset-level TP / (TP + FP + FN)",
+    "precision": "occupancy precision TP / (TP + FP)",
+    "recall": "occupancy recall TP / (TP + FN)",
+    "miou": "SemanticKITTI mIoU: mean IoU over the semantic classes 1..C-1, a class absent from "
+    "ground truth and prediction scoring 0",
+    "miou_present": "mean IoU over the semantic classes present in the ground truth (not the "
+    "SemanticKITTI number when a class never occurs)",
+    "ece_geo": "ECE of the occupancy prediction argmax != 0 with confidence p_occ = 1 - p_empty "
+    "(or p_empty when predicted empty), over valid voxels",
+    "ece_sem": "ECE of the top-1 class over all valid voxels (empty included)",
+    "ece_sem_occupied": "ECE of the top-1 class over ground-truth-occupied voxels",
+    "prr_geo": "prediction rejection ratio of the occupancy prediction, ranked by its confidence",
+    "prr_sem": "prediction rejection ratio of the top-1 class over all valid voxels",
+    "prr_sem_occupied": "prediction rejection ratio of the top-1 class over ground-truth-occupied voxels",
+    "sigma": f"*_sigma: PRR ranked by the model's per-voxel uncertainty, {sigma_confidence_description()}",
+    "relis_comparable": "PRR as naver/relis computes it (oracle area eps^2/200, about PRR * (1 - eps)); "
+    "for comparison with relis-based numbers only, over valid voxels",
+}
+
+
+def _named(prefix: str, view: str) -> str:
+    return f"{prefix}_{view}"
+
+
+def summarise(
+    tensors: dict[str, np.ndarray],
+    *,
+    class_names: Sequence[str],
+    ece_bins: int,
+    prr_bins: int,
+    curve_points: int,
+    tolerance: float = PROBABILITY_SUM_TOLERANCE,
+) -> dict[str, Any]:
+    """Build the ``compute()`` dict from the tallies (numpy copies of ``Tallies.tensors()``)."""
+    confusion = tensors["confusion"]
+    num_classes = confusion.shape[0]
+    undefined: dict[str, str] = {}
+    result: dict[str, Any] = {
+        "definitions_version": DEFINITIONS_VERSION,
+        "num_voxels": int(confusion.sum()),
+        "num_ignored": int(tensors["ignored"]),
+        "num_scans": int(tensors["scans_with_uncertainty"] + tensors["scans_without_uncertainty"]),
+    }
+
+    def put(key: str, score: F.Score, into: dict[str, Any] | None = None, undefined_key: str | None = None) -> None:
+        (result if into is None else into)[key] = score[0]
+        if score[1] is not None:
+            undefined[undefined_key or key] = score[1]
+
+    for key, score in F.occupancy_scores(confusion).items():
+        put(key, score)
+    semantic = list(range(1, num_classes))
+    miou, miou_present, present = F.mean_iou(confusion, semantic)
+    put("miou", miou)
+    put("miou_present", miou_present)
+    iou, support = F.class_iou(confusion)
+    result["present_classes"] = [class_names[c] for c in present]
+    result["per_class_iou"] = {class_names[c]: float(iou[c]) for c in semantic}
+    result["class_voxels"] = {class_names[c]: int(support[c]) for c in range(num_classes)}
+
+    # Views as reported: sem = GT-empty + GT-occupied tallies.
+    def by_view(tally: np.ndarray) -> dict[str, np.ndarray]:
+        return {"geo": tally[0], "sem": tally[1:].sum(0), "sem_occupied": tally[2]}
+
+    ece_tally = by_view(tensors["ece_tally"])
+    unit = float(1 << FIXED_POINT_BITS)  # ece_confidence: (3, M, 2) int64 words, units 2^-26 and 2^-52
+    ece_conf = {view: w[:, 0] / unit + w[:, 1] / (unit * unit) for view, w in by_view(tensors["ece_confidence"]).items()}
+    prr_tally = by_view(tensors["prr_tally"])
+    edges = ece_bin_edges(ece_bins)
+    result["reliability"] = {}
+    result["rejection"] = {}
+    result["error_rate"] = {}
+    relis: dict[str, Any] = {"description": DESCRIPTIONS["relis_comparable"]}
+    for view in REPORTED_VIEWS:
+        put(_named("ece", view), F.expected_calibration_error(ece_tally[view], ece_conf[view]))
+        put(_named("prr", view), F.prediction_rejection_ratio(prr_tally[view]))
+        put(_named("prr", view), F.relis_prediction_rejection_ratio(prr_tally[view]), relis, f"relis_comparable.prr_{view}")
+        result["reliability"][view] = F.reliability_diagram(ece_tally[view], ece_conf[view], edges)
+        result["rejection"][view] = F.rejection_curves(prr_tally[view], curve_points)
+        total = int(prr_tally[view].sum())
+        result["error_rate"][view] = float(prr_tally[view][:, 0].sum() / total) if total else float("nan")
+    result["relis_comparable"] = relis
+
+    with_sigma = int(tensors["scans_with_uncertainty"])
+    without_sigma = int(tensors["scans_without_uncertainty"])
+    if with_sigma:
+        sigma_tally = by_view(tensors["prr_sigma_tally"])
+        for view in REPORTED_VIEWS:
+            key = _named("prr", view) + "_sigma"
+            if without_sigma:
+                put(key, F.undefined(f"uncertainty was given for {with_sigma} of {with_sigma + without_sigma} scans only"))
+            else:
+                put(key, F.prediction_rejection_ratio(sigma_tally[view]))
+            result["rejection"][view + "_sigma"] = F.rejection_curves(sigma_tally[view], curve_points)
+
+    result["undefined"] = undefined
+    result["settings"] = {
+        "num_classes": num_classes,
+        "ece_bins": ece_bins,
+        "ece_bin_edges": "(lo, hi], confidence 0 in the first bin",
+        "prr_bins": prr_bins,
+        "prr_binning": f"uniform in g(c) = c/2 + min(-log2(1 - c), {FINE_BIN_OCTAVES:g})/{2 * FINE_BIN_OCTAVES:g}; "
+        "voxels in one bin (ties included) are rejected in random order",
+        "probability_sum_tolerance": tolerance,
+        "uncertainty_confidence": sigma_confidence_description() if with_sigma else None,
+    }
+    result["descriptions"] = dict(DESCRIPTIONS)
+    return result
+
+
+HEADLINE_KEYS = (
+    "iou", "miou", "miou_present", "precision", "recall",
+    "prr_geo", "prr_sem", "prr_sem_occupied", "ece_geo", "ece_sem", "ece_sem_occupied",
+    "prr_geo_sigma", "prr_sem_sigma", "prr_sem_occupied_sigma",
+)
+
+
+def headline_rows(result: dict[str, Any]) -> list[tuple[str, float]]:
+    """(key, fraction) of the headline metrics present in ``result``, in table order."""
+    return [(key, float(result[key])) for key in HEADLINE_KEYS if key in result]
+
+
+def as_arrays(tensors: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Tensors -> numpy arrays on the CPU (float64 and int64 kept)."""
+    return {name: np.asarray(t.detach().cpu().numpy()) for name, t in tensors.items()}
