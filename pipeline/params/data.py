@@ -2,24 +2,26 @@
 
 from __future__ import annotations
 
+from pydantic import Field
+
 from pipeline.params.base import StrictModel
 
 
 class SyntheticSplitSizes(StrictModel):
-    train: int
-    calib: int
-    val: int
+    train: int = Field(ge=0)
+    calib: int = Field(ge=0)
+    val: int = Field(ge=1)
 
 
 class SyntheticParams(StrictModel):
-    seed: int
+    seed: int = Field(ge=0)
     sequences: SyntheticSplitSizes
-    frames_per_sequence: int
-    label_every: int
-    image_width: int
-    image_height: int
+    frames_per_sequence: int = Field(ge=1)
+    label_every: int = Field(ge=1)
+    image_width: int = Field(ge=16)
+    image_height: int = Field(ge=8)
     grid: tuple[int, int, int]
-    workers: int
+    workers: int = Field(ge=1)
 
 
 class SplitSequences(StrictModel):
@@ -31,8 +33,8 @@ class SplitSequences(StrictModel):
 class DataParams(StrictModel):
     root: str | None
     synthetic_dir: str
-    window: int
+    window: int = Field(ge=0)
     image_size: tuple[int, int]
-    grid_downsample: int
+    grid_downsample: int = Field(ge=1)
     splits: SplitSequences
     synthetic: SyntheticParams

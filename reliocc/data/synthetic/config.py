@@ -1,0 +1,96 @@
+"""The synthetic world's parameters, validated, and the seeds every sequence draws from."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from reliocc.data.grid import SEMANTICKITTI_ORIGIN_M, SEMANTICKITTI_SHAPE, SEMANTICKITTI_VOXEL_M, VoxelGrid
+from reliocc.errors import ConfigError
+
+__all__ = ["SPLITS", "SPLIT_CODE", "SyntheticConfig", "GENERATOR_VERSION", "sequence_rng"]
+
+SPLITS = ("train", "calib", "val")
+SPLIT_CODE = {"train": 0, "calib": 1, "val": 2}
+GENERATOR_VERSION = "synthetic-street-1"
+STREAM_WORLD = 0
+STREAM_SENSOR = 1
+_EXTENT_M = tuple(n * SEMANTICKITTI_VOXEL_M for n in SEMANTICKITTI_SHAPE)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SyntheticConfig:
+    """What the generator makes; the output depends on these values only (not on the worker count).
+
+    Attributes:
+        seed: data seed; sequence i of split s draws from SeedSequence(seed, spawn_key=(s, i, stream)).
+        sequences: number of sequences per split (train, calib, val).
+        frames_per_sequence: frames of each sequence (about 1 m apart).
+        label_every: a labelled frame every this many frames (frame 0 first), 5 as in SemanticKITTI.
+        image_width, image_height: rendered image size in pixels.
+        grid: stored voxel grid shape (X, Y, Z) over SemanticKITTI's extent (51.2 x 51.2 x 6.4 m).
+        world_voxel: lattice of the world, metres; the stored voxel must be a multiple of it.
+        sweep_step_m: spacing of the LiDAR positions that decide which voxels are observed.
+    """
+
+    seed: int
+    sequences: dict[str, int] = field(default_factory=lambda: {"train": 6, "calib": 2, "val": 2})
+    frames_per_sequence: int = 60
+    label_every: int = 5
+    image_width: int = 610
+    image_height: int = 185
+    grid: tuple[int, int, int] = (128, 128, 16)
+    world_voxel: float = 0.2
+    sweep_step_m: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.seed < 0:
+            raise ConfigError(f"seed must be >= 0, got {self.seed}")
+        if set(self.sequences) != set(SPLITS):
+            raise ConfigError(f"sequences must give a count for each of {', '.join(SPLITS)}; got {sorted(self.sequences)}")
+        for split, n in self.sequences.items():
+            if n < 0:
+                raise ConfigError(f"sequences.{split} must be >= 0, got {n}")
+        if sum(self.sequences.values()) > 100:
+            raise ConfigError("at most 100 sequences in all (two-digit names 00..99)")
+        if self.frames_per_sequence < 1 or self.label_every < 1:
+            raise ConfigError("frames_per_sequence and label_every must be >= 1")
+        if self.image_width < 16 or self.image_height < 8:
+            raise ConfigError(f"image size {self.image_width}x{self.image_height} is too small (>= 16x8)")
+        if len(self.grid) != 3 or min(self.grid) < 1:
+            raise ConfigError(f"grid must be three positive voxel counts, got {self.grid}")
+        sizes = [e / n for e, n in zip(_EXTENT_M, self.grid)]
+        if max(sizes) - min(sizes) > 1e-9:
+            raise ConfigError(f"grid {tuple(self.grid)} gives non-cubic voxels over 51.2 x 51.2 x 6.4 m ({sizes})")
+        ratio = sizes[0] / self.world_voxel
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ConfigError(f"grid voxel {sizes[0]:g} m must be a whole multiple of world_voxel {self.world_voxel:g} m")
+        if self.sweep_step_m <= 0:
+            raise ConfigError("sweep_step_m must be > 0")
+
+    @property
+    def stored_grid(self) -> VoxelGrid:
+        return VoxelGrid(shape=tuple(int(n) for n in self.grid), voxel_size=_EXTENT_M[0] / self.grid[0],  # type: ignore[arg-type]
+                         origin=SEMANTICKITTI_ORIGIN_M)
+
+    def labelled_frames(self) -> list[int]:
+        return list(range(0, self.frames_per_sequence, self.label_every))
+
+    def sequence_plan(self) -> list[tuple[str, str, int]]:
+        """(name, split, index in split) of every sequence: names 00, 01, ... over train, calib, val."""
+        plan = []
+        for split in SPLITS:
+            for i in range(self.sequences[split]):
+                plan.append((f"{len(plan):02d}", split, i))
+        return plan
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["grid"] = list(self.grid)
+        return d
+
+
+def sequence_rng(seed: int, split: str, index: int, stream: int, *extra: int) -> np.random.Generator:
+    """The generator of one stream (world, sensor noise of a frame, ...) of one sequence."""
+    return np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(SPLIT_CODE[split], index, stream, *extra)))

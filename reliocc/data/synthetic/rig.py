@@ -1,0 +1,55 @@
+"""The synthetic car's sensor rig: KITTI's calibration (sequences 04-10), scaled to the image size.
+
+The left colour camera (P2) and the velodyne -> camera 0 transform (Tr) are KITTI odometry's
+published values. Intrinsics refer to the 1220 x 370 crop SSC methods use (a top-left crop, so
+the numbers are those of the 1241 x 376 image) and are scaled to the rendered size. The velodyne
+sits ``VELODYNE_HEIGHT_M`` above the road (KITTI: about 1.73 m; 1.8 m here puts the road surface
+on a voxel boundary of the SemanticKITTI grid, whose z starts 2 m below the velodyne).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reliocc.data.camera import scale_projection
+from reliocc.data.semantickitti import Calib
+from reliocc.data.synthetic.raycast import PinholeView
+
+__all__ = ["KITTI_IMAGE_SIZE", "VELODYNE_HEIGHT_M", "kitti_calib", "camera_view"]
+
+KITTI_IMAGE_SIZE = (1220, 370)
+"""(W, H) of the crop the KITTI intrinsics below are quoted for."""
+VELODYNE_HEIGHT_M = 1.8
+
+_P0 = np.array([[7.070912e02, 0.0, 6.018873e02, 0.0], [0.0, 7.070912e02, 1.831104e02, 0.0], [0.0, 0.0, 1.0, 0.0]])
+_P1 = np.array([[7.070912e02, 0.0, 6.018873e02, -3.798145e02], [0.0, 7.070912e02, 1.831104e02, 0.0], [0.0, 0.0, 1.0, 0.0]])
+_P2 = np.array([[7.070912e02, 0.0, 6.018873e02, 4.688783e01], [0.0, 7.070912e02, 1.831104e02, 1.178601e-01],
+                [0.0, 0.0, 1.0, 6.203223e-03]])
+_P3 = np.array([[7.070912e02, 0.0, 6.018873e02, -3.334597e02], [0.0, 7.070912e02, 1.831104e02, 1.930130e00],
+                [0.0, 0.0, 1.0, 3.318498e-03]])
+_TR = np.array([
+    [-1.857739385241e-03, -9.999659513510e-01, -8.039975204516e-03, -4.784029760483e-03],
+    [-6.481465826011e-03, 8.051860151134e-03, -9.999466081774e-01, -7.337429464231e-02],
+    [9.999773098287e-01, -1.805528627661e-03, -6.496203536139e-03, -3.339968064433e-01],
+    [0.0, 0.0, 0.0, 1.0],
+])
+
+
+def kitti_calib(width: int, height: int) -> Calib:
+    """KITTI's calibration with every projection scaled to a ``width`` x ``height`` image."""
+    size = (width, height)
+    return Calib(P0=scale_projection(_P0, KITTI_IMAGE_SIZE, size), P1=scale_projection(_P1, KITTI_IMAGE_SIZE, size),
+                 P2=scale_projection(_P2, KITTI_IMAGE_SIZE, size), P3=scale_projection(_P3, KITTI_IMAGE_SIZE, size),
+                 Tr=_TR.copy())
+
+
+def camera_view(calib: Calib, world_from_velo: np.ndarray, width: int, height: int) -> PinholeView:
+    """Camera 2 as a pinhole view in the world, for the velodyne pose ``world_from_velo`` (4, 4).
+
+    A world point X projects to ``P2 @ Tr @ inv(world_from_velo) @ X``; writing that 3x4 matrix as
+    ``[A | b]`` gives ``K2 @ M @ (X - c)`` with ``M = inv(K2) @ A`` and ``c = -inv(A) @ b``.
+    """
+    P = calib.P2 @ calib.Tr @ np.linalg.inv(world_from_velo)
+    A, b = P[:, :3], P[:, 3]
+    K = calib.K2
+    return PinholeView(K=K, M=np.linalg.solve(K, A), centre=-np.linalg.solve(A, b), width=width, height=height)
