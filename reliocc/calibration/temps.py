@@ -1,0 +1,59 @@
+"""Temperature scaling (TempS, Guo et al. 2017): probs = softmax(z / T) with one scalar T > 0.
+
+T = exp(log_t) keeps it positive for any parameter value; a positive scalar never changes the
+argmax. Fitted by NLL on the calib split.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from reliocc.calibration.base import Calibrator
+from reliocc.calibration.config import require
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TempSConfig:
+    init_temperature: float  # T before fitting (1 = the uncalibrated softmax)
+
+    def __post_init__(self) -> None:
+        require(self.init_temperature > 0, "temps", f"init_temperature must be > 0, got {self.init_temperature}")
+
+
+def temperature_scale(logits: torch.Tensor, temperature: torch.Tensor) -> torch.Tensor:
+    """z / T: logits (N, C), temperature scalar or (N,) > 0 -> (N, C)."""
+    if temperature.ndim == 1:
+        temperature = temperature[:, None]
+    return logits / temperature
+
+
+class TemperatureScaling(Calibrator):
+    """softmax(z / T), one scalar T > 0 for every voxel and class."""
+
+    name = "temps"
+    Config = TempSConfig
+
+    def __init__(self, *, num_classes: int, feature_dim: int, config: TempSConfig) -> None:
+        super().__init__(num_classes=num_classes, feature_dim=feature_dim, config=config)
+        self.log_temperature = nn.Parameter(torch.tensor(math.log(config.init_temperature)))
+
+    def reset_parameters(self, generator: torch.Generator) -> None:
+        self.log_temperature.data.fill_(math.log(self.cfg.init_temperature))
+
+    @property
+    def preserves_argmax(self) -> bool:
+        return True
+
+    @property
+    def temperature(self) -> torch.Tensor:
+        return self.log_temperature.exp()
+
+    def scaled_logits(self, logits, *, features=None, depth=None):  # type: ignore[override]
+        return temperature_scale(logits, self.temperature)
+
+    def fit_info(self) -> dict[str, float]:
+        return {"temperature": float(self.temperature.detach())}
