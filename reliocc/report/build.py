@@ -1,0 +1,194 @@
+"""Build the whole report from the files on disk: figures, ``summary.json``, ``README.md``.
+
+Outputs appear atomically: the figures folder is replaced as a whole, then the summary, then
+the README; an error leaves the previous report in place. Absent inputs are listed, never fatal;
+a file that does not parse raises ``DataFormatError`` naming it.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from reliocc.atomic import atomic_dir, atomic_file, write_json
+from reliocc.errors import DataFormatError
+from reliocc.report.catalog import BASELINE, CLEAN, ONLINE_MODELS, PROPOSED
+from reliocc.report.figures import (
+    error_uncertainty_figure,
+    rejection_figure,
+    reliability_figure,
+    robustness_figure,
+    training_figure,
+)
+from reliocc.report.inputs import ReportInputs, gather_inputs, read_samples
+from reliocc.report.provenance import collect_provenance
+from reliocc.report.readme import ReadmeContent, render_readme
+from reliocc.report.reading import honest_reading
+from reliocc.report.summary import build_summary
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+MAP_MODELS = (BASELINE, PROPOSED)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ReportSettings:
+    """Values from the ``report`` params section (fractions, not percent) and what was meant to run."""
+
+    figure_dpi: int
+    accuracy_tolerance: float
+    reliability_margin: float
+    map_samples: int
+    map_condition: str
+    expected_models: tuple[str, ...] = ()  # models and calibrators meant to run under every condition
+    expected_references: tuple[str, ...] = ()  # trivial predictors meant to run on clean only
+    expected_conditions: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ReportSources:
+    """Where the inputs are; ``preview``, ``data`` and ``notes`` are optional."""
+
+    metrics: Path
+    train: Path
+    samples: Path
+    preview: Path | None = None
+    data: Path | None = None
+    notes: Path | None = None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ReportResult:
+    """What was written and what was missing."""
+
+    readme: Path
+    summary: Path
+    figures: list[Path]
+    missing: list[str]
+    num_runs: int
+    reading: dict = field(default_factory=dict)
+
+
+def find_missing(inputs: ReportInputs, sources: ReportSources, settings: ReportSettings) -> list[str]:
+    """Human-readable list of the expected inputs that are absent (in a stable order)."""
+    missing = []
+    if not sources.metrics.is_dir():
+        missing.append(f"metrics folder `{sources.metrics}`")
+    expected = [(m, settings.expected_conditions) for m in settings.expected_models]
+    expected += [(m, (CLEAN,)) for m in settings.expected_references]
+    for model, conditions in expected:
+        for condition in conditions:
+            if (model, condition) not in inputs.runs:
+                missing.append(f"`{sources.metrics / model / (condition + '.json')}`")
+        if model in ONLINE_MODELS and model not in inputs.train_logs:
+            missing.append(f"`{sources.train / (model + '.csv')}`")
+    for model in MAP_MODELS:
+        if model in settings.expected_models and (model, settings.map_condition) not in inputs.sample_paths:
+            missing.append(f"`{sources.samples / model / (settings.map_condition + '.npz')}`")
+    if sources.preview is None:
+        missing.append("corruption preview (no `--preview` given)")
+    elif not sources.preview.is_file():
+        missing.append(f"corruption preview `{sources.preview}`")
+    if sources.notes is not None and not sources.notes.is_file():
+        missing.append(f"human reading `{sources.notes}`")
+    if sources.data is not None and not (sources.data / "manifest.json" if sources.data.is_dir() else sources.data).is_file():
+        missing.append(f"dataset manifest under `{sources.data}`")
+    return missing
+
+
+def _check_preview(preview: Path | None) -> None:
+    if preview is not None and preview.is_file():
+        with preview.open("rb") as handle:
+            if handle.read(len(PNG_SIGNATURE)) != PNG_SIGNATURE:
+                raise DataFormatError(f"{preview}: corruption preview is not a PNG file")
+
+
+def _copy_preview(preview: Path | None, folder: Path) -> Path | None:
+    if preview is None or not preview.is_file():
+        return None
+    target = folder / "corruption_preview.png"
+    shutil.copyfile(preview, target)
+    return target
+
+
+def _draw_figures(inputs: ReportInputs, sources: ReportSources, settings: ReportSettings, folder: Path) -> dict:
+    dpi = settings.figure_dpi
+    online = {m: log for m, log in inputs.train_logs.items() if m in ONLINE_MODELS}
+    offline = {m: log for m, log in inputs.train_logs.items() if m not in ONLINE_MODELS}
+    samples = {
+        m: read_samples(inputs.sample_paths[(m, settings.map_condition)])
+        for m in MAP_MODELS if (m, settings.map_condition) in inputs.sample_paths
+    }
+    return {
+        "robustness_semantic": robustness_figure(inputs, "sem", folder / "robustness_semantic.png", dpi=dpi),
+        "robustness_geometric": robustness_figure(inputs, "geo", folder / "robustness_geometric.png", dpi=dpi),
+        "reliability": reliability_figure(inputs, folder / "reliability_diagrams.png", dpi=dpi),
+        "rejection": rejection_figure(inputs, folder / "rejection_curves.png", dpi=dpi),
+        "maps": error_uncertainty_figure(samples, folder / "error_uncertainty_maps.png", dpi=dpi,
+                                         max_samples=settings.map_samples),
+        "training_online": training_figure(online, folder / "training_online.png", dpi=dpi,
+                                           title="Training curves of the online models (per-epoch means)"),
+        "training_offline": training_figure(offline, folder / "training_offline.png", dpi=dpi,
+                                            title="Fitting curves of the offline calibrators (per-epoch means)"),
+        "preview": _copy_preview(sources.preview, folder),
+    }
+
+
+def build_report(
+    sources: ReportSources,
+    settings: ReportSettings,
+    out: Path,
+    *,
+    repo: Path,
+    params_hash: str,
+    params_path: str,
+) -> ReportResult:
+    """Read every input, then write ``out/figures/``, ``out/summary.json`` and ``out/README.md``."""
+    inputs = gather_inputs(sources.metrics, sources.train, sources.samples)
+    _check_preview(sources.preview)
+    missing = find_missing(inputs, sources, settings)
+    notes = sources.notes.read_text() if sources.notes is not None and sources.notes.is_file() else None
+    exclude = sorted({str(p) for p in (out, sources.metrics, sources.train, sources.samples)} | {"dvc.lock"})
+    provenance = collect_provenance(
+        inputs, repo=repo, params_hash=params_hash, params_path=params_path, data=sources.data,
+        exclude=[r for r in (_relative(p, repo) for p in exclude) if r is not None],
+    )
+    reading_text, reading_facts = honest_reading(
+        inputs, tolerance=settings.accuracy_tolerance, margin=settings.reliability_margin
+    )
+    figures_dir = out / "figures"
+    with atomic_dir(figures_dir) as tmp:
+        drawn = _draw_figures(inputs, sources, settings, tmp)
+    figures = {k: (f"figures/{p.name}" if p is not None else None) for k, p in drawn.items()}
+    summary = build_summary(inputs, reading=reading_facts, missing=missing, provenance=provenance)
+    write_json(out / "summary.json", summary)
+    content = ReadmeContent(
+        inputs=inputs, figures=figures, reading=reading_text, notes=notes, provenance=provenance,
+        missing=missing, tolerance=settings.accuracy_tolerance, margin=settings.reliability_margin,
+        map_condition=settings.map_condition,
+        sources={"metrics": str(sources.metrics), "train": str(sources.train), "samples": str(sources.samples)},
+    )
+    readme = out / "README.md"
+    with atomic_file(readme) as tmp:
+        tmp.write_text(render_readme(content))
+    _make_readable(figures_dir, out / "summary.json", readme)
+    return ReportResult(
+        readme=readme, summary=out / "summary.json",
+        figures=sorted(figures_dir / Path(p).name for p in figures.values() if p),
+        missing=missing, num_runs=len(inputs.runs), reading=reading_facts,
+    )
+
+
+def _make_readable(folder: Path, *files: Path) -> None:
+    """Temporary files and folders are created owner-only; published outputs are world-readable."""
+    folder.chmod(0o755)
+    for path in files:
+        path.chmod(0o644)
+
+
+def _relative(path: str, repo: Path) -> str | None:
+    """``path`` relative to ``repo`` (git pathspecs are relative); None when outside it."""
+    try:
+        return str(Path(path).resolve().relative_to(repo.resolve()))
+    except ValueError:
+        return None

@@ -1,0 +1,219 @@
+"""What the report knows by name: metrics, models, conditions, the paper's table layouts, colours.
+
+Every table and figure reads its rows and columns from here, so a model or metric is named,
+ordered and coloured the same way everywhere. Model and condition names follow
+``docs/architecture.md``; a name the catalog does not know is still reported, after the known ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from reliocc.classes import CLASS_NAMES
+
+CLEAN = "clean"
+CORRUPTIONS = ("frame_drop", "sunlight", "fog", "rain")
+SEVERITIES = ("weak", "strong")
+MISSING_CELL = "\u2013"  # en dash: no file, or the metric is undefined for that run
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MetricSpec:
+    """A scalar of the metrics contract: its key, its column label and which way is better."""
+
+    key: str
+    label: str
+    higher_is_better: bool
+    view: str  # "sem" or "geo": which family of the robustness figures shows it
+
+    @property
+    def arrow(self) -> str:
+        return "\u2191" if self.higher_is_better else "\u2193"
+
+    @property
+    def header(self) -> str:
+        """Markdown column header, e.g. ``PRR_sem (%) ↑``."""
+        return f"{self.label} (%) {self.arrow}"
+
+
+_METRIC_LIST = (
+    MetricSpec(key="miou", label="mIoU", higher_is_better=True, view="sem"),
+    MetricSpec(key="prr_sem", label="PRR_sem", higher_is_better=True, view="sem"),
+    MetricSpec(key="ece_sem", label="ECE_sem", higher_is_better=False, view="sem"),
+    MetricSpec(key="iou", label="IoU", higher_is_better=True, view="geo"),
+    MetricSpec(key="prr_geo", label="PRR_geo", higher_is_better=True, view="geo"),
+    MetricSpec(key="ece_geo", label="ECE_geo", higher_is_better=False, view="geo"),
+    MetricSpec(key="miou_present", label="mIoU_present", higher_is_better=True, view="sem"),
+    MetricSpec(key="prr_sem_occupied", label="PRR_sem,occ", higher_is_better=True, view="sem"),
+    MetricSpec(key="ece_sem_occupied", label="ECE_sem,occ", higher_is_better=False, view="sem"),
+    MetricSpec(key="prr_sem_sigma", label="PRR_sem,σ", higher_is_better=True, view="sem"),
+    MetricSpec(key="prr_geo_sigma", label="PRR_geo,σ", higher_is_better=True, view="geo"),
+    MetricSpec(key="precision", label="Precision", higher_is_better=True, view="geo"),
+    MetricSpec(key="recall", label="Recall", higher_is_better=True, view="geo"),
+)
+METRICS: dict[str, MetricSpec] = {m.key: m for m in _METRIC_LIST}
+SCALAR_METRICS: tuple[str, ...] = tuple(METRICS)
+"""Scalar keys of ``OccupancyMetrics.compute()`` the report reads (fractions in [0, 1])."""
+PAPER_COLUMNS = ("miou", "prr_sem", "ece_sem", "iou", "prr_geo", "ece_geo")
+"""The six columns of the paper's Tables 2 and 3, in its order."""
+RELIABILITY_COLUMNS = ("prr_sem", "ece_sem", "prr_geo", "ece_geo")
+"""The four columns of the paper's ablation Tables 4 and 5."""
+ACCURACY_METRICS = ("miou", "iou")
+SECOND_VIEW_COLUMNS = ("miou_present", "prr_sem_occupied", "ece_sem_occupied", "prr_sem_sigma", "prr_geo_sigma")
+"""Columns of the second-view table; the sigma ones (PRR ranked by a learned sigma) only where a model has one."""
+
+ONLINE_MODELS = ("baseline", "hau", "dul", "mcd", "reliocc", "reliocc_abs", "reliocc_rel")
+OFFLINE_METHODS = (
+    "temps", "diris", "metac", "depts", "reliocc_cal",
+    "reliocc_cal_scale", "reliocc_cal_abs", "reliocc_cal_rel",
+)
+REFERENCE_MODELS = ("empty", "prior")
+"""Trivial predictors shown for scale, never marked best: all empty, per-voxel training prior."""
+BASELINE = "baseline"
+PROPOSED = "reliocc"
+PROPOSED_OFFLINE = "reliocc_cal"
+
+DISPLAY_NAMES: dict[str, str] = {
+    "baseline": "Baseline",
+    "hau": "+ HAU",
+    "dul": "+ DUL",
+    "mcd": "+ MCD",
+    "reliocc": "+ ReliOcc",
+    "reliocc_abs": "+ ReliOcc, absolute only",
+    "reliocc_rel": "+ ReliOcc, relative only",
+    "temps": "+ TempS",
+    "diris": "+ DiriS",
+    "metac": "+ MetaC",
+    "depts": "+ DeptS",
+    "reliocc_cal": "+ ReliOcc (offline)",
+    "reliocc_cal_scale": "+ ReliOcc (offline), scaling only",
+    "reliocc_cal_abs": "+ ReliOcc (offline), + absolute",
+    "reliocc_cal_rel": "+ ReliOcc (offline), + relative",
+    "empty": "all empty (trivial)",
+    "prior": "training prior (trivial)",
+}
+
+_COLOURS: dict[str, str] = {
+    "baseline": "#3b6fb6",
+    "reliocc": "#d1495b",
+    "reliocc_abs": "#edae49",
+    "reliocc_rel": "#f08a4b",
+    "hau": "#2e936e",
+    "dul": "#8e6bb5",
+    "mcd": "#4fa3b5",
+    "temps": "#7f7f7f",
+    "diris": "#b07aa1",
+    "metac": "#9c755f",
+    "depts": "#59a14f",
+    "reliocc_cal": "#8b1e3f",
+    "reliocc_cal_scale": "#c9a227",
+    "reliocc_cal_abs": "#e17c05",
+    "reliocc_cal_rel": "#cc503e",
+    "empty": "#bdbdbd",
+    "prior": "#555555",
+}
+_FALLBACK_COLOURS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TableSpec:
+    """One of the paper's method tables: its rows (models), check-mark columns and metric columns."""
+
+    key: str
+    title: str
+    caption: str
+    rows: tuple[str, ...]
+    metrics: tuple[str, ...]
+    references: tuple[str, ...] = ()
+    flags: tuple[str, ...] = ()
+    flag_values: tuple[tuple[bool, ...], ...] = ()
+
+
+ONLINE_TABLE = TableSpec(
+    key="online",
+    title="Online uncertainty learning (paper Table 2)",
+    caption="Each method trained from scratch with the network; clean val split.",
+    rows=("baseline", "hau", "dul", "mcd", "reliocc"),
+    references=REFERENCE_MODELS,
+    metrics=PAPER_COLUMNS,
+)
+OFFLINE_TABLE = TableSpec(
+    key="offline",
+    title="Offline calibration of the frozen baseline (paper Table 3)",
+    caption="Each calibrator fitted on the calib split, never on val; clean val split.",
+    rows=("baseline", "temps", "diris", "metac", "depts", "reliocc_cal"),
+    metrics=PAPER_COLUMNS,
+)
+ABLATION_ONLINE_TABLE = TableSpec(
+    key="ablation_online",
+    title="Ablation of online uncertainty learning (paper Table 4)",
+    caption="Which of ReliOcc's two uncertainty losses is trained; clean val split.",
+    rows=("baseline", "reliocc_abs", "reliocc_rel", "reliocc"),
+    flags=("Absolute unc.", "Relative unc."),
+    flag_values=((False, False), (True, False), (False, True), (True, True)),
+    metrics=RELIABILITY_COLUMNS,
+)
+ABLATION_OFFLINE_TABLE = TableSpec(
+    key="ablation_offline",
+    title="Ablation of offline calibration (paper Table 5)",
+    caption="Which parts of ReliOcc's uncertainty-aware calibration are fitted; clean val split.",
+    rows=("baseline", "reliocc_cal_scale", "reliocc_cal_rel", "reliocc_cal_abs", "reliocc_cal"),
+    flags=("Scaling calib.", "Relative unc.", "Absolute unc."),
+    flag_values=(
+        (False, False, False), (True, False, False), (True, True, False), (True, False, True), (True, True, True),
+    ),
+    metrics=RELIABILITY_COLUMNS,
+)
+METHOD_TABLES = (ONLINE_TABLE, OFFLINE_TABLE, ABLATION_ONLINE_TABLE, ABLATION_OFFLINE_TABLE)
+SEMANTIC_CLASSES = CLASS_NAMES[1:]
+
+
+def display_name(model: str) -> str:
+    """Human name of a model or method (its key when the catalog does not know it)."""
+    return DISPLAY_NAMES.get(model, model)
+
+
+def model_order(models: set[str] | list[str] | tuple[str, ...]) -> list[str]:
+    """Known models in catalog order (online, offline, trivial), then unknown ones sorted."""
+    known = (*ONLINE_MODELS, *OFFLINE_METHODS, *REFERENCE_MODELS)
+    present = set(models)
+    return [m for m in known if m in present] + sorted(present - set(known))
+
+
+def model_colour(model: str) -> str:
+    """A fixed hex colour per model, the same in every figure."""
+    if model in _COLOURS:
+        return _COLOURS[model]
+    index = sum(ord(ch) for ch in model) % len(_FALLBACK_COLOURS)
+    return _FALLBACK_COLOURS[index]
+
+
+def split_condition(condition: str) -> tuple[str, str | None]:
+    """``"fog-strong"`` -> ``("fog", "strong")``; ``"clean"`` -> ``("clean", None)``."""
+    if condition == CLEAN or "-" not in condition:
+        return condition, None
+    corruption, _, severity = condition.rpartition("-")
+    return corruption, severity
+
+
+def condition_order(conditions: set[str] | list[str] | tuple[str, ...]) -> list[str]:
+    """``clean`` first, then corruptions in the paper's order, weak before strong, unknown ones last."""
+
+    def key(condition: str) -> tuple[int, int, int, str]:
+        if condition == CLEAN:
+            return (0, 0, 0, "")
+        corruption, severity = split_condition(condition)
+        c_rank = CORRUPTIONS.index(corruption) if corruption in CORRUPTIONS else len(CORRUPTIONS)
+        s_rank = SEVERITIES.index(severity) if severity in SEVERITIES else len(SEVERITIES)
+        return (1, c_rank, s_rank, condition)
+
+    return sorted(set(conditions), key=key)
+
+
+def condition_label(condition: str) -> str:
+    """Short label for a figure axis: ``fog-strong`` -> ``fog (s)``."""
+    corruption, severity = split_condition(condition)
+    if severity is None:
+        return corruption.replace("_", " ")
+    short = {"weak": "w", "strong": "s"}.get(severity, severity)
+    return f"{corruption.replace('_', ' ')} ({short})"

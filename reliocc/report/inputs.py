@@ -1,0 +1,221 @@
+"""Read the per-run files the report is built from, checking each against the contract.
+
+- ``<metrics>/<model>/<condition>.json``: ``{"model", "condition", "metrics", "run"}``
+  (``docs/architecture.md``, "Per-run files the report reads").
+- ``<train>/<model>.csv``: one row per epoch, ``epoch, loss, <terms>, lr, wall_time_s``.
+- ``<samples>/<model>/<condition>.npz``: ``labels``, ``pred``, ``confidence`` (S, X, Y, Z), optional ``sigma``.
+
+A folder or file that is absent is not an error (the report leaves its cells out and lists it);
+a file that is present but does not parse raises ``DataFormatError`` naming it.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from reliocc.errors import DataFormatError
+from reliocc.report.catalog import SCALAR_METRICS
+
+TRAIN_BOOKKEEPING_COLUMNS = ("epoch", "lr", "wall_time_s")
+"""Columns of a training CSV that are not loss terms."""
+TOTAL_LOSS_COLUMNS = ("loss", "total")
+"""Names of the total-loss column (training logs say ``loss``, calibrator fits may say ``total``)."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunRecord:
+    """One evaluated (model, condition): its metrics dict (NaN for undefined) and run info."""
+
+    model: str
+    condition: str
+    metrics: dict[str, Any]
+    run: dict[str, Any]
+    path: Path
+
+    def value(self, key: str) -> float:
+        """A scalar metric as a float fraction; NaN when absent or undefined."""
+        raw = self.metrics.get(key)
+        return float(raw) if isinstance(raw, (int, float)) and not isinstance(raw, bool) else math.nan
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TrainLog:
+    """One training CSV: its columns as float arrays of one value per epoch (NaN for blanks)."""
+
+    model: str
+    columns: dict[str, np.ndarray]
+    path: Path
+
+    @property
+    def loss_terms(self) -> list[str]:
+        """Every column except ``epoch``, ``lr`` and ``wall_time_s``, the total loss first."""
+        terms = [c for c in self.columns if c not in TRAIN_BOOKKEEPING_COLUMNS]
+        return sorted(terms, key=lambda c: (c not in TOTAL_LOSS_COLUMNS, list(self.columns).index(c)))
+
+    @property
+    def wall_time_s(self) -> float:
+        """Seconds the run took: the largest ``wall_time_s`` (elapsed at the end of each epoch, as
+        ``reliocc.engine.train`` writes it, so the last row); 0 when absent."""
+        col = self.columns.get("wall_time_s")
+        finite = col[np.isfinite(col)] if col is not None else np.array([])
+        return float(finite.max()) if finite.size else 0.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SampleSet:
+    """A few val samples of one (model, condition) for the top-view figures; arrays (S, X, Y, Z)."""
+
+    labels: np.ndarray
+    pred: np.ndarray
+    confidence: np.ndarray
+    sigma: np.ndarray | None
+    names: list[str]
+    path: Path
+
+
+@dataclass(slots=True, kw_only=True)
+class ReportInputs:
+    """Everything found on disk; ``runs`` keyed by (model, condition), ``samples`` by the same."""
+
+    runs: dict[tuple[str, str], RunRecord] = field(default_factory=dict)
+    train_logs: dict[str, TrainLog] = field(default_factory=dict)
+    sample_paths: dict[tuple[str, str], Path] = field(default_factory=dict)
+
+    @property
+    def models(self) -> set[str]:
+        return {m for m, _ in self.runs}
+
+    @property
+    def conditions(self) -> set[str]:
+        return {c for _, c in self.runs}
+
+    def get(self, model: str, condition: str) -> RunRecord | None:
+        return self.runs.get((model, condition))
+
+
+def _fail(path: Path, what: str) -> DataFormatError:
+    return DataFormatError(f"{path}: {what}")
+
+
+def _nan_for_null(value: Any) -> Any:
+    return math.nan if value is None else value
+
+
+def read_run(path: Path) -> RunRecord:
+    """Read one metrics JSON; ``model`` and ``condition`` must match its place in the tree."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise _fail(path, f"cannot read metrics file ({exc.__class__.__name__})") from None
+    except json.JSONDecodeError as exc:
+        raise _fail(path, f"metrics file is not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    if not isinstance(doc, dict):
+        raise _fail(path, "metrics file must hold a JSON object")
+    for key, kind in (("model", str), ("condition", str), ("metrics", dict)):
+        if not isinstance(doc.get(key), kind):
+            raise _fail(path, f"key {key!r} missing or not a {kind.__name__}")
+    run = doc.get("run", {})
+    if not isinstance(run, dict):
+        raise _fail(path, "key 'run' must be an object")
+    wall = run.get("wall_time_s")
+    if wall is not None and (isinstance(wall, bool) or not isinstance(wall, (int, float))):
+        raise _fail(path, f"run.wall_time_s must be a number of seconds, got {wall!r}")
+    expected = (path.parent.name, path.stem)
+    if (doc["model"], doc["condition"]) != expected:
+        raise _fail(
+            path,
+            f"holds model {doc['model']!r} condition {doc['condition']!r} but its path says "
+            f"{expected[0]!r} / {expected[1]!r}",
+        )
+    metrics = dict(doc["metrics"])
+    for key in SCALAR_METRICS:
+        value = metrics.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise _fail(path, f"metrics.{key} must be a number or null, got {value!r}")
+        if key in metrics:
+            metrics[key] = _nan_for_null(value)
+    per_class = metrics.get("per_class_iou", {})
+    if not isinstance(per_class, dict):
+        raise _fail(path, "metrics.per_class_iou must be an object of class name -> number")
+    metrics["per_class_iou"] = {str(k): float(_nan_for_null(v)) for k, v in per_class.items()}
+    return RunRecord(model=doc["model"], condition=doc["condition"], metrics=metrics, run=run, path=path)
+
+
+def read_train_log(path: Path) -> TrainLog:
+    """Read one training CSV into float columns (blank cells -> NaN)."""
+    try:
+        with Path(path).open(newline="") as handle:
+            rows = list(csv.reader(handle))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise _fail(path, f"cannot read training log ({exc.__class__.__name__})") from None
+    if not rows or "epoch" not in rows[0]:
+        raise _fail(path, "training log needs a header row with an 'epoch' column")
+    header = [h.strip() for h in rows[0]]
+    values: list[list[float]] = []
+    for line_no, row in enumerate(rows[1:], start=2):
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise _fail(path, f"line {line_no} has {len(row)} fields, the header has {len(header)}")
+        parsed = []
+        for name, cell in zip(header, row):
+            try:
+                parsed.append(float(cell) if cell.strip() else math.nan)
+            except ValueError:
+                raise _fail(path, f"line {line_no}, column {name!r}: {cell!r} is not a number") from None
+        values.append(parsed)
+    table = np.array(values, dtype=np.float64).reshape(len(values), len(header))
+    columns = {name: table[:, i] for i, name in enumerate(header)}
+    return TrainLog(model=path.stem, columns=columns, path=path)
+
+
+def read_samples(path: Path) -> SampleSet:
+    """Read one samples npz (``allow_pickle=False``) and check the arrays agree in shape."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError) as exc:
+        raise _fail(path, f"cannot read samples file ({exc.__class__.__name__}: {exc})".splitlines()[0]) from None
+    for key in ("labels", "pred", "confidence"):
+        if key not in arrays:
+            raise _fail(path, f"samples file lacks array {key!r} (has {sorted(arrays)})")
+    shape = arrays["labels"].shape
+    if len(shape) != 4:
+        raise _fail(path, f"labels must be (S, X, Y, Z), got shape {shape}")
+    for key in ("pred", "confidence", "sigma"):
+        if key in arrays and arrays[key].shape != shape:
+            raise _fail(path, f"{key} has shape {arrays[key].shape}, labels have {shape}")
+    seqs = arrays.get("sequence", np.array([""] * shape[0]))
+    frames = arrays.get("frame", np.arange(shape[0]))
+    names = [f"{s}/{int(f):06d}" if str(s) else f"sample {i}" for i, (s, f) in enumerate(zip(seqs, frames))]
+    return SampleSet(
+        labels=arrays["labels"].astype(np.uint8),
+        pred=arrays["pred"].astype(np.uint8),
+        confidence=arrays["confidence"].astype(np.float32),
+        sigma=arrays["sigma"].astype(np.float32) if "sigma" in arrays else None,
+        names=names,
+        path=path,
+    )
+
+
+def gather_inputs(metrics_dir: Path | None, train_dir: Path | None, samples_dir: Path | None) -> ReportInputs:
+    """Read every metrics file and training log found (in sorted order); index the samples files."""
+    inputs = ReportInputs()
+    if metrics_dir is not None and metrics_dir.is_dir():
+        for path in sorted(metrics_dir.glob("*/*.json")):
+            record = read_run(path)
+            inputs.runs[(record.model, record.condition)] = record
+    if train_dir is not None and train_dir.is_dir():
+        for path in sorted(train_dir.glob("*.csv")):
+            inputs.train_logs[path.stem] = read_train_log(path)
+    if samples_dir is not None and samples_dir.is_dir():
+        for path in sorted(samples_dir.glob("*/*.npz")):
+            inputs.sample_paths[(path.parent.name, path.stem)] = path
+    return inputs

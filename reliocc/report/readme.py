@@ -1,0 +1,178 @@
+"""``reports/README.md``: the tables, figures, reading and provenance as one offline-readable page."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from reliocc.report.catalog import (
+    METHOD_TABLES,
+    METRICS,
+    PAPER_COLUMNS,
+    condition_order,
+    model_order,
+)
+from reliocc.report.inputs import ReportInputs
+from reliocc.report.tables import (
+    method_table,
+    mrr_table,
+    per_class_table,
+    robustness_tables,
+    second_view_table,
+)
+
+TITLE = "# Benchmark report: accuracy and reliability of camera-based semantic occupancy"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ReadmeContent:
+    """What the page shows besides the tables it builds itself from ``inputs``."""
+
+    inputs: ReportInputs
+    figures: Mapping[str, str | None]  # figure key -> path relative to the README, None if not drawn
+    reading: str
+    notes: str | None
+    provenance: dict
+    missing: list[str]
+    tolerance: float
+    margin: float
+    map_condition: str
+    sources: Mapping[str, str] = field(default_factory=dict)
+
+
+def _figure(content: ReadmeContent, key: str, alt: str) -> str:
+    path = content.figures.get(key)
+    return f"![{alt}]({path})" if path else f"_No figure: the inputs for {alt.lower()} are missing._"
+
+
+def _section(title: str, *parts: str | None) -> str:
+    return "\n\n".join([f"## {title}", *(p for p in parts if p)])
+
+
+def _method_sections(content: ReadmeContent) -> list[str]:
+    sections = []
+    for spec in METHOD_TABLES:
+        table = method_table(spec, content.inputs)
+        body = table.render() if table else "_No metrics files for these methods on `clean`._"
+        sections.append(_section(spec.title, f"{spec.caption}", body))
+    return sections
+
+
+def _robustness_section(content: ReadmeContent) -> str:
+    parts = [
+        "Every model evaluated under the corruptions. A value per condition, then the mean resilience rate "
+        "mRR = mean over corrupted conditions of metric(corrupted) / metric(clean) (RoboBEV style; it may "
+        "exceed 100 %; for ECE, lower is better, so a rate above 100 % means calibration got worse).",
+        _figure(content, "robustness_semantic", "Semantic robustness: mIoU, PRR_sem, ECE_sem per condition"),
+        _figure(content, "robustness_geometric", "Geometric robustness: IoU, PRR_geo, ECE_geo per condition"),
+    ]
+    summary = mrr_table(content.inputs, PAPER_COLUMNS)
+    if summary is None:
+        return _section("Robustness under corruption", parts[0], "_No model has both clean and corrupted runs._")
+    parts += ["### Mean resilience rate", summary.render()]
+    for metric in PAPER_COLUMNS:
+        tables = robustness_tables(content.inputs, metric)
+        if tables is None:
+            continue
+        values, rates = tables
+        spec = METRICS[metric]
+        parts += [
+            f"### {spec.label} (%) {spec.arrow}",
+            values.render(),
+            f"<details><summary>Resilience rate of {spec.label} per condition</summary>\n\n{rates.render()}\n\n</details>",
+        ]
+    return _section("Robustness under corruption", *parts)
+
+
+def _manifest_cell(data: dict) -> str:
+    if not data.get("path"):
+        return "not given (`--data`)"
+    if data.get("sha256") is None:
+        return f"not found at `{data['path']}`"
+    content = f", content hash `{data['content_hash']}`" if data.get("content_hash") else ""
+    return f"`{data['path']}` sha256 `{data['sha256']}`{content}"
+
+
+def _provenance_section(prov: dict) -> str:
+    git = prov.get("git", {})
+    dirty = {True: "dirty (tracked files changed outside the pipeline's outputs)", False: "clean", None: "unknown"}
+    wall = prov.get("wall_time", {})
+    data = prov.get("data_manifest", {})
+    packages = ", ".join(f"{k} {v or 'not installed'}" for k, v in prov.get("packages", {}).items())
+    rows = [
+        ("git revision", f"`{git.get('revision') or 'unknown (not a git checkout)'}`, {dirty[git.get('dirty')]}"),
+        ("params", f"`{prov.get('params', {}).get('path')}`, hash `{prov.get('params', {}).get('hash')}`"),
+        ("data manifest", _manifest_cell(data)),
+        ("devices of the runs", ", ".join(prov.get("devices", [])) or "unknown"),
+        ("wall time", f"{wall.get('total_s', 0.0):.1f} s in total: training {wall.get('training_s', 0.0):.1f} s, "
+         f"evaluation {wall.get('evaluation_s', 0.0):.1f} s (sum of the per-run files)"),
+        ("python", f"{prov.get('python')} on {prov.get('platform')}"),
+        ("packages", packages),
+    ]
+    table = "| | |\n|:---|:---|\n" + "\n".join(f"| {k} | {v} |" for k, v in rows)
+    return _section("Provenance", table)
+
+
+def _definitions(content: ReadmeContent) -> str:
+    return _section(
+        "How to read the numbers",
+        "- All metrics are pooled over every valid voxel (label != 255) of the val split. mIoU averages the "
+        "19 SemanticKITTI classes (a class never predicted nor present scores 0); mIoU_present averages the "
+        "classes present in the ground truth. IoU is the class-agnostic occupancy IoU.\n"
+        "- PRR (prediction rejection ratio, Malinin et al.): how much of the oracle's gain over random "
+        "rejection the model's confidence ranking achieves; ECE: 15 equal-width confidence bins. `_sem`: "
+        "top-1 class over all valid voxels; `_geo`: occupied vs empty (p_occ = 1 - p_empty); `_sem,occ`: "
+        "top-1 class over ground-truth-occupied voxels only.\n"
+        "- Resilience rate RR = metric(corrupted) / metric(clean); mRR its mean over the corrupted conditions.\n"
+        f"- Top views: a column is wrong when any valid voxel in it is; its uncertainty is the maximum over "
+        f"the column of 1 - confidence (or of sigma). Condition of the maps: `{content.map_condition}`.\n"
+        f"- The honest reading counts accuracy as held when mIoU and IoU fall by at most "
+        f"{100 * content.tolerance:.2f} pp, and a reliability change under {100 * content.margin:.2f} pp as unchanged.",
+    )
+
+
+def render_readme(content: ReadmeContent) -> str:
+    """The whole page as markdown."""
+    inputs = content.inputs
+    models, conditions = model_order(inputs.models), condition_order(inputs.conditions)
+    sources = ", ".join(f"`{v}`" for v in content.sources.values())
+    header = "\n\n".join([
+        TITLE,
+        f"Generated by `reliocc report` from {sources or 'the per-run files'}; rebuild it, do not edit it. "
+        "Values in percent with two decimals; \u2191 higher is better, \u2193 lower is better; **bold**: best of the "
+        "compared rows in its column; \u2013: no file, or the metric is undefined for that run.",
+        f"{len(inputs.runs)} metrics files: {len(models)} models ({', '.join(f'`{m}`' for m in models) or 'none'}) "
+        f"under {len(conditions)} conditions ({', '.join(f'`{c}`' for c in conditions) or 'none'}).",
+        "**Missing inputs:** " + "; ".join(content.missing) if content.missing else "All expected inputs were found.",
+    ])
+    reading = _section(
+        "Honest reading",
+        "_Generated from the numbers below by `reliocc.report.reading`._",
+        content.reading,
+        f"### Human reading\n\n{content.notes.strip()}" if content.notes else None,
+    )
+    second = second_view_table(inputs)
+    per_class = per_class_table(inputs)
+    figures = [
+        _section("Reliability diagrams", _figure(content, "reliability", "Reliability diagrams, clean")),
+        _section("Rejection curves", _figure(content, "rejection", "Rejection curves, clean")),
+        _section("Error and uncertainty maps", _figure(content, "maps", "Error maps beside uncertainty maps")),
+        _section("Training curves", _figure(content, "training_online", "Training curves of the online models"),
+                 _figure(content, "training_offline", "Fitting curves of the offline calibrators")
+                 if content.figures.get("training_offline") else None),
+        _section("Corruption preview", _figure(content, "preview", "Corruption preview grid")),
+    ]
+    parts = [
+        header,
+        reading,
+        *_method_sections(content),
+        _section("Second semantic view", "mIoU over the classes present in the val ground truth; PRR and ECE over "
+                 "ground-truth-occupied voxels only; PRR_\u03c3: voxels ranked by the model's learned sigma instead "
+                 "of its confidence (models with a sigma head only); clean val split.", second.render() if second else None),
+        _section("Per-class IoU, clean", per_class.render() if per_class else "_No clean baseline or ReliOcc run._"),
+        _robustness_section(content),
+        *figures,
+        _definitions(content),
+        _provenance_section(content.provenance),
+    ]
+    return "\n\n".join(parts).rstrip() + "\n"

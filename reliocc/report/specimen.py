@@ -1,0 +1,144 @@
+"""Made-up per-run files in the contract's format, for tests and for previewing the report layout.
+
+The numbers are plausible (an occupancy network's IoU near 40 %, ECE of a few percent, curves that
+agree with their PRR) but random: they are never results. Every draw comes from the given
+``numpy.random.Generator``.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from reliocc.atomic import write_json
+from reliocc.classes import CLASS_NAMES, IGNORE
+from reliocc.report.catalog import CLEAN, split_condition
+
+ECE_BINS = 15
+REJECTION_POINTS = 101
+
+
+def _reliability(rng: np.random.Generator, ece: float) -> dict:
+    edges = np.linspace(0.0, 1.0, ECE_BINS + 1)
+    count = rng.integers(0, 2000, ECE_BINS) * (np.arange(ECE_BINS) >= 2)
+    count[-1] = rng.integers(20000, 40000)
+    centre = (edges[:-1] + edges[1:]) / 2
+    conf = np.clip(centre + rng.uniform(-0.02, 0.02, ECE_BINS), 0.0, 1.0)
+    acc = np.clip(conf - ece * rng.uniform(0.5, 1.5, ECE_BINS), 0.0, 1.0)
+    empty = count == 0
+    return {
+        "bin_lower": edges[:-1].tolist(),
+        "bin_upper": edges[1:].tolist(),
+        "count": count.astype(int).tolist(),
+        "mean_confidence": [None if e else float(c) for e, c in zip(empty, conf)],
+        "accuracy": [None if e else float(a) for e, a in zip(empty, acc)],
+    }
+
+
+def _rejection(error_rate: float, prr: float) -> dict:
+    r = np.linspace(0.0, 1.0, REJECTION_POINTS)
+    random = error_rate * (1.0 - r)
+    oracle = np.maximum(error_rate - r, 0.0)
+    model = oracle + (random - oracle) * (1.0 - prr)
+    return {"rejected_fraction": r.tolist(), "model": model.tolist(), "random": random.tolist(), "oracle": oracle.tolist()}
+
+
+def specimen_metrics(rng: np.random.Generator, *, strength: float = 1.0) -> dict:
+    """One ``OccupancyMetrics.compute()``-shaped dict; ``strength`` < 1 degrades it (a corruption)."""
+    per_class = {name: float(rng.uniform(0.02, 0.6) * strength) for name in CLASS_NAMES}
+    per_class["empty"] = float(rng.uniform(0.85, 0.95))
+    present = [n for n in CLASS_NAMES[1:] if rng.uniform() < 0.8]
+    for name in CLASS_NAMES[1:]:
+        if name not in present:
+            per_class[name] = 0.0
+    miou = float(np.mean([per_class[n] for n in CLASS_NAMES[1:]]))
+    metrics = {
+        "definitions_version": "specimen",
+        "num_voxels": int(rng.integers(100_000, 200_000)),
+        "iou": float(rng.uniform(0.3, 0.5) * strength),
+        "precision": float(rng.uniform(0.4, 0.7)),
+        "recall": float(rng.uniform(0.4, 0.7)),
+        "miou": miou,
+        "miou_present": float(np.mean([per_class[n] for n in present])) if present else 0.0,
+        "present_classes": present,
+        "per_class_iou": per_class,
+        "undefined": {},
+        "reliability": {},
+        "rejection": {},
+    }
+    for view in ("geo", "sem", "sem_occupied"):
+        ece = float(rng.uniform(0.01, 0.08) / strength)
+        prr = float(rng.uniform(0.3, 0.6) * strength)
+        metrics[f"ece_{view}"] = ece
+        metrics[f"prr_{view}"] = prr
+        metrics["reliability"][view] = _reliability(rng, ece)
+        metrics["rejection"][view] = _rejection(float(rng.uniform(0.05, 0.3)), prr)
+    return metrics
+
+
+def _strength(condition: str) -> float:
+    severity = split_condition(condition)[1]
+    return {None: 1.0, "weak": 0.9, "strong": 0.75}.get(severity, 0.8)
+
+
+def write_specimen_runs(
+    metrics_dir: Path, models: Sequence[str], conditions: Sequence[str], rng: np.random.Generator
+) -> dict[tuple[str, str], dict]:
+    """Write ``metrics_dir/<model>/<condition>.json`` for every pair; returns the documents written."""
+    written = {}
+    for model in models:
+        for condition in conditions:
+            doc = {
+                "model": model,
+                "condition": condition,
+                "metrics": specimen_metrics(rng, strength=_strength(condition) if condition != CLEAN else 1.0),
+                "run": {"checkpoint_sha256": "0" * 64, "num_samples": 4, "wall_time_s": float(rng.uniform(1, 5)),
+                        "device": "cpu", "mc_samples": 1, "calibrator": None},
+            }
+            write_json(metrics_dir / model / f"{condition}.json", doc)
+            written[(model, condition)] = doc
+    return written
+
+
+def write_specimen_train_log(path: Path, terms: Sequence[str], epochs: int, rng: np.random.Generator) -> None:
+    """A decreasing per-epoch loss CSV: ``epoch`` (from 1), ``loss``, ``terms``, ``lr``, ``wall_time_s`` (elapsed)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["epoch", "loss", *terms, "lr", "wall_time_s"])
+        start = rng.uniform(1.0, 3.0, len(terms))
+        elapsed = 0.0
+        for epoch in range(1, epochs + 1):
+            values = start * np.exp(-0.3 * epoch) * rng.uniform(0.95, 1.05, len(terms))
+            elapsed += float(rng.uniform(2, 4))
+            writer.writerow([epoch, float(values.sum()), *map(float, values), 0.002, elapsed])
+
+
+def write_specimen_samples(
+    path: Path, rng: np.random.Generator, *, count: int = 2, shape: tuple[int, int, int] = (32, 32, 4),
+    with_sigma: bool = False,
+) -> dict[str, np.ndarray]:
+    """A samples npz: a ground plane with a few boxes, predictions wrong on 10 %, confidences, optional sigma."""
+    labels = np.zeros((count, *shape), dtype=np.uint8)
+    labels[..., 0] = 9  # road
+    for s in range(count):
+        for _ in range(4):
+            x, y = rng.integers(0, shape[0] - 4), rng.integers(0, shape[1] - 4)
+            labels[s, x:x + 4, y:y + 4, 1:3] = rng.choice([1, 13, 15])
+        labels[s, :, : shape[1] // 8, :] = IGNORE
+    wrong = rng.uniform(size=labels.shape) < 0.1
+    pred = np.where(wrong, rng.integers(0, len(CLASS_NAMES), labels.shape), labels).astype(np.uint8)
+    pred[labels == IGNORE] = 0
+    confidence = np.where(wrong, rng.uniform(0.3, 0.8, labels.shape), rng.uniform(0.6, 1.0, labels.shape))
+    arrays = {
+        "labels": labels, "pred": pred, "confidence": confidence.astype(np.float16),
+        "sequence": np.array(["08"] * count), "frame": np.arange(count, dtype=np.int64) * 5,
+    }
+    if with_sigma:
+        arrays["sigma"] = (1.0 - confidence + rng.uniform(0, 0.2, labels.shape)).astype(np.float16)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, **arrays)
+    return arrays

@@ -1,0 +1,171 @@
+"""The whole report from files on disk: outputs, summary numbers, figures, missing inputs, errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reliocc.errors import DataFormatError
+from reliocc.report import ReportSettings, ReportSources, build_report
+from reliocc.report.provenance import data_manifest, git_state
+from reliocc.report.specimen import write_specimen_runs, write_specimen_samples, write_specimen_train_log
+
+PNG = b"\x89PNG\r\n\x1a\n"
+MODELS = ("baseline", "reliocc", "reliocc_cal")
+CONDITIONS = ("clean", "fog-strong")
+
+
+def settings(**kwargs) -> ReportSettings:
+    base = dict(
+        figure_dpi=40, accuracy_tolerance=0.01, reliability_margin=0.001, map_samples=1, map_condition="clean",
+        expected_models=MODELS, expected_references=("empty",), expected_conditions=CONDITIONS,
+    )
+    base.update(kwargs)
+    return ReportSettings(**base)
+
+
+def write_tree(root: Path) -> dict:
+    rng = np.random.default_rng(7)
+    runs = write_specimen_runs(root / "metrics", MODELS, CONDITIONS, rng)
+    write_specimen_train_log(root / "train" / "baseline.csv", ["ce"], 3, rng)
+    write_specimen_train_log(root / "train" / "reliocc.csv", ["ce", "l_au", "l_ru"], 3, rng)
+    write_specimen_samples(root / "samples" / "baseline" / "clean.npz", rng, count=1, shape=(16, 16, 4))
+    write_specimen_samples(root / "samples" / "reliocc" / "clean.npz", rng, count=1, shape=(16, 16, 4), with_sigma=True)
+    preview = root / "preview.png"
+    preview.write_bytes(PNG + b"rest of a png")
+    return {"root": root, "runs": runs, "preview": preview}
+
+
+@pytest.fixture()
+def tree(tmp_path: Path) -> dict:
+    return write_tree(tmp_path)
+
+
+def build(tree: dict, out: Path, **kwargs):
+    root = tree["root"]
+    sources = ReportSources(metrics=root / "metrics", train=root / "train", samples=root / "samples",
+                            preview=kwargs.pop("preview", tree["preview"]), data=kwargs.pop("data", None))
+    return build_report(sources, settings(**kwargs), out, repo=root, params_hash="0123abcd", params_path="p.yaml")
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """One tree built once, shared by the read-only checks."""
+    tree = write_tree(tmp_path_factory.mktemp("report"))
+    out = tree["root"] / "report"
+    return {**tree, "out": out, "result": build(tree, out)}
+
+
+def test_report_outputs_numbers_and_figures(built: dict) -> None:
+    out, result, tree = built["out"], built["result"], built
+    readme = (out / "README.md").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    names = {p.name for p in result.figures}
+    assert {"robustness_semantic.png", "robustness_geometric.png", "reliability_diagrams.png", "rejection_curves.png",
+            "error_uncertainty_maps.png", "training_online.png", "corruption_preview.png"} == names
+    for path in result.figures:
+        assert path.read_bytes()[:8] == PNG
+        assert f"](figures/{path.name})" in readme
+    for (model, condition), doc in tree["runs"].items():
+        for key in ("miou", "prr_sem", "ece_geo"):
+            assert summary["metrics"][model][condition][key] == pytest.approx(doc["metrics"][key])
+        rr = doc["metrics"]["iou"] / tree["runs"][(model, "clean")]["metrics"]["iou"]
+        if condition != "clean":
+            assert summary["resilience"][model]["rates"][condition]["iou"] == pytest.approx(rr)
+            assert summary["resilience"][model]["mrr"]["iou"] == pytest.approx(rr)
+    assert f"{100 * tree['runs'][('reliocc', 'clean')]['metrics']['prr_sem']:.2f}" in readme
+    assert summary["provenance"]["params"]["hash"] == "0123abcd"
+    expected_wall = sum(d["run"]["wall_time_s"] for d in tree["runs"].values())
+    assert summary["provenance"]["wall_time"]["evaluation_s"] == pytest.approx(expected_wall)
+    assert summary["provenance"]["wall_time"]["training_s"] > 0
+    assert "## Honest reading" in readme and "## Provenance" in readme
+
+
+def test_rebuild_in_place_is_byte_identical(built: dict) -> None:
+    """Rebuilding over the old report, with the preview read from the old figures folder (as dvc.yaml does)."""
+    out = built["out"]
+    names = ("README.md", "summary.json", "figures/reliability_diagrams.png", "figures/error_uncertainty_maps.png",
+             "figures/corruption_preview.png")
+    before = {name: (out / name).read_bytes() for name in names}
+    build(built, out, preview=out / "figures" / "corruption_preview.png")
+    for name in names:
+        assert (out / name).read_bytes() == before[name], name
+
+
+def test_missing_inputs_are_listed_not_fatal(tree: dict) -> None:
+    out = tree["root"] / "report"
+    root = tree["root"]
+    (root / "metrics" / "reliocc_cal" / "fog-strong.json").unlink()
+    (root / "samples" / "reliocc" / "clean.npz").unlink()
+    result = build(tree, out, preview=None)
+    readme = (out / "README.md").read_text()
+    assert f"`{root / 'metrics' / 'reliocc_cal' / 'fog-strong.json'}`" in result.missing
+    assert f"`{root / 'metrics' / 'empty' / 'clean.json'}`" in result.missing
+    assert f"`{root / 'samples' / 'reliocc' / 'clean.npz'}`" in result.missing
+    assert any("preview" in m for m in result.missing)
+    assert "**Missing inputs:**" in readme and "empty/clean.json" in readme
+    assert not (out / "figures" / "corruption_preview.png").exists()
+
+
+def test_empty_inputs_still_give_a_report(tmp_path: Path) -> None:
+    sources = ReportSources(metrics=tmp_path / "none", train=tmp_path / "none", samples=tmp_path / "none")
+    result = build_report(sources, settings(), tmp_path / "out", repo=tmp_path, params_hash="x", params_path="p")
+    readme = result.readme.read_text()
+    assert result.num_runs == 0 and result.figures == []
+    assert "No metrics files" in readme and "cannot be judged" in readme
+
+
+def test_malformed_file_raises_and_keeps_previous_report(tree: dict) -> None:
+    out = tree["root"] / "report"
+    (out / "figures").mkdir(parents=True)
+    (out / "README.md").write_text("previous report\n")
+    before = (out / "README.md").read_bytes()
+    bad = tree["root"] / "metrics" / "reliocc" / "clean.json"
+    bad.write_text('{"model": "reliocc", ')
+    with pytest.raises(DataFormatError, match=str(bad)):
+        build(tree, out)
+    assert (out / "README.md").read_bytes() == before and (out / "figures").is_dir()
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_not_a_png_preview_is_an_error(tree: dict) -> None:
+    tree["preview"].write_bytes(b"GIF89a")
+    with pytest.raises(DataFormatError, match="not a PNG"):
+        build(tree, tree["root"] / "report")
+
+
+def test_git_state_and_exclusions(tmp_path: Path) -> None:
+    def git(*args: str) -> None:
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    assert git_state(tmp_path) == {"revision": None, "dirty": None}
+    git("init", "-q")
+    (tmp_path / "code.py").write_text("a = 1\n")
+    (tmp_path / "reports").mkdir()
+    (tmp_path / "reports" / "summary.json").write_text("{}\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "x")
+    state = git_state(tmp_path, exclude=["reports"])
+    assert len(state["revision"]) == 40 and state["dirty"] is False
+    (tmp_path / "reports" / "summary.json").write_text('{"new": 1}\n')
+    assert git_state(tmp_path, exclude=["reports"])["dirty"] is False
+    (tmp_path / "code.py").write_text("a = 2\n")
+    assert git_state(tmp_path, exclude=["reports"])["dirty"] is True
+
+
+def test_data_manifest_hash(tmp_path: Path) -> None:
+    manifest = tmp_path / "manifest.json"
+    manifest.write_text(json.dumps({"content_hash": "abc", "grid": [1, 2, 3]}))
+    info = data_manifest(tmp_path)
+    import hashlib
+
+    assert info["sha256"] == hashlib.sha256(manifest.read_bytes()).hexdigest() and info["content_hash"] == "abc"
+    assert data_manifest(None)["sha256"] is None
+    assert data_manifest(tmp_path / "nowhere")["missing"] is True
+    manifest.write_text("{broken")
+    with pytest.raises(DataFormatError, match="manifest"):
+        data_manifest(tmp_path)

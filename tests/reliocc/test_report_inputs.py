@@ -1,0 +1,112 @@
+"""Reading the per-run files: contract checks, one clear error per bad file, absence is not an error."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reliocc.errors import DataFormatError
+from reliocc.report.inputs import gather_inputs, read_run, read_samples, read_train_log
+from reliocc.report.specimen import (
+    write_specimen_runs,
+    write_specimen_samples,
+    write_specimen_train_log,
+)
+
+
+def one_line_error(func, *args) -> str:
+    with pytest.raises(DataFormatError) as info:
+        func(*args)
+    message = str(info.value)
+    assert "\n" not in message
+    return message
+
+
+def test_round_trip_of_specimen_runs(tmp_path: Path) -> None:
+    written = write_specimen_runs(tmp_path, ["baseline", "reliocc"], ["clean", "fog-strong"], np.random.default_rng(1))
+    inputs = gather_inputs(tmp_path, tmp_path / "absent", None)
+    assert set(inputs.runs) == set(written)
+    for key, doc in written.items():
+        assert inputs.runs[key].value("miou") == doc["metrics"]["miou"]
+        assert inputs.runs[key].run["wall_time_s"] == doc["run"]["wall_time_s"]
+    assert inputs.train_logs == {} and inputs.sample_paths == {}
+
+
+def test_absent_folders_give_empty_inputs(tmp_path: Path) -> None:
+    inputs = gather_inputs(tmp_path / "a", tmp_path / "b", tmp_path / "c")
+    assert not inputs.runs and not inputs.train_logs and not inputs.sample_paths
+
+
+def test_null_is_nan_and_missing_key_is_nan(tmp_path: Path) -> None:
+    path = tmp_path / "baseline" / "clean.json"
+    path.parent.mkdir()
+    path.write_text(json.dumps({"model": "baseline", "condition": "clean", "metrics": {"prr_geo": None, "iou": 0.5}}))
+    run = read_run(path)
+    assert math.isnan(run.value("prr_geo")) and math.isnan(run.value("ece_geo")) and run.value("iou") == 0.5
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("{not json", "not valid JSON"),
+        ("[1, 2]", "JSON object"),
+        (json.dumps({"model": "baseline", "condition": "clean"}), "'metrics'"),
+        (json.dumps({"model": "reliocc", "condition": "clean", "metrics": {}}), "path says"),
+        (json.dumps({"model": "baseline", "condition": "clean", "metrics": {"miou": "high"}}), "metrics.miou"),
+        (json.dumps({"model": "baseline", "condition": "clean", "metrics": {}, "run": 3}), "'run'"),
+        (json.dumps({"model": "baseline", "condition": "clean", "metrics": {}, "run": {"wall_time_s": "1 h"}}),
+         "run.wall_time_s"),
+    ],
+)
+def test_malformed_metrics_file_names_itself(tmp_path: Path, text: str, expected: str) -> None:
+    path = tmp_path / "baseline" / "clean.json"
+    path.parent.mkdir()
+    path.write_text(text)
+    message = one_line_error(gather_inputs, tmp_path, None, None)
+    assert str(path) in message and expected in message
+
+
+def test_train_log_columns_and_terms(tmp_path: Path) -> None:
+    path = tmp_path / "reliocc.csv"
+    write_specimen_train_log(path, ["ce", "l_au", "l_ru"], 4, np.random.default_rng(0))
+    log = read_train_log(path)
+    assert log.loss_terms == ["loss", "ce", "l_au", "l_ru"]
+    assert log.columns["epoch"].tolist() == [1, 2, 3, 4]
+    assert log.wall_time_s == log.columns["wall_time_s"][-1]  # elapsed at the end of the last epoch
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [("", "header"), ("loss,lr\n1,2\n", "'epoch'"), ("epoch,loss\n0,abc\n", "'loss'"), ("epoch,loss\n0\n", "fields")],
+)
+def test_malformed_train_log(tmp_path: Path, text: str, expected: str) -> None:
+    path = tmp_path / "baseline.csv"
+    path.write_text(text)
+    message = one_line_error(read_train_log, path)
+    assert str(path) in message and expected in message
+
+
+def test_train_log_blank_cell_is_nan(tmp_path: Path) -> None:
+    path = tmp_path / "x.csv"
+    path.write_text("epoch,loss,kl\n0,1.5,\n1,1.0,0.2\n")
+    log = read_train_log(path)
+    assert math.isnan(log.columns["kl"][0]) and log.columns["kl"][1] == 0.2
+
+
+def test_samples_round_trip_and_errors(tmp_path: Path) -> None:
+    path = tmp_path / "reliocc" / "clean.npz"
+    arrays = write_specimen_samples(path, np.random.default_rng(0), count=2, shape=(8, 8, 2), with_sigma=True)
+    samples = read_samples(path)
+    assert np.array_equal(samples.labels, arrays["labels"]) and samples.sigma is not None
+    assert samples.names == ["08/000000", "08/000005"]
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, labels=arrays["labels"], pred=arrays["pred"])
+    assert "confidence" in one_line_error(read_samples, bad)
+    np.savez(bad, labels=arrays["labels"], pred=arrays["pred"][:, :4], confidence=arrays["confidence"])
+    assert "pred has shape" in one_line_error(read_samples, bad)
+    bad.write_bytes(b"not an npz")
+    assert str(bad) in one_line_error(read_samples, bad)

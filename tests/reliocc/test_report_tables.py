@@ -1,0 +1,179 @@
+"""Paper-shaped markdown tables: right numbers, bold on the best, rows and columns left out when empty."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reliocc.report.catalog import (
+    ABLATION_OFFLINE_TABLE,
+    ABLATION_ONLINE_TABLE,
+    METRICS,
+    MISSING_CELL,
+    OFFLINE_TABLE,
+    ONLINE_TABLE,
+    PAPER_COLUMNS,
+)
+from reliocc.report.inputs import ReportInputs, RunRecord
+from reliocc.report.specimen import specimen_metrics
+from reliocc.report.tables import (
+    best_flags,
+    format_percent,
+    method_table,
+    mrr_table,
+    per_class_table,
+    robustness_tables,
+    second_view_table,
+)
+
+CONDITIONS = ("clean", "fog-weak", "fog-strong", "rain-strong")
+
+
+def make_inputs(models, conditions=("clean",), seed=0) -> ReportInputs:
+    rng = np.random.default_rng(seed)
+    inputs = ReportInputs()
+    for model in models:
+        for condition in conditions:
+            metrics = specimen_metrics(rng, strength=1.0 if condition == "clean" else 0.8)
+            inputs.runs[(model, condition)] = RunRecord(
+                model=model, condition=condition, metrics=metrics, run={}, path=Path(f"{model}/{condition}.json")
+            )
+    return inputs
+
+
+def parse(table) -> tuple[list[str], dict[str, list[str]]]:
+    """Header cells and body rows keyed by the model key in backticks (or the first cell)."""
+    lines = table.render().splitlines()
+    split = lambda line: [c.strip() for c in line.strip().strip("|").split("|")]  # noqa: E731
+    header = split(lines[0])
+    rows = {}
+    for line in lines[2:]:
+        cells = split(line)
+        key = cells[0].split("`")[1] if "`" in cells[0] else cells[0]
+        rows[key] = cells
+    return header, rows
+
+
+def number(cell: str) -> float:
+    return math.nan if cell == MISSING_CELL else float(cell.strip("*"))
+
+
+def test_format_percent() -> None:
+    assert format_percent(0.44721) == "44.72"
+    assert format_percent(1.0) == "100.00"
+    assert format_percent(math.nan) == MISSING_CELL
+    assert format_percent(math.inf) == MISSING_CELL
+
+
+def test_best_flags_direction_ties_and_nan() -> None:
+    assert best_flags([0.1, 0.3, 0.2], True) == [False, True, False]
+    assert best_flags([0.1, 0.3, 0.2], False) == [True, False, False]
+    assert best_flags([0.30001, 0.3, math.nan], True) == [True, True, False]  # equal at 2 decimals of percent
+    assert best_flags([0.5, math.nan], True) == [False, False]  # nothing to compare with
+
+
+def test_online_table_numbers_bold_and_references() -> None:
+    inputs = make_inputs(["baseline", "hau", "dul", "mcd", "reliocc", "empty", "prior"])
+    inputs.runs[("empty", "clean")].metrics["iou"] = 0.999  # a reference is never marked best
+    header, rows = parse(method_table(ONLINE_TABLE, inputs))
+    assert header[0] == "Method" and header[1:] == [METRICS[k].header for k in PAPER_COLUMNS]
+    assert "↑" in header[1] and "↓" in header[3]
+    compared = ["baseline", "hau", "dul", "mcd", "reliocc"]
+    assert list(rows) == compared + ["empty", "prior"]
+    for col, key in enumerate(PAPER_COLUMNS, start=1):
+        values = {m: inputs.runs[(m, "clean")].value(key) for m in rows}
+        for model, cells in rows.items():
+            assert number(cells[col]) == pytest.approx(round(100 * values[model], 2), abs=1e-9)
+        pick = max if METRICS[key].higher_is_better else min
+        best = round(100 * pick(values[m] for m in compared), 2)
+        for model in compared:
+            is_bold = rows[model][col].startswith("**")
+            assert is_bold == (round(100 * values[model], 2) == best), (key, model)
+        assert not any(rows[m][col].startswith("**") for m in ("empty", "prior"))
+    assert rows["empty"][0].startswith("*") and "`empty`" in rows["empty"][0]
+
+
+def test_rows_without_files_and_undefined_cells() -> None:
+    inputs = make_inputs(["baseline", "reliocc"])
+    inputs.runs[("reliocc", "clean")].metrics["prr_geo"] = math.nan
+    _, rows = parse(method_table(ONLINE_TABLE, inputs))
+    assert list(rows) == ["baseline", "reliocc"]  # hau, dul, mcd have no files: left out
+    col = 1 + PAPER_COLUMNS.index("prr_geo")
+    assert rows["reliocc"][col] == MISSING_CELL
+    assert not rows["baseline"][col].startswith("**")  # one finite value: nothing to compare
+    assert method_table(OFFLINE_TABLE, make_inputs(["hau"])) is None
+
+
+def test_column_without_any_value_is_left_out() -> None:
+    inputs = make_inputs(["baseline", "reliocc"])
+    for run in inputs.runs.values():
+        run.metrics["ece_geo"] = math.nan
+    header, _ = parse(method_table(ONLINE_TABLE, inputs))
+    assert METRICS["ece_geo"].header not in header and len(header) == 6
+
+
+@pytest.mark.parametrize("spec", [ABLATION_ONLINE_TABLE, ABLATION_OFFLINE_TABLE])
+def test_ablation_check_marks(spec) -> None:
+    inputs = make_inputs(spec.rows)
+    header, rows = parse(method_table(spec, inputs))
+    assert header[1 : 1 + len(spec.flags)] == list(spec.flags)
+    for model, flags in zip(spec.rows, spec.flag_values):
+        marks = rows[model][1 : 1 + len(spec.flags)]
+        assert marks == ["✓" if f else "" for f in flags]
+
+
+def test_second_view_and_per_class() -> None:
+    inputs = make_inputs(["baseline", "reliocc", "prior"])
+    header, rows = parse(second_view_table(inputs))
+    assert "mIoU_present (%) ↑" in header
+    col = header.index("ECE_sem,occ (%) ↓")
+    assert number(rows["prior"][col]) == round(100 * inputs.runs[("prior", "clean")].value("ece_sem_occupied"), 2)
+    header, rows = parse(per_class_table(inputs))
+    base, prop = inputs.runs[("baseline", "clean")], inputs.runs[("reliocc", "clean")]
+    car = next(cells for key, cells in rows.items() if key.startswith("car"))
+    assert number(car[1]) == round(100 * base.metrics["per_class_iou"]["car"], 2)
+    assert number(car[2]) == round(100 * prop.metrics["per_class_iou"]["car"], 2)
+    assert car[1].startswith("**") == (base.metrics["per_class_iou"]["car"] >= prop.metrics["per_class_iou"]["car"])
+
+
+def test_robustness_values_and_resilience_computed_independently() -> None:
+    inputs = make_inputs(["baseline", "reliocc", "hau"], CONDITIONS)
+    inputs.runs.pop(("hau", "rain-strong"))  # a missing run: its cell is a dash, mRR over the rest
+    for metric in ("miou", "ece_geo"):
+        values, rates = robustness_tables(inputs, metric)
+        v_header, v_rows = parse(values)
+        r_header, r_rows = parse(rates)
+        assert v_header[1:-1] == [f"{c} (%)" for c in CONDITIONS]
+        assert r_header[1:-1] == [f"RR {c} (%)" for c in CONDITIONS[1:]]
+        for model in ("baseline", "reliocc", "hau"):
+            clean = inputs.runs[(model, "clean")].value(metric)
+            rrs = []
+            for i, condition in enumerate(CONDITIONS[1:], start=1):
+                run = inputs.runs.get((model, condition))
+                if run is None:
+                    assert r_rows[model][i] == MISSING_CELL and v_rows[model][i + 1] == MISSING_CELL
+                    continue
+                rr = run.value(metric) / clean
+                rrs.append(rr)
+                assert number(r_rows[model][i]) == pytest.approx(round(100 * rr, 2), abs=1e-9)
+                assert number(v_rows[model][i + 1]) == pytest.approx(round(100 * run.value(metric), 2), abs=1e-9)
+            assert number(v_rows[model][-1]) == pytest.approx(round(100 * sum(rrs) / len(rrs), 2), abs=1e-9)
+            assert r_rows[model][-1] == v_rows[model][-1]
+    header, rows = parse(mrr_table(inputs, PAPER_COLUMNS))
+    assert list(rows) == ["baseline", "hau", "reliocc"]
+
+
+def test_resilience_may_exceed_100_percent() -> None:
+    inputs = make_inputs(["baseline"], ("clean", "fog-weak"))
+    inputs.runs[("baseline", "clean")].metrics["iou"] = 0.2
+    inputs.runs[("baseline", "fog-weak")].metrics["iou"] = 0.3
+    _, rows = parse(robustness_tables(inputs, "iou")[1])
+    assert number(rows["baseline"][1]) == 150.0
+
+
+def test_robustness_needs_a_corrupted_condition() -> None:
+    assert robustness_tables(make_inputs(["baseline"]), "miou") is None
+    assert mrr_table(make_inputs(["baseline"]), PAPER_COLUMNS) is None
