@@ -77,7 +77,7 @@ stages:
     do:
       cmd: >-
         reliocc calibrate --params params.yaml --method ${item} --checkpoint models/baseline.pt
-        --data data/dataset --out models/offline/${item}.pt
+        --data data/dataset --out models/offline/${item}.pt --log reports/train/${item}.csv
       deps:
         - data/dataset
         - models/baseline.pt
@@ -92,10 +92,18 @@ stages:
         - data.window
         - data.image_size
         - data.grid_downsample
-        - models.offline.${item}
+        - models.architecture
+        - models.online.baseline
+        # the three reliocc_cal ablations read the reliocc_cal section: the whole section is tracked
+        - models.offline
         - calibrate
       outs:
         - models/offline/${item}.pt
+      plots:
+        - reports/train/${item}.csv:
+            cache: false
+            x: epoch
+            y: loss
 
   corrupt:
     foreach: ${evaluate.conditions}
@@ -106,7 +114,9 @@ stages:
       deps:
         - data/dataset
         - pipeline/corrupt.py
+        - pipeline/corrupt_io.py
         - corruptions
+        - reliocc/data
       params:
         - corruptions.seed
         - ${item}
@@ -193,6 +203,8 @@ stages:
       - artifacts/samples
       - data/dataset
       - pipeline/report.py
+      - pipeline/corrupt.py
+      - pipeline/corrupt_io.py
       - reliocc/report
       - corruptions
     params:

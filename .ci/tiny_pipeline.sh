@@ -12,6 +12,7 @@ rm -rf reports dvc.lock
 git init -q && git add -A && git -c user.email=ci@reliocc -c user.name=ci commit -qm scratch
 cp configs/tiny.yaml params.yaml
 export PATH="$venv/bin:$PATH"
+export PYTHONPATH="$scratch"   # import this copy's code, not the editable install's
 start=$(date +%s)
 dvc repro
 echo "tiny pipeline: first dvc repro took $(( $(date +%s) - start )) s"

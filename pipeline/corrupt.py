@@ -157,31 +157,19 @@ def list_command(
             typer.echo(f"    {key:<26} {value}")
 
 
-@app.command("dataset")
-@reports_errors
-def dataset_command(
-    condition: Annotated[str, typer.Option("--condition", help="clean or <corruption>-<severity>, e.g. fog-strong.")],
-    data: Annotated[Path, typer.Option("--data", help="Dataset folder written by `reliocc data prepare` (holds manifest.json).")],
-    out: Annotated[Path, typer.Option("--out", help="Output folder (replaced): OUT/sequences/SS/image_2/FFFFFF.png + records.json.")],
-    seed: Seed = None,
-    params: ParamsPath = Path("params.yaml"),
-    sets: SetOverrides = None,
-) -> None:
-    """Corrupt every image the val split's samples read (labelled frames and their window)."""
-    p = load(params, sets)
+def corrupt_dataset(p: Any, *, condition: str, data: Path, out: Path, seed: int | None = None) -> int:
+    """Corrupt every image the val split's samples read into ``out`` (replaced whole); returns the image count."""
     corruption, severity_name = corruptions.parse_condition(condition)
     severity_name, table = _table(p, corruption, severity_name)
     seed = p.corruptions.seed if seed is None else seed
     root, wanted_frames = io.val_frames(data, p.data.window, tuple(p.data.image_size), p.data.grid_downsample)
-    sequences = list(wanted_frames)
     if out.exists() and not out.is_dir():
-        raise fail(f"{out}: exists and is not a folder")
+        raise corruptions.BadImage(f"{out}: exists and is not a folder")
     records: dict[str, corruptions.Record] = {}
     count = 0
     with io.atomic_dir(out) as tmp:
-        for sequence in sequences:
+        for sequence, wanted in wanted_frames.items():
             source = io.discover(root / "sequences" / sequence, depth=None, sequence=sequence)
-            wanted = wanted_frames[sequence]
             missing = sorted(set(wanted) - set(source.images))
             if missing:
                 raise corruptions.BadImage(f"{source.path / 'image_2'}: frames {missing[:5]} are read by val samples but missing")
@@ -198,4 +186,20 @@ def dataset_command(
                 )
             count += len(wanted)
         io.write_json(tmp / "records.json", corruptions.records_document(corruption, severity_name, table, seed, records))
-    typer.echo(f"{condition}: wrote {count} frames of sequences {', '.join(sequences)} to {out}")
+    return count
+
+
+@app.command("dataset")
+@reports_errors
+def dataset_command(
+    condition: Annotated[str, typer.Option("--condition", help="clean or <corruption>-<severity>, e.g. fog-strong.")],
+    data: Annotated[Path, typer.Option("--data", help="Dataset folder written by `reliocc data prepare` (holds manifest.json).")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (replaced): OUT/sequences/SS/image_2/FFFFFF.png + records.json.")],
+    seed: Seed = None,
+    params: ParamsPath = Path("params.yaml"),
+    sets: SetOverrides = None,
+) -> None:
+    """Corrupt every image the val split's samples read (labelled frames and their window)."""
+    p = load(params, sets)
+    count = corrupt_dataset(p, condition=condition, data=data, out=out, seed=seed)
+    typer.echo(f"{condition}: wrote {count} frames to {out}")

@@ -13,7 +13,8 @@ def _group() -> None:
 
 
 # Commands are added by their own modules (one concept per module).
-from pipeline import evaluate_model, evaluate_predictions  # noqa: E402
+from pipeline import evaluate_calibrated, evaluate_model, evaluate_predictions  # noqa: E402
 
 evaluate_predictions.register(app)
 evaluate_model.register(app)
+evaluate_calibrated.register(app)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import field_validator
+from pydantic import Field, field_validator
 
 from pipeline.params.base import StrictModel
 
@@ -53,4 +53,16 @@ class EvaluateParams(StrictModel):
 
 
 class ReportParams(StrictModel):
-    figure_dpi: int
+    """How ``reliocc report`` draws its figures and judges the paper's claim."""
+
+    figure_dpi: int = Field(ge=30, le=600)
+    accuracy_tolerance_pp: float = Field(ge=0)
+    reliability_margin_pp: float = Field(ge=0)
+    map_samples: int = Field(ge=0)
+    map_condition: str
+
+    @field_validator("map_condition")
+    @classmethod
+    def _condition_name(cls, condition: str) -> str:
+        condition_params_key(condition)  # raises ValueError on a malformed name
+        return condition

@@ -1,0 +1,280 @@
+"""The training loop: AdamW, cosine learning rate, gradient clipping, per-epoch loss records, DDP.
+
+Determinism: the initial weights come from the model seed, the sample order of epoch e from a
+generator keyed by (seed, "order", e) and every noise draw (eps, pairings, dropout masks) from a
+generator keyed by (seed, "noise", rank), consumed in a fixed order. Same seed, data and thread
+count -> identical weights, whatever the number of DataLoader workers (loading draws nothing).
+
+Under ``torch.distributed`` (``torchrun``), the objective is wrapped in DDP; every rank runs the
+same number of steps over its shard of the epoch's permutation (wrapped around to fill the last
+step, like ``DistributedSampler``), so the effective batch is ``batch_size * world_size``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from torch import nn
+from torch.utils.data import DataLoader, Dataset
+
+from reliocc.errors import ConfigError, ReliOccError
+
+ORDER_STREAM = 1
+NOISE_STREAM = 2
+LOADER_STREAM = 3
+
+
+class TrainingDiverged(ReliOccError, FloatingPointError):
+    """The loss became NaN or infinite."""
+
+
+def derive_seed(seed: int, *keys: int) -> int:
+    """A 63-bit seed for the stream ``keys`` of the master ``seed`` (numpy SeedSequence)."""
+    state = np.random.SeedSequence([int(seed), *[int(k) for k in keys]]).generate_state(2, dtype=np.uint32)
+    return int(state[0]) << 31 ^ int(state[1])
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainSettings:
+    """Optimisation settings (``params.train`` plus the master seed)."""
+
+    epochs: int
+    lr: float
+    weight_decay: float
+    batch_size: int
+    grad_clip: float
+    workers: int
+    threads: int
+    final_lr_ratio: float
+    cache_samples: bool
+    seed: int
+
+    def __post_init__(self) -> None:
+        for key in ("epochs", "batch_size", "threads"):
+            if getattr(self, key) < 1:
+                raise ConfigError(f"train.{key} must be >= 1, got {getattr(self, key)!r}")
+        if not self.lr > 0:
+            raise ConfigError(f"train.lr must be > 0, got {self.lr!r}")
+        for key in ("weight_decay", "grad_clip", "workers"):
+            if getattr(self, key) < 0:
+                raise ConfigError(f"train.{key} must be >= 0, got {getattr(self, key)!r}")
+        if not 0 <= self.final_lr_ratio <= 1:
+            raise ConfigError(f"train.final_lr_ratio must be in [0, 1], got {self.final_lr_ratio!r}")
+
+
+@dataclass(kw_only=True)
+class EpochRecord:
+    """One row of the training log: mean loss terms over the epoch's steps (all ranks)."""
+
+    epoch: int
+    loss: float
+    terms: dict[str, float] = field(default_factory=dict)
+    lr: float = 0.0
+    wall_time_s: float = 0.0
+    """Seconds since the start of training, at the end of this epoch."""
+
+    def row(self) -> dict[str, Any]:
+        return {"epoch": self.epoch, "loss": self.loss, **self.terms, "lr": self.lr, "wall_time_s": self.wall_time_s}
+
+
+class CachedSamples(Dataset):
+    """A dataset wrapper that keeps every loaded sample in memory (decode each scan once)."""
+
+    def __init__(self, dataset: Dataset) -> None:
+        self.dataset = dataset
+        self.cache: dict[int, Any] = {}
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitem__(self, index: int) -> Any:
+        if index not in self.cache:
+            self.cache[index] = self.dataset[index]
+        return self.cache[index]
+
+
+class EpochBatches:
+    """Batches of dataset indices for one rank: a fresh permutation per epoch from the seed.
+
+    Iterating it yields lists of indices; call ``set_epoch`` before each epoch.
+    """
+
+    def __init__(self, size: int, batch_size: int, *, seed: int, rank: int = 0, world: int = 1) -> None:
+        if size < 1:
+            raise ConfigError("training split is empty: nothing to train on")
+        self.size, self.batch_size, self.seed, self.rank, self.world = size, batch_size, seed, rank, world
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return math.ceil(self.size / (self.batch_size * self.world))
+
+    def __iter__(self) -> Iterator[list[int]]:
+        generator = torch.Generator().manual_seed(derive_seed(self.seed, ORDER_STREAM, self.epoch))
+        order = torch.randperm(self.size, generator=generator).tolist()
+        step = self.batch_size * self.world
+        if self.world > 1:  # every rank needs the same number of steps: wrap around
+            order = (order * math.ceil(len(self) * step / self.size))[: len(self) * step]
+        for start in range(0, len(order), step):
+            chunk = order[start : start + step]
+            mine = chunk[self.rank * self.batch_size : (self.rank + 1) * self.batch_size]
+            if mine:
+                yield mine
+
+
+def _rank_world() -> tuple[int, int]:
+    if dist.is_available() and dist.is_initialized():
+        return dist.get_rank(), dist.get_world_size()
+    return 0, 1
+
+
+def cosine_lr(step: int, total: int, final_ratio: float) -> float:
+    """Multiplier of the base learning rate at ``step`` of ``total``: cosine from 1 to ``final_ratio``."""
+    if total <= 1:
+        return 1.0
+    progress = min(step / (total - 1), 1.0)
+    return final_ratio + (1.0 - final_ratio) * 0.5 * (1.0 + math.cos(math.pi * progress))
+
+
+def train_model(
+    objective: nn.Module,
+    dataset: Dataset,
+    settings: TrainSettings,
+    *,
+    collate: Callable[[Sequence[Any]], Any],
+    device: str | torch.device = "cpu",
+    progress: bool = False,
+    on_epoch: Callable[[EpochRecord], None] | None = None,
+) -> list[EpochRecord]:
+    """Train ``objective.model`` in place and return the per-epoch records.
+
+    Args:
+        objective: module whose ``forward(batch, generator)`` returns (loss, {term: scalar}),
+            with the model at ``objective.model`` (``reliocc.losses.Objective``).
+        dataset: map-style dataset of samples; ``collate`` turns a list of them into a batch
+            with ``.to(device)`` and ``.labels``. With ``settings.cache_samples`` each sample is
+            loaded once and kept in memory (per worker process when ``workers`` > 0).
+        settings: optimisation settings.
+        device: where to train (the caller picks it; CUDA under DDP: ``cuda:<local rank>``).
+        progress: show a rich progress bar with the running loss (rank 0 only).
+        on_epoch: called with each epoch's record (rank 0 only), e.g. to write the log.
+
+    Raises:
+        TrainingDiverged: the loss became non-finite (lower ``train.lr``).
+    """
+    torch.set_num_threads(settings.threads)
+    rank, world = _rank_world()
+    device = torch.device(device)
+    objective.to(device).train()
+    model = objective.model
+    wrapped: nn.Module = objective
+    if world > 1:
+        wrapped = nn.parallel.DistributedDataParallel(objective, device_ids=[device.index] if device.type == "cuda" else None)
+    params = [p for p in model.parameters() if p.requires_grad]
+    optimiser = torch.optim.AdamW(params, lr=settings.lr, weight_decay=settings.weight_decay)
+    if settings.cache_samples:
+        dataset = CachedSamples(dataset)
+    batches = EpochBatches(len(dataset), settings.batch_size, seed=settings.seed, rank=rank, world=world)
+    loader = DataLoader(
+        dataset,
+        batch_sampler=batches,
+        collate_fn=collate,
+        num_workers=settings.workers,
+        persistent_workers=settings.workers > 0,
+        # The loader draws its workers' base seed from this generator, not the global RNG.
+        generator=torch.Generator().manual_seed(derive_seed(settings.seed, LOADER_STREAM)),
+    )
+    total_steps = settings.epochs * len(batches)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(
+        optimiser, lambda step: cosine_lr(step, total_steps, settings.final_lr_ratio)
+    )
+    noise = torch.Generator(device=device).manual_seed(derive_seed(settings.seed, NOISE_STREAM, rank))
+    term_names: tuple[str, ...] = tuple(getattr(objective, "terms", ()))
+    records: list[EpochRecord] = []
+    start = time.perf_counter()
+    bar = _ProgressBar(settings.epochs, len(batches)) if (progress and rank == 0) else None
+    try:
+        for epoch in range(settings.epochs):
+            batches.set_epoch(epoch)
+            sums = torch.zeros(1 + len(term_names), dtype=torch.float64)
+            steps = 0
+            lr = optimiser.param_groups[0]["lr"]
+            for batch in loader:
+                batch = batch.to(device)
+                lr = optimiser.param_groups[0]["lr"]
+                loss, terms = wrapped(batch, noise)
+                if not bool(torch.isfinite(loss)):
+                    raise TrainingDiverged(f"training diverged: loss {float(loss.detach())} at epoch {epoch + 1}, step {steps + 1}; lower train.lr")
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                if settings.grad_clip > 0:
+                    torch.nn.utils.clip_grad_norm_(params, settings.grad_clip)
+                optimiser.step()
+                scheduler.step()
+                values = torch.stack([loss.detach(), *[terms[n] for n in term_names]]).double().cpu()
+                sums += values
+                steps += 1
+                if bar is not None:
+                    bar.advance(epoch, float(sums[0]) / steps)
+            if world > 1:
+                counts = torch.tensor([float(steps)], dtype=torch.float64)
+                reduced = torch.cat([sums, counts]).to(device)
+                dist.all_reduce(reduced)
+                reduced = reduced.cpu()
+                sums, steps = reduced[:-1], float(reduced[-1])
+            means = (sums / max(steps, 1)).tolist()
+            record = EpochRecord(
+                epoch=epoch + 1,
+                loss=means[0],
+                terms=dict(zip(term_names, means[1:])),
+                lr=float(lr),
+                wall_time_s=time.perf_counter() - start,
+            )
+            records.append(record)
+            if on_epoch is not None and rank == 0:
+                on_epoch(record)
+    finally:
+        if bar is not None:
+            bar.close()
+    model.eval()
+    return records
+
+
+class _ProgressBar:
+    """A rich progress bar: one task over all steps, the running epoch loss in its description."""
+
+    def __init__(self, epochs: int, steps: int) -> None:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        self.epochs = epochs
+        self.progress = Progress(
+            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), transient=False
+        )
+        self.task = self.progress.add_task("training", total=epochs * steps)
+        self.progress.start()
+
+    def advance(self, epoch: int, running_loss: float) -> None:
+        self.progress.update(self.task, advance=1, description=f"epoch {epoch + 1}/{self.epochs} loss {running_loss:.4f}")
+
+    def close(self) -> None:
+        self.progress.stop()
+
+
+def records_as_dicts(records: Sequence[EpochRecord]) -> list[dict[str, Any]]:
+    """Plain rows (``epoch, loss, <terms>, lr, wall_time_s``) for CSV/JSON."""
+    return [r.row() for r in records]
+
+
+__all__ = [
+    "EpochBatches", "EpochRecord", "TrainSettings", "TrainingDiverged", "cosine_lr", "derive_seed",
+    "records_as_dicts", "train_model",
+]

@@ -1,0 +1,181 @@
+"""``reliocc train`` and ``reliocc evaluate model`` on the tiny profile, end to end, plus errors."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from pipeline.cli import app
+from pipeline.params import load_params
+from pipeline.params.models import ArchitectureParams, BaselineParams, DULParams, HAUParams, MCDParams, ReliOccParams
+from reliocc.models.config import Architecture, BaselineMethod, DULMethod, HAUMethod, MCDMethod, ReliOccMethod
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = ROOT / "configs" / "tiny.yaml"
+ONE_THREAD = ("--set", "train.threads=1")  # the test machine's cores are shared: no OpenMP spinning
+runner = CliRunner()
+
+
+def invoke(*args: str):
+    args = tuple(str(a) for a in args)
+    if args and args[0] in ("train", "evaluate"):
+        args = (*args, *ONE_THREAD)
+    return runner.invoke(app, list(args))
+
+
+@pytest.mark.parametrize(
+    "params_model, library",
+    [(ArchitectureParams, Architecture), (BaselineParams, BaselineMethod), (ReliOccParams, ReliOccMethod),
+     (HAUParams, HAUMethod), (DULParams, DULMethod), (MCDParams, MCDMethod)],
+)
+def test_params_mirror_the_library_configs(params_model, library) -> None:
+    library_fields = {f.name for f in dataclasses.fields(library)}
+    params_fields = set(params_model.model_fields) - {"method"}
+    assert params_fields == library_fields
+
+
+@pytest.mark.parametrize("path", ["params.yaml", "configs/tiny.yaml"])
+def test_every_online_model_builds_from_the_params(path: str) -> None:
+    from reliocc.models import ONLINE_MODELS, build_model
+    from reliocc.models.config import parse_method
+
+    p = load_params(ROOT / path)
+    assert set(ONLINE_MODELS) <= set(p.models.online)
+    for name, settings in p.models.online.items():
+        parse_method(name, settings.model_dump())
+    from reliocc.data.grid import VoxelGrid
+
+    grid = VoxelGrid(shape=(16, 16, 2), voxel_size=3.2)
+    build_model("reliocc", p.models.architecture.model_dump(), grid, method=p.models.online["reliocc"].model_dump())
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("data") / "dataset"
+    result = invoke("data", "generate", "--params", TINY, "--out", out)
+    assert result.exit_code == 0, result.output
+    return out
+
+
+@pytest.fixture(scope="module")
+def trained(tiny_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    work = tmp_path_factory.mktemp("work")
+    for name in ("baseline", "mcd", "prior", "empty"):
+        result = invoke("train", "--model", name, "--params", TINY, "--data", tiny_data,
+                        "--out", work / f"models/{name}.pt", "--log", work / f"reports/train/{name}.csv")
+        assert result.exit_code == 0, result.output
+    return work
+
+
+@pytest.mark.slow
+def test_train_writes_checkpoint_and_log(trained: Path) -> None:
+    rows = list(csv.DictReader((trained / "reports/train/baseline.csv").open()))
+    assert list(rows[0]) == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "lr", "wall_time_s"]
+    assert len(rows) == load_params(TINY).train.epochs
+    meta = json.loads((trained / "reports/train/baseline.json").read_text())["meta"]
+    assert meta["model"] == "baseline" and len(meta["class_weights"]) == 20 and meta["checkpoint_sha256"]
+    assert (trained / "models/prior.pt").is_file() and (trained / "models/empty.pt").is_file()
+
+
+@pytest.mark.slow
+def test_train_is_byte_identical_when_repeated(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
+    result = invoke("train", "--model", "baseline", "--params", TINY, "--data", tiny_data,
+                    "--out", tmp_path / "again.pt", "--log", tmp_path / "again.csv")
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "again.pt").read_bytes() == (trained / "models/baseline.pt").read_bytes()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["baseline", "mcd", "prior", "empty"])
+def test_evaluate_model_writes_the_contract(name: str, tiny_data: Path, trained: Path) -> None:
+    out = trained / f"reports/metrics/{name}/clean.json"
+    samples = trained / f"artifacts/samples/{name}/clean.npz"
+    result = invoke("evaluate", "model", "--model", name, "--checkpoint", trained / f"models/{name}.pt",
+                    "--params", TINY, "--data", tiny_data, "--condition", "clean", "--out", out, "--samples-out", samples)
+    assert result.exit_code == 0, result.output
+    assert "mIoU" in result.output and "ECE_geo" in result.output
+    blob = json.loads(out.read_text())
+    assert blob["model"] == name and blob["condition"] == "clean"
+    assert {"iou", "miou", "ece_sem", "prr_geo"} <= set(blob["metrics"])
+    run = blob["run"]
+    assert run["num_samples"] > 0 and run["calibrator"] is None and len(run["checkpoint_sha256"]) == 64
+    assert run["mc_samples"] == (load_params(TINY).models.online["mcd"].test_samples if name == "mcd" else 1)
+    with np.load(samples) as arrays:
+        assert arrays["labels"].dtype == np.uint8 and arrays["confidence"].dtype == np.float16
+        assert arrays["labels"].shape[0] == min(load_params(TINY).evaluate.save_samples, run["num_samples"])
+    if name == "empty":
+        assert blob["metrics"]["iou"] == 0.0
+
+
+@pytest.mark.slow
+def test_evaluate_with_a_calibrator(tiny_data: Path, trained: Path) -> None:
+    calibration = pytest.importorskip("reliocc.calibration")
+    if not hasattr(calibration, "load_calibrator"):
+        pytest.skip("reliocc.calibration.load_calibrator not available yet")
+    cal = trained / "models/temps.pt"
+    result = invoke("calibrate", "--method", "temps", "--checkpoint", trained / "models/baseline.pt",
+                    "--params", TINY, "--data", tiny_data, "--out", cal)
+    if result.exit_code != 0 and "No such command" in result.output:
+        pytest.skip("reliocc calibrate not available yet")
+    assert result.exit_code == 0, result.output
+    out = trained / "reports/metrics/baseline/clean-cal.json"
+    result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", trained / "models/baseline.pt",
+                    "--params", TINY, "--data", tiny_data, "--out", out, "--calibrator", f"temps={cal}")
+    assert result.exit_code == 0, result.output
+    blob = json.loads((trained / "reports/metrics/temps/clean-cal.json").read_text())
+    assert blob["model"] == "temps" and blob["run"]["calibrator"] == "temps"
+    base = json.loads(out.read_text())
+    assert blob["metrics"]["iou"] == pytest.approx(base["metrics"]["iou"])  # TempS keeps the argmax
+
+
+@pytest.mark.slow
+def test_mismatched_checkpoint_is_one_line(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
+    result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", trained / "models/baseline.pt",
+                    "--params", TINY, "--set", "models.architecture.feature_dim=16", "--data", tiny_data,
+                    "--out", tmp_path / "x.json")
+    assert result.exit_code == 1
+    assert "architecture.feature_dim" in result.output and "does not match" in result.output
+    result = invoke("evaluate", "model", "--model", "mcd", "--checkpoint", trained / "models/baseline.pt",
+                    "--params", TINY, "--data", tiny_data, "--out", tmp_path / "x.json")
+    assert result.exit_code == 1 and "model 'baseline' does not match the expected 'mcd'" in result.output
+    assert not (tmp_path / "x.json").exists()
+
+
+def test_unknown_model_is_one_line(tmp_path: Path) -> None:
+    result = invoke("train", "--model", "resnet", "--params", TINY, "--data", tmp_path)
+    assert result.exit_code == 1 and "no model 'resnet'" in result.output and result.output.count("\n") == 1
+
+
+def test_missing_dataset_is_one_line(tmp_path: Path) -> None:
+    result = invoke("train", "--model", "baseline", "--params", TINY, "--data", tmp_path / "nowhere")
+    assert result.exit_code == 1 and "nowhere" in result.output
+
+
+def test_bad_calibrator_option(tmp_path: Path) -> None:
+    result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", tmp_path / "m.pt", "--params", TINY,
+                    "--data", tmp_path, "--out", tmp_path / "x.json", "--calibrator", "temps")
+    assert result.exit_code == 1 and "expected NAME=PATH" in result.output
+
+
+@pytest.mark.slow
+def test_torchrun_two_ranks(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
+    # Default --out/--log (models/, reports/train/ under the working directory): torchrun's own
+    # parser would take `--log` for an abbreviation of its `--log-dir`.
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2", "-m", "pipeline",
+           "train", "--model", "reliocc", "--params", str(TINY), "--set", "train.threads=1", "--data", str(tiny_data)]
+    done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (tmp_path / "models/reliocc.pt").is_file()
+    meta = json.loads((tmp_path / "reports/train/reliocc.json").read_text())["meta"]
+    assert meta["world_size"] == 2
+    assert done.stdout.count("reliocc: ") == 1  # rank 0 alone reports and writes
