@@ -79,7 +79,7 @@ def trained(tiny_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.slow
 def test_train_writes_checkpoint_and_log(trained: Path) -> None:
     rows = list(csv.DictReader((trained / "reports/train/baseline.csv").open()))
-    assert list(rows[0]) == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "lr", "wall_time_s"]
+    assert list(rows[0]) == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "depth", "lr", "wall_time_s"]
     assert len(rows) == load_params(TINY).train.epochs
     meta = json.loads((trained / "reports/train/baseline.json").read_text())["meta"]
     assert meta["model"] == "baseline" and len(meta["class_weights"]) == 20 and meta["checkpoint_sha256"]
