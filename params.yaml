@@ -119,10 +119,8 @@ models:
     bev_channels: 64          # channels of the 2D bird's-eye-view network (full, 1/2, 1/4 resolution)
     bev_blocks: 2             # residual 3x3 blocks at 1/2 BEV resolution (dilations 1, 2): ~20 m context
     column_channels: 16       # per-height channels the BEV network returns (x Z heights)
-    feature_dim: 32           # D of the voxel feature v that the head, sigma and the calibrators read
+    feature_dim: 32           # learned channels of v (v = these + the 20 prior channels; the head, sigma, calibrators read v)
     norm_groups: 8            # GroupNorm groups: independent of batch size and of the DDP split
-    depth_bins: 64            # depth-aware lifting: per-pixel depth over 64 bins of 0.9 m (+ none), pixels splat into voxels
-    max_depth_m: 57.5         # metres: far end of the depth bins (the grid's far corner is ~57 m from the camera)
     location_prior: true      # v also holds the train split's per-voxel class log-frequencies; the net starts from the prior
     history_grad: false       # false: previous frames are encoded without gradient (5x cheaper lifting backward)
   # Online models: name -> method and its settings (reliocc/models/config.py). Loss weights are the
@@ -162,7 +160,7 @@ models:
       weight_calib: 4.0         # weight of the calibration NLL (paper)
 
 train:
-  epochs: 10                 # passes over the train split (each ~8 s on 2 cores for the default profile)
+  epochs: 8                 # passes over the train split (~7-10 s each on 2 idle cores); val stops improving by ~5 (docs/models.md)
   lr: 0.003                 # AdamW peak learning rate (paper: 2e-4 for ResNet-50 nets over 20-40 epochs; ours is tiny and short)
   final_lr_ratio: 0.05      # cosine decay from lr to lr * this over all steps
   weight_decay: 0.0001      # AdamW decoupled weight decay
@@ -171,7 +169,7 @@ train:
   workers: 0                # DataLoader worker processes (results do not depend on it)
   threads: 2                # torch.set_num_threads: the 2 cores of the reference machine
   cache_samples: true       # keep decoded samples in memory after their first load (default split: ~130 MB)
-  occupancy_loss: {ce: 1.0, geo_scal: 0.5, sem_scal: 0.1, depth: 1.0}  # L_occ term weights (MonoScene: 1, 1, 1) + depth supervision (docs/models.md)
+  occupancy_loss: {ce: 1.0, geo_scal: 0.5, sem_scal: 0.1}  # L_occ term weights (MonoScene: 1, 1, 1; see docs/models.md)
 
 calibrate:                  # fitting of every offline calibrator (network frozen, calib split only, never val)
   seed: 0                   # seed of the generator of shuffles, random pairs, noise, MetaC's held-out voxels

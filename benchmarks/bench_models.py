@@ -42,6 +42,11 @@ TR = torch.tensor(
 )
 
 
+VALID_FRACTION = 0.41
+"""Share of valid (label != 255) voxels in the default synthetic split: the uncertainty losses
+work on valid voxels only, so their cost scales with it."""
+
+
 def make_batch(batch: int, frames: int, width: int, height: int, grid: VoxelGrid, seed: int = 0) -> SimpleNamespace:
     g = torch.Generator().manual_seed(seed)
     sx, sy = width / 1241.0, height / 376.0
@@ -52,7 +57,7 @@ def make_batch(batch: int, frames: int, width: int, height: int, grid: VoxelGrid
         shift[0, 3] = float(frames - 1 - t)
         v2c.append(TR @ shift)
     labels = torch.randint(0, NUM_CLASSES, (batch, *grid.shape), generator=g)
-    labels[torch.rand(labels.shape, generator=g) < 0.3] = 255
+    labels[torch.rand(labels.shape, generator=g) >= VALID_FRACTION] = 255
     return SimpleNamespace(
         images=torch.rand(batch, frames, 3, height, width, generator=g),
         intrinsics=K.expand(batch, 3, 3).clone(),
@@ -70,6 +75,20 @@ def median_time(fn, runs: int, warmup: int = 2) -> float:
         fn()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
+
+
+def interleaved_medians(fns: dict[str, object], runs: int, warmup: int = 2) -> dict[str, float]:
+    """Median seconds of each callable, timed in alternation so that machine noise hits all alike."""
+    for fn in fns.values():
+        for _ in range(warmup):
+            fn()
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(runs):
+        for name, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - start)
+    return {name: statistics.median(t) for name, t in times.items()}
 
 
 def train_step_time(name: str, p, grid: VoxelGrid, batch: SimpleNamespace, steps: int) -> float:
@@ -92,7 +111,7 @@ def main() -> None:
     parser.add_argument("--params", default=str(ROOT / "params.yaml"))
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: train.threads)")
     parser.add_argument("--steps", type=int, default=8, help="timed training steps per model")
-    parser.add_argument("--runs", type=int, default=8, help="timed inference runs per row")
+    parser.add_argument("--runs", type=int, default=12, help="timed inference runs per row")
     parser.add_argument("--models", default="baseline,reliocc,reliocc_abs,reliocc_rel,hau,dul,mcd")
     args = parser.parse_args()
     p = load_params(args.params)
@@ -117,19 +136,22 @@ def main() -> None:
     arch = p.models.architecture.model_dump()
     nets = {n: build_model(n, arch, grid, method=p.models.online[n].model_dump()).eval() for n in ("baseline", "reliocc", "mcd")}
     with torch.no_grad():
-        infer = {
-            "baseline": median_time(lambda: nets["baseline"](one, with_sigma=False), args.runs),
-            "reliocc": median_time(lambda: nets["reliocc"](one, with_sigma=False), args.runs),
-            "reliocc_sigma": median_time(lambda: nets["reliocc"](one, with_sigma=True), args.runs),
-        }
+        infer = interleaved_medians({
+            "baseline": lambda: nets["baseline"](one, with_sigma=False),
+            "reliocc": lambda: nets["reliocc"](one, with_sigma=False),
+            "reliocc_sigma": lambda: nets["reliocc"](one, with_sigma=True),
+        }, args.runs)
         k = int(p.models.online["mcd"].test_samples)
         generator = torch.Generator().manual_seed(0)
-        infer["mcd"] = median_time(lambda: nets["mcd"].mc_probabilities(one, samples=k, generator=generator), max(2, args.runs // 2), warmup=1)
+        valid = one.labels != 255  # evaluation runs the K passes at valid voxels only
+        infer["mcd"] = median_time(
+            lambda: nets["mcd"].mc_probabilities(one, samples=k, generator=generator, voxels=valid), max(2, args.runs // 2), warmup=1
+        )
     b = infer["baseline"]
     rows.append(("infer/sample [baseline]", b, ""))
     rows.append(("infer/sample [reliocc]", infer["reliocc"], f"{infer['reliocc'] / b:.2f}x baseline  (target 1.00)"))
     rows.append(("infer/sample [reliocc + sigma map]", infer["reliocc_sigma"], f"{infer['reliocc_sigma'] / b:.2f}x baseline"))
-    rows.append((f"infer/sample [mcd, K={k}]", infer["mcd"], f"{infer['mcd'] / b:.2f}x baseline"))
+    rows.append((f"infer/sample [mcd, K={k}, valid voxels]", infer["mcd"], f"{infer['mcd'] / b:.2f}x baseline"))
     rows += calibrated_rows(p, nets["baseline"], one, b, args.runs)
 
     width_name = max(len(r[0]) for r in rows)
@@ -139,7 +161,8 @@ def main() -> None:
 
 
 def calibrated_rows(p, baseline, one, base_time: float, runs: int) -> list[tuple[str, float, str]]:
-    """Baseline + each offline calibrator (unfitted parameters: the cost is the same)."""
+    """Baseline + each offline calibrator over all voxels (unfitted parameters: same cost), each
+    timed in alternation with the plain baseline."""
     try:
         from reliocc.calibration import CALIBRATORS, CONFIG_SECTIONS, build_calibrator
     except ImportError as exc:  # the calibration package is optional for this benchmark
@@ -152,17 +175,18 @@ def calibrated_rows(p, baseline, one, base_time: float, runs: int) -> list[tuple
         if section is None:
             rows.append((f"infer/sample [baseline + {name}]", float("nan"), "skipped: no models.offline section"))
             continue
-        calibrator = build_calibrator(name, section, NUM_CLASSES, baseline.architecture.feature_dim).eval()
+        calibrator = build_calibrator(name, section, NUM_CLASSES, baseline.feature_dim).eval()
 
-        def run() -> None:
+        def run(calibrator=calibrator) -> None:
             out = baseline(one, with_sigma=False)
             logits = out.logits.movedim(1, -1).reshape(-1, NUM_CLASSES)
             features = out.features.movedim(1, -1).reshape(-1, out.features.shape[1])
             calibrator(logits, features=features, depth=depth)
 
         with torch.no_grad():
-            seconds = median_time(run, runs)
-        rows.append((f"infer/sample [baseline + {name}]", seconds, f"{seconds / base_time:.2f}x baseline  (target <= 1.05)"))
+            timed = interleaved_medians({"base": lambda: baseline(one, with_sigma=False), "cal": run}, runs)
+        ratio = timed["cal"] / timed["base"]
+        rows.append((f"infer/sample [baseline + {name}]", timed["cal"], f"{ratio:.2f}x baseline  (target <= 1.05)"))
     return rows
 
 

@@ -95,8 +95,7 @@ def register(app: typer.Typer) -> None:
         method = None if model in TRIVIAL_MODELS else online_settings(p, model)
         rank, world, device = _distributed(resolve_device(p.device))
         torch.set_num_threads(p.train.threads)
-        depth_supervised = model not in TRIVIAL_MODELS and p.train.occupancy_loss.depth > 0
-        dataset, grid, fingerprint = open_split(p, data, "train", with_depth=depth_supervised)
+        dataset, grid, fingerprint = open_split(p, data, "train")
         start = time.perf_counter()
         voxel_counts = voxel_class_counts(split_labels(dataset), grid, 20)  # one pass over the labels
         if model in TRIVIAL_MODELS:

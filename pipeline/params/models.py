@@ -25,8 +25,6 @@ class ArchitectureParams(StrictModel):
     column_channels: int = Field(ge=1)
     feature_dim: int = Field(ge=1)
     norm_groups: int = Field(ge=1)
-    depth_bins: int = Field(ge=0)
-    max_depth_m: float = Field(gt=0)
     location_prior: bool
     history_grad: bool
 
@@ -75,7 +73,6 @@ class OccupancyLossWeights(StrictModel):
     ce: float = Field(ge=0)
     geo_scal: float = Field(ge=0)
     sem_scal: float = Field(ge=0)
-    depth: float = Field(ge=0)
 
 
 class TrainParams(StrictModel):

@@ -1,6 +1,6 @@
 """The training objective of each online method, as one module (DDP wraps it whole).
 
-    L_occ = a_ce CE_w + a_geo L_scal^geo + a_sem L_scal^sem [+ a_depth L_depth]   (``train.occupancy_loss``)
+    L_occ = a_ce CE_w + a_geo L_scal^geo + a_sem L_scal^sem      (weights from ``train.occupancy_loss``)
 
     baseline, mcd   L = L_occ                                  (mcd: with its dropout active)
     reliocc         L = L_occ + alpha L_au + beta L_ru         (reliocc_abs: beta = 0, reliocc_rel: alpha = 0)
@@ -18,8 +18,7 @@ import torch
 from torch import nn
 
 from reliocc.errors import ConfigError
-from reliocc.losses.depth import depth_bin_targets, depth_loss
-from reliocc.losses.occupancy import occupancy_loss, valid_voxels, weighted_cross_entropy
+from reliocc.losses.occupancy import gather_voxels, occupancy_loss, valid_voxels, weighted_cross_entropy
 from reliocc.losses.uncertainty import (
     absolute_uncertainty_loss,
     gaussian_kl,
@@ -30,12 +29,10 @@ from reliocc.losses.uncertainty import (
 from reliocc.models.config import DULMethod, HAUMethod, Method, ReliOccMethod
 
 OCCUPANCY_TERMS = ("ce", "geo_scal", "sem_scal")
-DEPTH_TERM = "depth"
 
 
-def loss_terms(method: Method, *, depth: bool = False) -> tuple[str, ...]:
-    """Names of the logged terms of ``method``, in CSV column order (the total is ``loss``);
-    ``depth``: the depth supervision is on."""
+def loss_terms(method: Method) -> tuple[str, ...]:
+    """Names of the logged terms of ``method``, in CSV column order (the total is ``loss``)."""
     if isinstance(method, ReliOccMethod):
         extra = (("au",) if method.alpha > 0 else ()) + (("ru",) if method.beta > 0 else ())
     elif isinstance(method, HAUMethod):
@@ -44,7 +41,7 @@ def loss_terms(method: Method, *, depth: bool = False) -> tuple[str, ...]:
         extra = ("dul_ce", "kl")
     else:
         extra = ()
-    return OCCUPANCY_TERMS + ((DEPTH_TERM,) if depth else ()) + extra
+    return OCCUPANCY_TERMS + extra
 
 
 class Objective(nn.Module):
@@ -53,16 +50,15 @@ class Objective(nn.Module):
     Args:
         model: an ``OccupancyNet`` (its ``method`` selects the terms).
         class_weights: (C,) weights of CE_w and the uncertainty terms, or None for uniform.
-        occupancy_weights: weights of L_occ's terms {"ce", "geo_scal", "sem_scal"} (default 1,
-            MonoScene's) and of the depth supervision "depth" (default 0; it needs batches with
-            ``depth`` maps and a network with ``depth_bins``).
+        occupancy_weights: weights of L_occ's terms {"ce", "geo_scal", "sem_scal"} (default all 1,
+            MonoScene's); missing keys are 1.
     """
 
     def __init__(
         self, model: nn.Module, class_weights: torch.Tensor | None, occupancy_weights: dict[str, float] | None = None
     ) -> None:
         super().__init__()
-        weights = {**{name: 1.0 for name in OCCUPANCY_TERMS}, DEPTH_TERM: 0.0}
+        weights = {name: 1.0 for name in OCCUPANCY_TERMS}
         unknown = set(occupancy_weights or {}) - set(weights)
         if unknown:
             raise ConfigError(f"occupancy loss weights: unknown term {sorted(unknown)[0]!r} (expected {', '.join(weights)})")
@@ -77,10 +73,7 @@ class Objective(nn.Module):
             if class_weights.shape != (model.num_classes,):
                 raise ConfigError(f"class weights must have shape ({model.num_classes},), got {tuple(class_weights.shape)}")
         self.register_buffer("class_weights", class_weights, persistent=False)
-        self.depth_supervised = weights[DEPTH_TERM] > 0
-        if self.depth_supervised and not getattr(getattr(model, "architecture", None), "depth_bins", 0):
-            raise ConfigError("the depth loss needs a network with depth bins (models.architecture.depth_bins > 0)")
-        self.terms = loss_terms(self.method, depth=self.depth_supervised)
+        self.terms = loss_terms(self.method)
 
     def forward(self, batch, generator: torch.Generator) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         out = self.model(batch, generator=generator, with_sigma=False)
@@ -88,18 +81,9 @@ class Objective(nn.Module):
         w = self.class_weights
         terms = occupancy_loss(logits, labels, w)
         total = sum(self.occupancy_weights[name] * terms[name] for name in OCCUPANCY_TERMS)
-        if self.depth_supervised:
-            if getattr(batch, "depth", None) is None:
-                raise ConfigError("the depth loss needs samples with depth maps (dataset with_depth=True)")
-            a = self.model.architecture
-            targets = depth_bin_targets(
-                batch.depth[:, -1], batch.intrinsics, tuple(out.depth_logits.shape[-2:]), a.depth_bins, a.min_depth_m, a.max_depth_m
-            )
-            terms[DEPTH_TERM] = depth_loss(out.depth_logits, targets)
-            total = total + self.occupancy_weights[DEPTH_TERM] * terms[DEPTH_TERM]
         method = self.method
         if isinstance(method, (ReliOccMethod, HAUMethod, DULMethod)):
-            features = out.features.movedim(1, -1).reshape(-1, out.features.shape[1])[mask]
+            features = gather_voxels(out.features, mask)
             sigma = self.model.uncertainty(features)  # (N, 1) or (N, D)
             if isinstance(method, ReliOccMethod):
                 if method.alpha > 0:

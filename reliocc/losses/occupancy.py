@@ -70,13 +70,23 @@ def valid_voxels(logits: torch.Tensor, labels: torch.Tensor) -> tuple[torch.Tens
     """Flatten (B, C, X, Y, Z) logits and (B, X, Y, Z) labels to the valid voxels.
 
     Returns:
-        logits (N, C), labels (N,) int64, and the (B*X*Y*Z,) boolean mask of valid voxels.
+        logits (M, C), labels (M,) int64 (valid voxels in (batch, voxel) C order), and the
+        (B*X*Y*Z,) boolean mask of valid voxels.
     """
-    num_classes = logits.shape[1]
-    flat_logits = logits.movedim(1, -1).reshape(-1, num_classes)
     flat_labels = labels.reshape(-1)
     mask = flat_labels != IGNORE
-    return flat_logits[mask], flat_labels[mask].long(), mask
+    return gather_voxels(logits, mask), flat_labels[mask].long(), mask
+
+
+def gather_voxels(volume: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """(B, C, X, Y, Z) (or (B, C, N)) -> (M, C) at the voxels where the flat (B*N,) ``mask`` is True.
+
+    Advanced indexing on the channel-first tensor: about 2x cheaper (forward and backward) than
+    moving the channels last and masking, which copies the whole volume.
+    """
+    b, c = volume.shape[:2]
+    batch_index, voxel_index = mask.reshape(b, -1).nonzero(as_tuple=True)
+    return volume.reshape(b, c, -1)[batch_index, :, voxel_index]
 
 
 def weighted_cross_entropy(logits: torch.Tensor, labels: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:

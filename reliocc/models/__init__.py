@@ -6,7 +6,8 @@ Public API: ``build_model``, ``OccupancyNet``, ``OccOutput``, ``VoxelOutputs``,
 
 from reliocc.models.checkpoint import data_fingerprint, file_sha256, load_checkpoint, manifest_hash, read_checkpoint, save_checkpoint
 from reliocc.models.config import DEFAULT_METHODS, Architecture, Method, parse_method
-from reliocc.models.factory import ONLINE_MODELS, build_model, init_parameters
+from reliocc.models.factory import ONLINE_MODELS, build_model
+from reliocc.models.initialisation import init_parameters
 from reliocc.models.occnet import OccupancyNet
 from reliocc.models.outputs import OccOutput, VoxelOutputs
 from reliocc.models.trivial import TRIVIAL_MODELS, EmptyPredictor, PriorPredictor, fit_prior, location_log_prior, voxel_class_counts

@@ -85,12 +85,13 @@ def save_checkpoint(
     ``extra`` holds plain, deterministic provenance (class weights, training settings); never
     wall times, which would break byte-identical checkpoints.
     """
+    meta = {**model_config(model), "data_manifest_sha256": str(data_manifest_sha256), "extra": dict(extra or {})}
     payload = {
         "format": FORMAT,
         "version": VERSION,
-        **model_config(model),
-        "data_manifest_sha256": str(data_manifest_sha256),
-        "extra": dict(extra or {}),
+        # One canonical JSON string: pickling the dict itself would depend on which equal strings
+        # happen to be the same object (pickle memoises by identity), changing bytes across processes.
+        "meta": json.dumps(meta, sort_keys=True, allow_nan=False),
         "state_dict": {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()},
     }
     buffer = io.BytesIO()  # a file object: the archive's inner folder is "archive", not the (temporary) file name
@@ -101,7 +102,8 @@ def save_checkpoint(
 
 
 def read_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The raw payload of a checkpoint file (raises CheckpointError when it is not one)."""
+    """The metadata (model, architecture, method, num_classes, grid, data_manifest_sha256, extra)
+    and ``state_dict`` of a checkpoint file (raises CheckpointError when it is not one)."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: checkpoint not found")
@@ -113,7 +115,12 @@ def read_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise CheckpointError(f"{path}: not a reliocc model checkpoint (format {FORMAT!r} expected)")
     if payload.get("version") != VERSION:
         raise CheckpointError(f"{path}: checkpoint version {payload.get('version')!r}, expected {VERSION}")
-    return payload
+    try:
+        meta = json.loads(payload["meta"])
+        state = payload["state_dict"]
+    except (KeyError, TypeError, ValueError):
+        raise CheckpointError(f"{path}: checkpoint lacks readable metadata or weights") from None
+    return {"format": FORMAT, "version": VERSION, **meta, "state_dict": state}
 
 
 def _mismatch(path: Path, key: str, saved: Any, expected: Any) -> CheckpointError:

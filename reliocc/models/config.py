@@ -68,10 +68,6 @@ class Architecture:
         feature_dim: learned channels of the voxel feature v (v has feature_dim + C channels with
             ``location_prior``).
         norm_groups: GroupNorm groups (batch-size independent normalisation).
-        depth_bins: > 0 adds depth-aware lifting (``reliocc.models.splat``): the encoder predicts
-            each pixel's depth over this many bins (uniform from min_depth_m to max_depth_m, plus
-            "none in range"), and pixels splat their features into the voxels along their rays.
-        max_depth_m: far end of the depth bins, metres.
         location_prior: v also holds the training split's per-voxel class log-frequencies (C
             channels, a fixed buffer set by ``set_location_prior``), which the head starts by
             passing through: the network starts from the ``prior`` reference predictor and learns
@@ -91,8 +87,6 @@ class Architecture:
     column_channels: int
     feature_dim: int
     norm_groups: int
-    depth_bins: int
-    max_depth_m: float
     location_prior: bool
     history_grad: bool
 
@@ -107,10 +101,7 @@ class Architecture:
                   voxel_channels=self.voxel_channels, bev_channels=self.bev_channels,
                   column_channels=self.column_channels, feature_dim=self.feature_dim,
                   norm_groups=self.norm_groups)
-        _non_negative(where, bev_blocks=self.bev_blocks, depth_bins=self.depth_bins)
-        if self.depth_bins == 1 or (self.depth_bins and not self.max_depth_m > self.min_depth_m):
-            raise ConfigError(f"{where}: depth_bins must be 0 or >= 2 with max_depth_m > min_depth_m "
-                              f"(got {self.depth_bins}, {self.max_depth_m}, {self.min_depth_m})")
+        _non_negative(where, bev_blocks=self.bev_blocks)
         for key, size in [("bev_channels", self.bev_channels)] + [("encoder_channels", c) for c in self.encoder_channels]:
             if size % self.norm_groups:
                 raise ConfigError(f"{where}.{key} ({size}) must be a multiple of norm_groups ({self.norm_groups})")
@@ -192,7 +183,7 @@ class DULMethod(Method):
 
 @dataclass(frozen=True, kw_only=True)
 class MCDMethod(Method):
-    """MC dropout: dropout on the last BEV features and on v; K stochastic passes at test time."""
+    """MC dropout: dropout on c (BEV output per voxel) and on v's learned channels; K passes at test time."""
 
     kind: ClassVar[str] = "mcd"
     test_time_keys: ClassVar[tuple[str, ...]] = ("test_samples",)

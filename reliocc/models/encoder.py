@@ -23,15 +23,13 @@ def conv_block(cin: int, cout: int, *, stride: int = 1, dilation: int = 1, group
 class ImageEncoder(nn.Module):
     """Strided 3x3 stages (strides 2, 4, 8, ...), merged top-down into a stride-4 feature map.
 
-    The features are non-negative (they end with a ReLU), which the lifting relies on. With
-    ``depth_bins`` > 0 a 1x1 head also gives per-pixel logits over depth_bins + 1 depth bins.
+    The output is non-negative (it ends with a ReLU), which the lifting relies on.
 
     Shape:
-        images (N, 3, H, W) in [0, 1] -> features (N, out_channels, h, w) and depth logits
-        (N, depth_bins + 1, h, w) or None, with h, w = ceil(H/4), ceil(W/4).
+        images (N, 3, H, W) in [0, 1] -> features (N, out_channels, ceil(H/4), ceil(W/4)).
     """
 
-    def __init__(self, channels: tuple[int, ...], out_channels: int, *, groups: int, depth_bins: int = 0) -> None:
+    def __init__(self, channels: tuple[int, ...], out_channels: int, *, groups: int) -> None:
         super().__init__()
         stages = []
         cin = 3
@@ -43,10 +41,9 @@ class ImageEncoder(nn.Module):
             cin = cout
         self.stages = nn.ModuleList(stages)
         self.laterals = nn.ModuleList(nn.Conv2d(c, out_channels, 1) for c in channels[1:])
-        self.out = nn.Sequential(nn.Conv2d(out_channels, out_channels, 3, padding=1), nn.ReLU(inplace=True))
-        self.depth = nn.Conv2d(out_channels, depth_bins + 1, 1) if depth_bins > 0 else None
+        self.out = nn.Sequential(nn.ReLU(inplace=True), nn.Conv2d(out_channels, out_channels, 3, padding=1), nn.ReLU(inplace=True))
 
-    def forward(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
         x = (images - IMAGE_MEAN) / IMAGE_STD
         maps = []
         for stage in self.stages:
@@ -55,5 +52,4 @@ class ImageEncoder(nn.Module):
         merged = self.laterals[-1](maps[-1])
         for lateral, fmap in zip(reversed(self.laterals[:-1]), reversed(maps[1:-1])):
             merged = F.interpolate(merged, size=fmap.shape[-2:], mode="bilinear", align_corners=False) + lateral(fmap)
-        merged = F.relu(merged)
-        return self.out(merged), (None if self.depth is None else self.depth(merged))
+        return self.out(merged)

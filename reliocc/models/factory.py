@@ -5,13 +5,12 @@ from __future__ import annotations
 from typing import Any
 
 import torch
-from torch import nn  # noqa: F401
+from torch import nn
 
 from reliocc.classes import NUM_CLASSES
 from reliocc.data.grid import VoxelGrid
 from reliocc.errors import ConfigError
 from reliocc.models.config import DEFAULT_METHODS, Architecture, parse_method
-from reliocc.models.initialisation import init_parameters
 from reliocc.models.occnet import OccupancyNet
 from reliocc.models.trivial import TRIVIAL_MODELS, EmptyPredictor, PriorPredictor
 

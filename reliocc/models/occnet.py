@@ -4,7 +4,7 @@
       --project voxel centres into every frame, sample, pool over frames, + position--> (B, Cl, N)
       --per-voxel MLP--> u (B, Cv, N) --stack heights--> (B, Cv*Z, X, Y)
       --BevNet (2D, three resolutions)--> (B, Cc*Z, X, Y) --split heights--> c (B, Cc, N)
-      --v = ReLU(W_f [u; c] + b_f)--> v (B, D, N) --head--> z (B, C, N)
+      --v = [ReLU(W_f [u; c] + b_f) ; location log-prior]--> v (B, D, N) --head--> z (B, C, N)
 
 N = X * Y * Z voxels in C order (z fastest), like the label files, so (B, C, N) tensors are
 (B, C, X, Y, Z) by a view. Per-voxel layers are ``nn.Linear`` modules applied over the channel
@@ -36,13 +36,9 @@ from reliocc.models.lifting import (
     sample_features,
 )
 from reliocc.models.outputs import OccOutput
-from reliocc.models.splat import depth_bin_centres, pixel_rays, splat
-from reliocc.models.splat import normalise as normalise_splat
 from reliocc.models.uncertainty import SigmaHead, generator_dropout
 
 POSITION_CHANNELS = 4
-SPLAT_CHANNELS = 2
-"""log(1 + mass) and log(1 + free) of the depth-aware splat (``depth_bins`` > 0)."""
 HEAD_INIT_SCALE = 0.1
 """With ``location_prior`` the head's weights on the learned channels start scaled by this and
 its weights on the prior channels start as the identity: the untrained network is the prior."""
@@ -78,13 +74,11 @@ class VoxelContext:
         base: (B, D, N) = W_u u + b_f, the lifted features' share of v before the ReLU.
         columns: (B, Cc, N) per-voxel features c from the BEV network.
         prior: (B, C, N) the location prior's channels of v, or None.
-        depth_logits: (B, K + 1, h, w) the current frame's depth-bin logits, or None.
     """
 
     base: torch.Tensor
     columns: torch.Tensor
     prior: torch.Tensor | None = None
-    depth_logits: torch.Tensor | None = None
 
 
 class BevNet(nn.Module):
@@ -139,12 +133,8 @@ class OccupancyNet(nn.Module):
         centres = torch.from_numpy(grid.centres().reshape(-1, 3))
         self.register_buffer("centres", centres, persistent=False)
         self.register_buffer("position", positional_encoding(centres, grid.origin, grid.extent), persistent=False)
-        self.encoder = ImageEncoder(a.encoder_channels, a.image_features, groups=a.norm_groups, depth_bins=a.depth_bins)
-        lifted = fused_channels(a.image_features, a.fusion) + POSITION_CHANNELS
-        lifted += (SPLAT_CHANNELS + a.image_features) if a.depth_bins else 0
-        if a.depth_bins:
-            self.register_buffer("depth_centres", depth_bin_centres(a.depth_bins, a.min_depth_m, a.max_depth_m), persistent=False)
-        self.lift1 = nn.Linear(lifted, a.voxel_channels)
+        self.encoder = ImageEncoder(a.encoder_channels, a.image_features, groups=a.norm_groups)
+        self.lift1 = nn.Linear(fused_channels(a.image_features, a.fusion) + POSITION_CHANNELS, a.voxel_channels)
         self.lift2 = nn.Linear(a.voxel_channels, a.voxel_channels)
         self.bev = BevNet(z * a.voxel_channels, a.bev_channels, a.bev_blocks, z * a.column_channels, groups=a.norm_groups)
         self.fuse = nn.Linear(a.voxel_channels + a.column_channels, a.feature_dim)
@@ -194,9 +184,8 @@ class OccupancyNet(nn.Module):
                 f"got {tuple(inputs.intrinsics.shape)} and {tuple(inputs.velo_to_cam.shape)}"
             )
 
-    def lift(self, inputs: CameraInputs) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Image features at every voxel: (B, Cl, N) = [pooled samples, position, (splat)], and
-        the current frame's depth logits (B, K + 1, h, w) (None without depth bins)."""
+    def lift(self, inputs: CameraInputs) -> torch.Tensor:
+        """Image features pooled over frames at every voxel, plus its position: (B, Cl, N)."""
         self._check(inputs)
         images = inputs.images
         b, t, _, h, w = images.shape
@@ -204,48 +193,31 @@ class OccupancyNet(nn.Module):
         grid, visible, _ = project_points(self.centres, inputs.intrinsics, inputs.velo_to_cam, (w, h), a.min_depth_m)
         split = 0 if a.history_grad else t - 1
         n = grid.shape[2]
-        rays: list[torch.Tensor] = []
 
-        def frames_pass(frames: slice, count: int) -> tuple[tuple[torch.Tensor, ...], torch.Tensor | None, torch.Tensor | None]:
-            fmap, depth_logits = self.encoder(images[:, frames].reshape(b * count, 3, h, w))
+        def pooled(frames: slice, count: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+            fmap = self.encoder(images[:, frames].reshape(b * count, 3, h, w))
             samples = sample_features(fmap, grid[:, frames].reshape(b * count, n, 2))
-            pooled = pool_frames(samples.reshape(b, count, -1, n))
-            if depth_logits is None:
-                return pooled, None, None
-            if not rays:
-                rays.append(pixel_rays(inputs.intrinsics, tuple(fmap.shape[-2:]), (w, h)))
-            cam_to_velo = torch.linalg.inv(inputs.velo_to_cam[:, frames].reshape(b * count, 4, 4))
-            sums = splat(
-                fmap.flatten(2), torch.softmax(depth_logits, dim=1).flatten(2),
-                rays[0].repeat_interleave(count, dim=0), cam_to_velo, self.depth_centres,
-                origin=self.grid.origin, voxel_size=self.grid.voxel_size, shape=self.grid.shape,
-            )
-            return pooled, sums.reshape(b, count, *sums.shape[1:]).sum(dim=1), depth_logits
+            return pool_frames(samples.reshape(b, count, -1, n))
 
-        (total, peak, squares), sums, depth_logits = frames_pass(slice(split, t), t - split)
+        total, peak, squares = pooled(slice(split, t), t - split)
         if split > 0:  # previous frames: the same encoder, without gradient
             with torch.no_grad():
-                (past_total, past_peak, past_squares), past_sums, _ = frames_pass(slice(0, split), split)
+                past_total, past_peak, past_squares = pooled(slice(0, split), split)
             total, squares = total + past_total, squares + past_squares
             peak = torch.maximum(peak, past_peak)
-            sums = None if sums is None else sums + past_sums
-        parts = [combine_pooled(total, peak, squares, visible.sum(dim=1), t, a.fusion), self.position.expand(b, -1, -1)]
-        if sums is not None:
-            parts.append(normalise_splat(sums))
-            depth_logits = depth_logits.reshape(b, t - split, *depth_logits.shape[1:])[:, -1]
-        return torch.cat(parts, dim=1), depth_logits
+        fused = combine_pooled(total, peak, squares, visible.sum(dim=1), t, a.fusion)
+        return torch.cat([fused, self.position.expand(b, -1, -1)], dim=1)
 
     def encode(self, inputs: CameraInputs) -> VoxelContext:
         """Encoder, lifting and BEV network: everything before the MC-dropout layers."""
-        lifted, depth_logits = self.lift(inputs)
-        voxel = F.relu(pointwise(self.lift2, F.relu(pointwise(self.lift1, lifted))))  # u (B, Cv, N)
+        voxel = F.relu(pointwise(self.lift2, F.relu(pointwise(self.lift1, self.lift(inputs)))))  # u (B, Cv, N)
         b, cv = voxel.shape[:2]
         x, y, z = self.grid.shape
         bev_in = voxel.reshape(b, cv, x, y, z).permute(0, 1, 4, 2, 3).reshape(b, cv * z, x, y)
         columns = self.bev(bev_in).reshape(b, -1, z, x, y).permute(0, 1, 3, 4, 2).reshape(b, -1, x * y * z)
         base = channel_matmul(self.fuse.weight[:, :cv], voxel) + self.fuse.bias[:, None]
         prior = self.location_log_prior.expand(b, -1, -1) if self.prior_channels else None
-        return VoxelContext(base=base, columns=columns, prior=prior, depth_logits=depth_logits)
+        return VoxelContext(base=base, columns=columns, prior=prior)
 
     def decode(self, context: VoxelContext, *, stochastic: bool, generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor]:
         """Voxel features v (B, D, N) and logits z (B, C, N); dropout on c and on v's learned
@@ -289,7 +261,6 @@ class OccupancyNet(nn.Module):
             logits=self.to_grid(logits),
             features=self.to_grid(features),
             sigma=None if sigma is None else self.to_grid(sigma),
-            depth_logits=context.depth_logits,
         )
 
     @torch.no_grad()

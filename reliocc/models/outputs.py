@@ -15,14 +15,11 @@ class OccOutput:
         logits: (B, C, X, Y, Z) completion logits z = W v + b, C = S + 1 classes.
         features: (B, D, X, Y, Z) voxel features v before the completion head.
         sigma: (B, 1, X, Y, Z) positive per-voxel uncertainty, or None for models without one.
-        depth_logits: (B, K + 1, h, w) the current frame's per-pixel depth-bin logits (networks
-            with ``depth_bins`` > 0; training supervises them), else None.
     """
 
     logits: torch.Tensor
     features: torch.Tensor
     sigma: torch.Tensor | None = None
-    depth_logits: torch.Tensor | None = None
 
 
 @dataclass(frozen=True, slots=True)

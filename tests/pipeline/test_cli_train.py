@@ -79,7 +79,7 @@ def trained(tiny_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.slow
 def test_train_writes_checkpoint_and_log(trained: Path) -> None:
     rows = list(csv.DictReader((trained / "reports/train/baseline.csv").open()))
-    assert list(rows[0]) == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "depth", "lr", "wall_time_s"]
+    assert list(rows[0]) == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "lr", "wall_time_s"]
     assert len(rows) == load_params(TINY).train.epochs
     meta = json.loads((trained / "reports/train/baseline.json").read_text())["meta"]
     assert meta["model"] == "baseline" and len(meta["class_weights"]) == 20 and meta["checkpoint_sha256"]
@@ -92,6 +92,15 @@ def test_train_is_byte_identical_when_repeated(tiny_data: Path, trained: Path, t
                     "--out", tmp_path / "again.pt", "--log", tmp_path / "again.csv")
     assert result.exit_code == 0, result.output
     assert (tmp_path / "again.pt").read_bytes() == (trained / "models/baseline.pt").read_bytes()
+
+
+@pytest.mark.slow
+def test_train_is_byte_identical_in_another_process(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "pipeline", "train", "--model", "baseline", "--params", str(TINY), *ONE_THREAD,
+           "--data", str(tiny_data), "--out", str(tmp_path / "other.pt"), "--log", str(tmp_path / "other.csv")]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert (tmp_path / "other.pt").read_bytes() == (trained / "models/baseline.pt").read_bytes()
 
 
 @pytest.mark.slow

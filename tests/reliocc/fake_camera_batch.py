@@ -25,8 +25,6 @@ SMALL_ARCH = {
     "column_channels": 4,
     "feature_dim": 8,
     "norm_groups": 4,
-    "depth_bins": 6,
-    "max_depth_m": 57.5,
     "location_prior": True,
     "history_grad": False,
 }

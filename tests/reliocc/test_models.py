@@ -11,7 +11,7 @@ import torch
 from reliocc.classes import NUM_CLASSES
 from reliocc.errors import ConfigError
 from reliocc.losses import Objective
-from reliocc.models import ONLINE_MODELS, build_model, fit_prior
+from reliocc.models import ONLINE_MODELS, build_model, fit_prior, location_log_prior, voxel_class_counts
 from reliocc.models.config import Architecture, parse_method
 from reliocc.models.lifting import fuse_frames, positional_encoding, project_points, sample_features
 from reliocc.models.uncertainty import generator_dropout
@@ -223,6 +223,24 @@ def test_bad_method_settings_are_named(values: dict, match: str) -> None:
 def test_unknown_model_name() -> None:
     with pytest.raises(ConfigError, match="unknown model 'resnet'"):
         build_model("resnet", SMALL_ARCH, GRID)
+
+
+def test_location_prior_network_starts_as_the_prior() -> None:
+    labels = [make_batch(1, 1, seed=0, ignore_fraction=0.0).labels[0]] * 6  # a peaked prior
+    log_prior = location_log_prior(voxel_class_counts(labels, GRID, NUM_CLASSES))
+    model = build_model("reliocc", SMALL_ARCH, GRID).eval()
+    model.set_location_prior(log_prior)
+    with torch.no_grad():
+        out = model(make_batch(1, 2))
+    agree = (out.logits.argmax(1)[0] == log_prior.argmax(0)).float().mean()
+    assert agree > 0.99  # the head reads the prior channels as the identity; learned ones start small
+    torch.testing.assert_close(out.features[0, SMALL_ARCH["feature_dim"]:], log_prior)  # v = [learned, prior]
+    with pytest.raises(ConfigError, match="shape"):
+        model.set_location_prior(log_prior[:3])
+    with pytest.raises(ConfigError, match="no location prior"):
+        build_model("baseline", {**SMALL_ARCH, "location_prior": False}, GRID).set_location_prior(log_prior)
+    state = model.state_dict()
+    assert torch.equal(state["location_log_prior"].reshape(log_prior.shape), log_prior)  # saved with the weights
 
 
 def test_trivial_predictors() -> None:

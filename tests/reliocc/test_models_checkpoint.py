@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -38,7 +39,7 @@ def test_round_trip_gives_the_same_outputs(saved: tuple[Path, torch.nn.Module]) 
 
 def test_checkpoint_loads_with_weights_only(saved: tuple[Path, torch.nn.Module]) -> None:
     payload = torch.load(saved[0], weights_only=True)
-    assert payload["format"] == "reliocc-checkpoint" and payload["data_manifest_sha256"] == MANIFEST
+    assert payload["format"] == "reliocc-checkpoint" and json.loads(payload["meta"])["data_manifest_sha256"] == MANIFEST
 
 
 def test_test_time_keys_do_not_invalidate_a_checkpoint(saved: tuple[Path, torch.nn.Module]) -> None:
@@ -73,6 +74,16 @@ def test_bad_files_are_clear_errors(tmp_path: Path) -> None:
     torch.save({"weights": torch.ones(2)}, other)
     with pytest.raises(CheckpointError, match="not a reliocc model checkpoint"):
         read_checkpoint(other)
+
+
+def test_bytes_do_not_depend_on_string_identity(tmp_path: Path) -> None:
+    # Equal strings that are, or are not, the same object must give the same file.
+    shared = "mcd"
+    a = build_model(shared, SMALL_ARCH, GRID, method={"method": shared})
+    b = build_model("".join(["m", "cd"]), SMALL_ARCH, GRID, method={"method": "".join(["m", "c", "d"])})
+    save_checkpoint(tmp_path / "a.pt", a, data_manifest_sha256=MANIFEST)
+    save_checkpoint(tmp_path / "b.pt", b, data_manifest_sha256=MANIFEST)
+    assert (tmp_path / "a.pt").read_bytes() == (tmp_path / "b.pt").read_bytes()
 
 
 def test_weights_that_do_not_fit_are_a_clear_error(tmp_path: Path) -> None:
