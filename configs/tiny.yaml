@@ -185,23 +185,22 @@ calibrate:                  # fitting of every offline calibrator (network froze
 
 # ---------------------------------------------------------------- evaluation and report (issue: pipeline)
 evaluate:
-  # Online models, trained from scratch and evaluated under every condition (train@ and evaluate@ stages).
-  models: [baseline, reliocc, reliocc_abs, reliocc_rel, hau, dul, mcd]
+  # Tiny runs one of each kind of stage, not the full matrix (CI time; params.yaml runs it all):
+  # the baseline, ReliOcc (sigma head) and MC dropout (K passes); three offline calibrators (a
+  # temperature, MetaC's rejection, ReliOcc's uncertainty-aware one); clean and the strong level
+  # of each corruption. 35 stages instead of 100.
+  models: [baseline, reliocc, mcd]
   # Trivial reference predictors, evaluated on clean data only.
   references: [empty, prior]
   # Offline calibrators fitted on the calib split on top of the frozen baseline (calibrate@ stages).
-  calibrators: [temps, diris, metac, depts, reliocc_cal, reliocc_cal_scale, reliocc_cal_abs, reliocc_cal_rel]
+  calibrators: [temps, metac, reliocc_cal]
   # Condition name -> the params key holding its corruption parameters (DVC tracks exactly that key,
   # so changing one severity re-runs only that condition). `clean` reads only the seed.
   conditions:
     clean: corruptions.seed
-    frame_drop-weak: corruptions.frame_drop.weak
     frame_drop-strong: corruptions.frame_drop.strong
-    sunlight-weak: corruptions.sunlight.weak
     sunlight-strong: corruptions.sunlight.strong
-    fog-weak: corruptions.fog.weak
     fog-strong: corruptions.fog.strong
-    rain-weak: corruptions.rain.weak
     rain-strong: corruptions.rain.strong
   batch_size: 2
   metrics:

@@ -44,3 +44,33 @@ def test_override_applies() -> None:
 def test_root_app_help() -> None:
     result = CliRunner().invoke(app, ["--help"])
     assert result.exit_code == 0 and "data" in result.output
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [
+        ("evaluate.models=[baseline, relioc]", "evaluate.models: unknown 'relioc' (did you mean 'reliocc'?)"),
+        ("evaluate.references=[empty, mean]", "evaluate.references: unknown 'mean'"),
+        ("evaluate.calibrators=[temp]", "evaluate.calibrators: unknown 'temp' (did you mean 'temps'?)"),
+        ("evaluate.models=[baseline, baseline]", "listed twice"),
+        ("evaluate.conditions={clean: corruptions.seed, snow-strong: corruptions.snow.strong}",
+         "evaluate.conditions: unknown 'snow-strong'"),
+        ("evaluate.conditions={clean: corruptions.seed, fog-medium: corruptions.fog.medium}",
+         "evaluate.conditions: unknown 'fog-medium'"),
+        ("report.map_condition=fog-weak", "report.map_condition: unknown 'fog-weak'"),
+    ],
+)
+def test_names_in_evaluate_must_exist(override: str, expected: str) -> None:
+    base = ["evaluate.conditions={clean: corruptions.seed, fog-strong: corruptions.fog.strong}"]
+    overrides = [override] if override.startswith("evaluate.conditions") else [*base, override]
+    with pytest.raises(ParamsError) as info:
+        load_params(ROOT / "params.yaml", overrides)
+    message = str(info.value)
+    assert "\n" not in message and expected in message and "params.yaml" in message
+
+
+def test_offline_method_names_match_the_calibration_registry() -> None:
+    from pipeline.params.calibration import OFFLINE_METHODS
+    from reliocc.calibration.registry import CALIBRATORS
+
+    assert OFFLINE_METHODS == tuple(CALIBRATORS)

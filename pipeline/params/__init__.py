@@ -19,7 +19,11 @@ from pipeline.params.base import StrictModel
 from pipeline.params.corruptions import CorruptionsParams
 from pipeline.params.data import DataParams
 from pipeline.params.models import CalibrateParams, ModelsParams, TrainParams
+from pipeline.params.calibration import OFFLINE_METHODS
 from pipeline.params.evaluation import EvaluateParams, ReportParams
+
+REFERENCE_MODELS = ("empty", "prior")
+"""The trivial predictors ``evaluate.references`` may name."""
 
 __all__ = ["Params", "ParamsError", "load_params", "parse_override", "params_hash"]
 
@@ -93,7 +97,7 @@ def load_params(path: str | Path = "params.yaml", overrides: list[str] | tuple[s
         keys, value = parse_override(text)
         _apply_override(tree, keys, value, text)
     try:
-        return Params.model_validate(tree)
+        params = Params.model_validate(tree)
     except ValidationError as exc:
         # A typo shows up as an unknown key plus a missing one: report the typo, with a hint.
         errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
@@ -105,6 +109,39 @@ def load_params(path: str | Path = "params.yaml", overrides: list[str] | tuple[s
                 first += f" (did you mean {close[0]!r}?)"
         more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
         raise ParamsError(first + more) from None
+    check_cross_references(params, path)
+    return params
+
+
+def _unknown(path: Path, key: str, name: str, known: list[str] | tuple[str, ...]) -> ParamsError:
+    close = difflib.get_close_matches(name, list(known), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return ParamsError(f"{path}: {key}: unknown {name!r}{hint}; expected one of {', '.join(known)}")
+
+
+def check_cross_references(params: Params, path: Path) -> None:
+    """Names in ``evaluate`` and ``report`` must exist elsewhere in the file (ParamsError otherwise):
+    models in ``models.online``, references and calibrators among the known ones, conditions
+    among ``clean`` and the ``corruptions`` levels, ``report.map_condition`` among the conditions."""
+    e = params.evaluate
+    for key, names, known in (
+        ("evaluate.models", e.models, tuple(params.models.online)),
+        ("evaluate.references", e.references, REFERENCE_MODELS),
+        ("evaluate.calibrators", e.calibrators, OFFLINE_METHODS),
+    ):
+        for name in names:
+            if name not in known:
+                raise _unknown(path, key, name, known)
+        if len(set(names)) != len(names):
+            raise ParamsError(f"{path}: {key}: a name is listed twice in {names}")
+    if e.calibrators and "baseline" not in params.models.online:
+        raise ParamsError(f"{path}: evaluate.calibrators: the offline calibrators need models.online.baseline (the frozen network)")
+    available = params.corruptions.conditions()
+    for condition in e.conditions:
+        if condition not in available:
+            raise _unknown(path, "evaluate.conditions", condition, available)
+    if e.conditions and params.report.map_condition not in e.conditions:
+        raise _unknown(path, "report.map_condition", params.report.map_condition, list(e.conditions))
 
 
 def params_hash(params: StrictModel) -> str:

@@ -54,3 +54,9 @@ class OfflineParams(StrictModel):
     depts: DeptSParams
     reliocc_cal: ReliOccCalParams
 
+
+
+OFFLINE_METHODS = (
+    "temps", "diris", "metac", "depts", "reliocc_cal", "reliocc_cal_scale", "reliocc_cal_abs", "reliocc_cal_rel",
+)
+"""Every offline method ``evaluate.calibrators`` may name (``reliocc.calibration.CALIBRATORS``; a test keeps them equal)."""

@@ -108,8 +108,25 @@ def _nan_for_null(value: Any) -> Any:
     return math.nan if value is None else value
 
 
+OFFLINE_FOLDER = "offline"
+"""Offline calibrators' files live at ``<root>/offline/<condition>/<method>.<ext>`` (one folder per
+condition, written by ``reliocc evaluate calibrated``); every other run at ``<root>/<model>/<condition>.<ext>``."""
+
+
+def layout_key(path: Path) -> tuple[str, str]:
+    """(model, condition) that a metrics or samples file's place in the tree says."""
+    if path.parent.parent.name == OFFLINE_FOLDER:
+        return path.stem, path.parent.name
+    return path.parent.name, path.stem
+
+
+def _tree_files(root: Path, suffix: str) -> list[Path]:
+    """``<root>/<model>/<condition><suffix>`` and ``<root>/offline/<condition>/<method><suffix>``, sorted."""
+    return sorted(root.glob(f"*/*{suffix}")) + sorted(root.glob(f"{OFFLINE_FOLDER}/*/*{suffix}"))
+
+
 def read_run(path: Path) -> RunRecord:
-    """Read one metrics JSON; ``model`` and ``condition`` must match its place in the tree."""
+    """Read one metrics JSON; ``model`` and ``condition`` must match its place in the tree (:func:`layout_key`)."""
     try:
         doc = json.loads(Path(path).read_text())
     except (OSError, UnicodeDecodeError) as exc:
@@ -127,7 +144,7 @@ def read_run(path: Path) -> RunRecord:
     wall = run.get("wall_time_s")
     if wall is not None and (isinstance(wall, bool) or not isinstance(wall, (int, float))):
         raise _fail(path, f"run.wall_time_s must be a number of seconds, got {wall!r}")
-    expected = (path.parent.name, path.stem)
+    expected = layout_key(path)
     if (doc["model"], doc["condition"]) != expected:
         raise _fail(
             path,
@@ -209,13 +226,13 @@ def gather_inputs(metrics_dir: Path | None, train_dir: Path | None, samples_dir:
     """Read every metrics file and training log found (in sorted order); index the samples files."""
     inputs = ReportInputs()
     if metrics_dir is not None and metrics_dir.is_dir():
-        for path in sorted(metrics_dir.glob("*/*.json")):
+        for path in _tree_files(metrics_dir, ".json"):
             record = read_run(path)
             inputs.runs[(record.model, record.condition)] = record
     if train_dir is not None and train_dir.is_dir():
         for path in sorted(train_dir.glob("*.csv")):
             inputs.train_logs[path.stem] = read_train_log(path)
     if samples_dir is not None and samples_dir.is_dir():
-        for path in sorted(samples_dir.glob("*/*.npz")):
-            inputs.sample_paths[(path.parent.name, path.stem)] = path
+        for path in _tree_files(samples_dir, ".npz"):
+            inputs.sample_paths.setdefault(layout_key(path), path)  # the model's own file wins over a copy
     return inputs

@@ -96,3 +96,16 @@ def test_bad_params_are_reported(tmp_path: Path) -> None:
     assert result.exit_code == 1 and "non-cubic" in result.output
     result = _run("data", "generate", "--params", TINY, "--set", "data.synthetic.workerz=2")
     assert result.exit_code == 1 and "data.synthetic.workerz" in result.output
+
+
+def test_real_val_sequence_without_labels_is_refused(generated: Path, tmp_path: Path) -> None:
+    real = tmp_path / "kitti"
+    shutil.copytree(generated / "sequences/00", real / "sequences/00")
+    shutil.copytree(generated / "sequences/02", real / "sequences/08")
+    shutil.rmtree(real / "sequences/08/voxels")
+    out = tmp_path / "dataset"
+    result = _run("data", "prepare", "--params", TINY, "--out", str(out), "--set", f"data.root={real}",
+                  "--set", "data.splits.train=['00']", "--set", "data.splits.calib=[]", "--set", "data.splits.val=['08']")
+    assert result.exit_code == 1 and result.output.count("\n") == 1, result.output
+    assert "08" in result.output and "label" in result.output
+    assert not out.exists()

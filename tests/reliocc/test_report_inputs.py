@@ -110,3 +110,23 @@ def test_samples_round_trip_and_errors(tmp_path: Path) -> None:
     assert "pred has shape" in one_line_error(read_samples, bad)
     bad.write_bytes(b"not an npz")
     assert str(bad) in one_line_error(read_samples, bad)
+
+
+def test_offline_layout_is_read_by_condition_folder(tmp_path: Path) -> None:
+    """``reliocc evaluate calibrated`` writes ``offline/<condition>/<method>.json``; the reader keys
+    them by the file's model/condition and rejects a file in the wrong condition folder."""
+    doc = {"model": "temps", "condition": "fog-strong", "metrics": {"miou": 0.25}}
+    (tmp_path / "offline" / "fog-strong").mkdir(parents=True)
+    (tmp_path / "offline" / "fog-strong" / "temps.json").write_text(json.dumps(doc))
+    (tmp_path / "baseline").mkdir()
+    (tmp_path / "baseline" / "clean.json").write_text(json.dumps({**doc, "model": "baseline", "condition": "clean"}))
+    samples = tmp_path / "samples"
+    (samples / "offline" / "fog-strong").mkdir(parents=True)
+    (samples / "offline" / "fog-strong" / "temps.npz").write_bytes(b"")
+    inputs = gather_inputs(tmp_path, None, samples)
+    assert set(inputs.runs) == {("temps", "fog-strong"), ("baseline", "clean")}
+    assert inputs.runs[("temps", "fog-strong")].value("miou") == 0.25
+    assert set(inputs.sample_paths) == {("temps", "fog-strong")}
+    (tmp_path / "offline" / "clean").mkdir()
+    (tmp_path / "offline" / "clean" / "temps.json").write_text(json.dumps(doc))
+    assert "path says 'temps' / 'clean'" in one_line_error(gather_inputs, tmp_path, None, None)
