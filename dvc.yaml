@@ -196,8 +196,10 @@ stages:
     cmd: >-
       reliocc corrupt preview data/dataset reports/figures/corruption_preview.png --params params.yaml
       && reliocc report --params params.yaml --metrics reports/metrics --train-logs reports/train
-      --samples artifacts/samples --data data/dataset --preview reports/figures/corruption_preview.png --out reports
+      --samples artifacts/samples --data data/dataset --preview reports/figures/corruption_preview.png
+      --notes docs/reading.md --out reports
     deps:
+      - docs/reading.md
       - reports/metrics
       - reports/train
       - artifacts/samples
