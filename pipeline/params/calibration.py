@@ -55,7 +55,6 @@ class OfflineParams(StrictModel):
     reliocc_cal: ReliOccCalParams
 
 
-
 OFFLINE_METHODS = (
     "temps", "diris", "metac", "depts", "reliocc_cal", "reliocc_cal_scale", "reliocc_cal_abs", "reliocc_cal_rel",
 )
