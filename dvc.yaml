@@ -40,11 +40,8 @@ stages:
         - train
       outs:
         - models/${item}.pt
-      plots:
         - reports/train/${item}.csv:
             cache: false
-            x: epoch
-            y: loss
 
   reference:
     foreach: ${evaluate.references}
@@ -99,11 +96,8 @@ stages:
         - calibrate
       outs:
         - models/offline/${item}.pt
-      plots:
         - reports/train/${item}.csv:
             cache: false
-            x: epoch
-            y: loss
 
   corrupt:
     foreach: ${evaluate.conditions}
@@ -220,3 +214,16 @@ stages:
     metrics:
       - reports/summary.json:
           cache: false
+
+# `dvc plots show` / `dvc plots diff`: the report's PNGs, so the page needs no network (DVC's vega
+# plots load their scripts from a CDN). The training curves are in training_*.png; the per-epoch
+# numbers stay in reports/train/*.csv.
+plots:
+  - reports/figures/training_online.png
+  - reports/figures/training_offline.png
+  - reports/figures/robustness_semantic.png
+  - reports/figures/robustness_geometric.png
+  - reports/figures/reliability_diagrams.png
+  - reports/figures/rejection_curves.png
+  - reports/figures/error_uncertainty_maps.png
+  - reports/figures/corruption_preview.png

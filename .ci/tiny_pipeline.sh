@@ -20,6 +20,9 @@ start=$(date +%s)
 dvc repro | tee /tmp/reliocc-noop.log
 echo "tiny pipeline: no-op dvc repro took $(( $(date +%s) - start )) s"
 if grep -q "Running stage" /tmp/reliocc-noop.log; then echo "no-op repro re-ran a stage" >&2; exit 1; fi
+dvc plots show -o "$scratch/plots" > /dev/null
+if grep -q "<script" "$scratch/plots/index.html"; then echo "dvc plots page loads scripts (not readable offline)" >&2; exit 1; fi
+echo "tiny pipeline: dvc plots page has $(grep -c '<img' "$scratch/plots/index.html") images, no scripts"
 python - <<'PY'
 import json, pathlib
 summary = json.loads(pathlib.Path("reports/summary.json").read_text())
