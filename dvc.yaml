@@ -189,6 +189,7 @@ stages:
   report:
     cmd: >-
       reliocc corrupt preview data/dataset reports/figures/corruption_preview.png --params params.yaml
+      --panel-width 400
       && reliocc report --params params.yaml --metrics reports/metrics --train-logs reports/train
       --samples artifacts/samples --data data/dataset --preview reports/figures/corruption_preview.png
       --notes docs/reading.md --out reports

@@ -106,6 +106,7 @@ def preview_command(
     input_path: Input,
     output: Annotated[Path, typer.Argument(help="PNG file to write.")],
     frames: Annotated[int, typer.Option("--frames", min=1, max=16, help="How many of the last frames of INPUT to show.")] = 3,
+    panel_width: Annotated[int, typer.Option("--panel-width", min=32, help="Frames wider than this are scaled down to it (pixels).")] = 640,
     seed: Seed = None,
     depth: Depth = None,
     sequence: SequenceId = None,
@@ -124,7 +125,7 @@ def preview_command(
         out, record = io.corrupt_window(source, shown, name, severity_name, table, seed)
         labels = [f"#{f}" + ("  LOST" if lost else "") for f, lost in zip(shown, record.dropped())]
         rows.append((condition, out, labels))
-    io.write_image(output, contact_sheet(rows))
+    io.write_image(output, contact_sheet(rows, max_panel_width=panel_width))
     typer.echo(f"preview of {len(rows)} conditions x {len(shown)} frame(s) written to {output}")
 
 

@@ -134,6 +134,9 @@ def test_preview_writes_a_grid_of_every_condition(sequence_tree, tmp_path: Path)
 
     assert grid.shape[0] == 9 * (H + LABEL_BAR_PX) + 8 * GAP_PX
     assert grid.shape[1] == 2 * W + GAP_PX
+    narrow = run("preview", str(seq), str(tmp_path / "narrow.png"), "--frames", "2", "--panel-width", str(W // 2))
+    assert narrow.exit_code == 0, narrow.output
+    assert sk.read_image(tmp_path / "narrow.png").shape[1] == 2 * (W // 2) + GAP_PX
 
 
 def test_dataset_corrupts_the_frames_samples_read(sequence_tree, tmp_path: Path) -> None:
