@@ -4,21 +4,28 @@ Layout of one sequence (``root/sequences/SS/``)::
 
     calib.txt               P0..P3 (3x4 projections), Tr (3x4 velodyne -> camera 0)
     poses.txt               one 3x4 row-major camera-0 pose per frame, in frame 0's camera-0 frame
-    image_2/FFFFFF.png      left colour camera, 8-bit RGB
-    depth_2/FFFFFF.png      (this project) 16-bit millimetres along the ray, 0 = no hit (sky)
+    image_2/FFFFFF.png      left colour camera (KITTI camera 2, projection P2), 8-bit RGB
+    image_3/FFFFFF.png      right colour camera (camera 3, P3), same size; optional (stereo stages need it)
+    depth_2/FFFFFF.png      (this project) 16-bit millimetres along camera 2's rays, 0 = no hit (sky)
+    depth_3/FFFFFF.png      (this project) the same along camera 3's rays
     voxels/FFFFFF.bin       scan occupancy, 1 bit per voxel, packed MSB first
     voxels/FFFFFF.label     raw label ids, uint16 little-endian per voxel
     voxels/FFFFFF.invalid   never-observed voxels, 1 bit per voxel, packed MSB first
 
 Voxel files are flat C order over (x, y, z), z fastest. Every reader checks the size against the
 grid it is told to expect and names the file and the expected size when they differ.
+
+Cameras are named by their image folder (``CAMERAS``: ``image_2``, ``image_3``). P2 and P3 of a
+rectified KITTI calibration share the intrinsics K, ``P3 = K [I | t3]``, and differ by a horizontal
+offset: the stereo baseline is ``B = (P2[0, 3] - P3[0, 3]) / fx`` (``Calib.stereo_baseline_m``).
 """
 
 from __future__ import annotations
 
 import os
 import re
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -27,18 +34,25 @@ import numpy as np
 from reliocc.atomic import atomic_file
 from reliocc.classes import IGNORE, known_raw_ids, remap_lut
 from reliocc.data.grid import VoxelGrid
-from reliocc.errors import DataFormatError, GridMismatchError
+from reliocc.errors import ConfigError, DataFormatError, GridMismatchError
 
 __all__ = [
     "Calib", "read_calib", "write_calib", "read_poses", "write_poses", "read_image", "write_image",
     "read_depth", "write_depth", "read_bits", "write_bits", "read_raw_labels", "write_raw_labels",
     "read_voxels", "write_voxels", "remap_labels", "list_labelled_frames", "list_frames",
-    "sequence_dir", "frame_name", "DEPTH_MAX_M",
+    "sequence_dir", "frame_name", "DEPTH_MAX_M", "CAMERAS", "image_path", "depth_path", "read_image_size",
+    "sequence_cameras", "check_stereo_sequence",
 ]
 
 DEPTH_MAX_M = 65.535
 """Largest depth a uint16 millimetre PNG can hold; farther hits are saturated to it."""
 
+CAMERAS = ("image_2", "image_3")
+"""Image folders of the colour cameras: left (KITTI camera 2, ``P2``) and right (camera 3, ``P3``)."""
+_DEPTH_FOLDER = {"image_2": "depth_2", "image_3": "depth_3"}
+_STEREO_OFFSET_TOLERANCE = 0.02
+"""Largest |dy|, |dz| of camera 3's offset from camera 2, as a fraction of the baseline (KITTI: 0.6 %)."""
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _CALIB_KEYS = ("P0", "P1", "P2", "P3", "Tr")
 _FRAME_RE = re.compile(r"^(\d{6})$")
 _LABEL_LUT = remap_lut()
@@ -48,13 +62,17 @@ _KNOWN_RAW[known_raw_ids()] = True
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Calib:
-    """Calibration of one sequence: projections ``P0..P3`` (3, 4) and ``Tr`` (4, 4) velodyne -> camera 0."""
+    """Calibration of one sequence: projections ``P0..P3`` (3, 4) and ``Tr`` (4, 4) velodyne -> camera 0.
+
+    ``source`` names where it came from (the ``calib.txt`` path) in error messages.
+    """
 
     P0: np.ndarray
     P1: np.ndarray
     P2: np.ndarray
     P3: np.ndarray
     Tr: np.ndarray
+    source: str = field(default="calib", compare=False)
 
     @property
     def K2(self) -> np.ndarray:
@@ -72,6 +90,49 @@ class Calib:
     def velo_to_cam2(self) -> np.ndarray:
         """(4, 4) velodyne -> camera 2 coordinates, so that ``K2 @ velo_to_cam2[:3] == P2 @ Tr``."""
         return self.cam0_to_cam2 @ self.Tr
+
+    @property
+    def K3(self) -> np.ndarray:
+        """Intrinsics of camera 3, (3, 3) pixels (equal to ``K2`` for a rectified pair)."""
+        return self.P3[:, :3].copy()
+
+    @property
+    def cam0_to_cam3(self) -> np.ndarray:
+        """(4, 4) translation from camera 0 to camera 3 coordinates implied by ``P3 = K3 [I | t3]``."""
+        if abs(np.linalg.det(self.P3[:, :3])) < 1e-12:
+            raise DataFormatError(f"{self.source}: P3's left 3x3 block is singular, expected camera intrinsics")
+        out = np.eye(4)
+        out[:3, 3] = np.linalg.solve(self.P3[:, :3], self.P3[:, 3])
+        return out
+
+    @property
+    def velo_to_cam3(self) -> np.ndarray:
+        """(4, 4) velodyne -> camera 3 coordinates, so that ``K3 @ velo_to_cam3[:3] == P3 @ Tr``."""
+        return self.cam0_to_cam3 @ self.Tr
+
+    @property
+    def stereo_baseline_m(self) -> float:
+        """Metres from camera 2 to camera 3 along x, ``(P2[0, 3] - P3[0, 3]) / fx`` (KITTI 04-10: 0.5379 m).
+
+        Raises:
+            DataFormatError: P2 and P3 are not a rectified pair (naming ``source``): different K,
+                an offset that is not horizontal (|dy| or |dz| over 2 % of the baseline), or B <= 0.
+        """
+        K2, K3 = self.P2[:, :3], self.P3[:, :3]
+        fx = float(K2[0, 0])
+        where = f"{self.source}: P2 and P3 are not a rectified stereo pair"
+        if not np.all(np.isfinite(self.P3)) or np.abs(K3 - K2).max() > 1e-6 * max(abs(fx), 1.0):
+            raise DataFormatError(f"{where}: their left 3x3 blocks differ, expected the same intrinsics K")
+        baseline = float((self.P2[0, 3] - self.P3[0, 3]) / fx)
+        if not baseline > 0:
+            raise DataFormatError(f"{where}: baseline (P2[0,3] - P3[0,3]) / fx = {baseline:.4g} m, expected > 0 "
+                                  "(camera 3 right of camera 2)")
+        offset = np.linalg.solve(K2, self.P2[:, 3]) - np.linalg.solve(K2, self.P3[:, 3])  # camera 3's centre - camera 2's
+        if max(abs(offset[1]), abs(offset[2])) > _STEREO_OFFSET_TOLERANCE * baseline:
+            raise DataFormatError(
+                f"{where}: camera 3 is offset by ({offset[0]:.4f}, {offset[1]:.4f}, {offset[2]:.4f}) m from camera 2, "
+                f"expected a horizontal offset (|dy|, |dz| <= {_STEREO_OFFSET_TOLERANCE:.0%} of the baseline)")
+        return baseline
 
 
 def sequence_dir(root: str | os.PathLike[str], sequence: str) -> Path:
@@ -114,7 +175,7 @@ def read_calib(path: str | os.PathLike[str]) -> Calib:
     if abs(np.linalg.det(p2[:, :3])) < 1e-12:
         raise DataFormatError(f"{path}: P2's left 3x3 block is singular, expected camera intrinsics")
     return Calib(P0=values["P0"].reshape(3, 4), P1=values["P1"].reshape(3, 4), P2=p2,
-                 P3=values["P3"].reshape(3, 4), Tr=tr)
+                 P3=values["P3"].reshape(3, 4), Tr=tr, source=str(path))
 
 
 def write_calib(path: str | os.PathLike[str], calib: Calib) -> None:
@@ -173,6 +234,21 @@ def write_image(path: str | os.PathLike[str], rgb: np.ndarray) -> None:
     if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
         raise DataFormatError(f"{path}: image must be (H, W, 3) uint8, got {rgb.dtype} {rgb.shape}")
     _imwrite(path, np.ascontiguousarray(rgb[:, :, ::-1]), compression=1)  # camera noise: higher levels gain ~2 %
+
+
+def read_image_size(path: str | os.PathLike[str]) -> tuple[int, int]:
+    """(W, H) pixels of a PNG from its header alone (no decoding)."""
+    path = Path(path)
+    try:
+        with path.open("rb") as f:
+            head = f.read(24)
+    except FileNotFoundError:
+        raise DataFormatError(f"{path}: image not found") from None
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read ({exc.strerror})") from None
+    if len(head) < 24 or head[:8] != _PNG_SIGNATURE or head[12:16] != b"IHDR":
+        raise DataFormatError(f"{path}: not a readable PNG image (expected the PNG signature and an IHDR header)")
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
 
 
 def read_depth(path: str | os.PathLike[str]) -> np.ndarray:
@@ -280,9 +356,64 @@ def write_voxels(
 # ----------------------------------------------------------------------------- listing
 
 
-def list_frames(root: str | os.PathLike[str], sequence: str) -> list[int]:
-    """Sorted frame numbers of ``image_2/*.png`` of one sequence."""
-    return _list_numbered(sequence_dir(root, sequence) / "image_2", ".png")
+def _camera(camera: str) -> str:
+    if camera not in CAMERAS:
+        raise ConfigError(f"camera must be one of {', '.join(CAMERAS)}, got {camera!r}")
+    return camera
+
+
+def image_path(root: str | os.PathLike[str], sequence: str, frame: int, camera: str = "image_2") -> Path:
+    """``root/sequences/SS/<camera>/FFFFFF.png`` (``camera``: ``image_2`` or ``image_3``)."""
+    return sequence_dir(root, sequence) / _camera(camera) / f"{frame_name(frame)}.png"
+
+
+def depth_path(root: str | os.PathLike[str], sequence: str, frame: int, camera: str = "image_2") -> Path:
+    """``root/sequences/SS/depth_2/FFFFFF.png`` for ``image_2``, ``depth_3/`` for ``image_3`` (this project)."""
+    return sequence_dir(root, sequence) / _DEPTH_FOLDER[_camera(camera)] / f"{frame_name(frame)}.png"
+
+
+def list_frames(root: str | os.PathLike[str], sequence: str, camera: str = "image_2") -> list[int]:
+    """Sorted frame numbers of ``<camera>/*.png`` of one sequence (``image_2`` or ``image_3``)."""
+    return _list_numbered(sequence_dir(root, sequence) / _camera(camera), ".png")
+
+
+def sequence_cameras(root: str | os.PathLike[str], sequence: str) -> list[str]:
+    """The cameras of ``CAMERAS`` a sequence has: ``image_2`` when it has frames, then each other camera
+    whose folder holds exactly the frames of ``image_2`` (names only; ``check_stereo_sequence`` checks sizes).
+    """
+    seq = sequence_dir(root, sequence)
+    if not (seq / "image_2").is_dir():
+        return []
+    left = list_frames(root, sequence)
+    if not left:
+        return []
+    return ["image_2"] + [c for c in CAMERAS[1:] if (seq / c).is_dir() and list_frames(root, sequence, c) == left]
+
+
+def check_stereo_sequence(root: str | os.PathLike[str], sequence: str, frames: Sequence[int] | None = None) -> None:
+    """Check what a stage needing the right camera reads: calib P2/P3 a rectified pair, and for each of
+    ``frames`` (default: every ``image_2`` frame) an ``image_3`` PNG of the same size as its ``image_2`` one.
+
+    Raises:
+        DataFormatError: one line naming the folder or file and what was expected.
+    """
+    seq = sequence_dir(root, sequence)
+    if not seq.is_dir():
+        raise DataFormatError(f"{seq}: sequence folder not found")
+    right = seq / "image_3"
+    if not right.is_dir():
+        raise DataFormatError(f"{right}: folder not found (expected the right camera's frames, image_3/FFFFFF.png "
+                              "beside image_2/, as in KITTI odometry's colour download)")
+    read_calib(seq / "calib.txt").stereo_baseline_m  # raises when P2 and P3 are not a rectified pair
+    for frame in list_frames(root, sequence) if frames is None else frames:
+        left_size = read_image_size(image_path(root, sequence, frame))
+        path = image_path(root, sequence, frame, "image_3")
+        if not path.is_file():
+            raise DataFormatError(f"{path}: image not found (expected camera 3's frame beside image_2/{path.name})")
+        size = read_image_size(path)
+        if size != left_size:
+            raise DataFormatError(f"{path}: {size[0]}x{size[1]} pixels, expected {left_size[0]}x{left_size[1]} "
+                                  f"as image_2/{path.name}")
 
 
 def list_labelled_frames(root: str | os.PathLike[str], sequence: str) -> list[int]:

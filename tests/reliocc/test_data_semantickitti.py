@@ -10,12 +10,12 @@ import pytest
 from reliocc.classes import IGNORE, LEARNING_MAP, RAW_ID, UNLABELED_RAW
 from reliocc.data.grid import VoxelGrid
 from reliocc.data.semantickitti import (
-    Calib, list_frames, list_labelled_frames, read_bits, read_calib, read_depth, read_image, read_poses,
-    read_raw_labels, read_voxels, remap_labels, write_bits, write_calib, write_depth, write_image, write_poses,
-    write_voxels,
+    Calib, check_stereo_sequence, depth_path, image_path, list_frames, list_labelled_frames, read_bits, read_calib,
+    read_depth, read_image, read_image_size, read_poses, read_raw_labels, read_voxels, remap_labels, sequence_cameras,
+    write_bits, write_calib, write_depth, write_image, write_poses, write_voxels,
 )
 from reliocc.data.synthetic.rig import kitti_calib
-from reliocc.errors import DataFormatError, GridMismatchError
+from reliocc.errors import ConfigError, DataFormatError, GridMismatchError
 
 GRID = VoxelGrid(shape=(4, 6, 8), voxel_size=0.2)
 
@@ -193,3 +193,117 @@ def test_listing_frames(tmp_path: Path) -> None:
     assert list_frames(tmp_path, "08") == [0, 1, 2]
     with pytest.raises(DataFormatError, match="sequence folder not found"):
         list_labelled_frames(tmp_path, "09")
+
+
+# ----------------------------------------------------------------------------- the right camera (image_3)
+
+
+def test_camera3_geometry_and_baseline_from_p2_p3(tmp_path: Path) -> None:
+    write_calib(tmp_path / "calib.txt", _calib())
+    calib = read_calib(tmp_path / "calib.txt")
+    np.testing.assert_allclose(calib.K3 @ calib.velo_to_cam3[:3], calib.P3 @ calib.Tr, atol=1e-9)
+    np.testing.assert_allclose(calib.K3, calib.K2, rtol=0, atol=1e-12)
+    # camera 3 sits 0.535 m right of camera 2 (the centres differ by -t); the baseline is KITTI's 0.5379 m
+    centre_offset = calib.cam0_to_cam2[:3, 3] - calib.cam0_to_cam3[:3, 3]
+    assert 0.53 < centre_offset[0] < 0.54 and np.abs(centre_offset[1:]).max() < 0.004
+    assert calib.stereo_baseline_m == pytest.approx((calib.P2[0, 3] - calib.P3[0, 3]) / calib.P2[0, 0])
+    assert 0.532 <= calib.stereo_baseline_m <= 0.538
+    # the scaled calibrations of every rendered size give the same baseline within 1e-5 m
+    for size in ((1220, 370), (320, 96)):
+        assert kitti_calib(*size).stereo_baseline_m == pytest.approx(calib.stereo_baseline_m, abs=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda P3, P2: P3.__setitem__((0, 0), P3[0, 0] * 1.01), r"left 3x3 blocks differ, expected the same intrinsics"),
+        (lambda P3, P2: P3.__setitem__((0, 3), P2[0, 3] + 10.0), r"baseline .* expected > 0"),
+        (lambda P3, P2: P3.__setitem__((1, 3), P3[1, 3] + 0.1 * P2[1, 1]), r"offset by .* expected a horizontal offset"),
+    ],
+)
+def test_calib_that_is_not_a_rectified_pair_is_named(tmp_path: Path, change, message: str) -> None:
+    calib = _calib()
+    P3 = calib.P3.copy()
+    change(P3, calib.P2)
+    write_calib(tmp_path / "calib.txt", Calib(P0=calib.P0, P1=calib.P1, P2=calib.P2, P3=P3, Tr=calib.Tr))
+    bad = read_calib(tmp_path / "calib.txt")
+    with pytest.raises(DataFormatError, match=message) as info:
+        bad.stereo_baseline_m
+    assert str(info.value).startswith(f"{tmp_path / 'calib.txt'}: P2 and P3 are not a rectified stereo pair")
+    assert "\n" not in str(info.value)
+
+
+def _stereo_sequence(root: Path, frames: int = 3, size: tuple[int, int] = (6, 4)) -> Path:
+    seq = root / "sequences" / "08"
+    write_calib(seq / "calib.txt", _calib())
+    for f in range(frames):
+        for camera in ("image_2", "image_3"):
+            write_image(image_path(root, "08", f, camera), np.zeros((size[1], size[0], 3), np.uint8))
+    return seq
+
+
+def test_image_3_listing_paths_and_cameras(tmp_path: Path) -> None:
+    seq = _stereo_sequence(tmp_path)
+    assert image_path(tmp_path, "08", 2, "image_3") == seq / "image_3" / "000002.png"
+    assert depth_path(tmp_path, "08", 2, "image_3") == seq / "depth_3" / "000002.png"
+    assert depth_path(tmp_path, "08", 2) == seq / "depth_2" / "000002.png"
+    assert list_frames(tmp_path, "08", "image_3") == [0, 1, 2] == list_frames(tmp_path, "08")
+    assert read_image_size(seq / "image_3" / "000001.png") == (6, 4)
+    assert sequence_cameras(tmp_path, "08") == ["image_2", "image_3"]
+    check_stereo_sequence(tmp_path, "08")
+    check_stereo_sequence(tmp_path, "08", [0, 2])
+    (seq / "image_3" / "000002.png").unlink()  # an incomplete right camera is not listed as a camera
+    assert sequence_cameras(tmp_path, "08") == ["image_2"]
+    with pytest.raises(ConfigError, match="camera must be one of image_2, image_3"):
+        list_frames(tmp_path, "08", "image_1")
+
+
+def test_tree_without_image_3_keeps_working(tmp_path: Path) -> None:
+    seq = tmp_path / "sequences" / "08"
+    for f in range(2):
+        write_image(seq / "image_2" / f"{f:06d}.png", np.zeros((2, 2, 3), np.uint8))
+    assert list_frames(tmp_path, "08") == [0, 1] and sequence_cameras(tmp_path, "08") == ["image_2"]
+    with pytest.raises(DataFormatError, match="folder not found"):
+        list_frames(tmp_path, "08", "image_3")
+
+
+def _one_line(info: pytest.ExceptionInfo, *parts: str) -> None:
+    msg = str(info.value)
+    assert "\n" not in msg and all(p in msg for p in parts), msg
+
+
+def test_stereo_check_errors_are_one_line_naming_the_file(tmp_path: Path) -> None:
+    seq = _stereo_sequence(tmp_path)
+    (seq / "image_3" / "000001.png").unlink()
+    with pytest.raises(DataFormatError) as info:
+        check_stereo_sequence(tmp_path, "08")
+    _one_line(info, str(seq / "image_3" / "000001.png"), "image not found", "image_2/000001.png")
+    check_stereo_sequence(tmp_path, "08", [0, 2])  # only the frames asked for are checked
+
+    write_image(seq / "image_3" / "000001.png", np.zeros((4, 5, 3), np.uint8))
+    with pytest.raises(DataFormatError) as info:
+        check_stereo_sequence(tmp_path, "08")
+    _one_line(info, str(seq / "image_3" / "000001.png"), "5x4 pixels, expected 6x4 as image_2/000001.png")
+
+    (seq / "image_3" / "000001.png").write_bytes(b"not a png at all, just text")
+    with pytest.raises(DataFormatError) as info:
+        check_stereo_sequence(tmp_path, "08")
+    _one_line(info, str(seq / "image_3" / "000001.png"), "not a readable PNG")
+
+    write_image(seq / "image_3" / "000001.png", np.zeros((4, 6, 3), np.uint8))
+    calib = _calib()
+    P3 = calib.P3.copy()
+    P3[0, 3] = calib.P2[0, 3]  # camera 3 on camera 2: no baseline
+    write_calib(seq / "calib.txt", Calib(P0=calib.P0, P1=calib.P1, P2=calib.P2, P3=P3, Tr=calib.Tr))
+    with pytest.raises(DataFormatError) as info:
+        check_stereo_sequence(tmp_path, "08")
+    _one_line(info, str(seq / "calib.txt"), "not a rectified stereo pair", "expected > 0")
+
+    import shutil
+
+    shutil.rmtree(seq / "image_3")
+    with pytest.raises(DataFormatError) as info:
+        check_stereo_sequence(tmp_path, "08")
+    _one_line(info, str(seq / "image_3"), "folder not found", "image_3/FFFFFF.png")
+    with pytest.raises(DataFormatError, match="sequence folder not found"):
+        check_stereo_sequence(tmp_path, "09")

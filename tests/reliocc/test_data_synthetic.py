@@ -14,7 +14,8 @@ from reliocc.classes import RAW_ID, remap_lut
 from reliocc.data.dataset import OccupancyDataset
 from reliocc.data.manifest import resolve_tree
 from reliocc.data.semantickitti import read_bits, read_depth, read_raw_labels
-from reliocc.data.synthetic import SyntheticConfig, generate_dataset
+from reliocc.data.synthetic.config import SyntheticConfig
+from reliocc.data.synthetic.writer import generate_dataset
 from reliocc.data.synthetic.boxes import BoxBuilder, BoxSet
 from reliocc.data.synthetic.raycast import GROUND, NO_HIT, OrthoView, PinholeView, cast
 from reliocc.data.synthetic.render import render_frame
@@ -105,14 +106,18 @@ def _world_raw_at(points: np.ndarray, boxes: BoxSet, world, step: float) -> np.n
     return raw
 
 
-def test_rendered_depth_is_the_distance_to_the_first_occupied_voxel() -> None:
+@pytest.mark.parametrize("camera", [2, 3])
+def test_rendered_depth_is_the_distance_to_the_first_occupied_voxel(camera: int) -> None:
     world = build_world(np.random.default_rng(5), frames=20, label_every=5, grid_voxel=0.4)
     calib = kitti_calib(122, 37)
-    image, depth = render_frame(world, 10, calib, 122, 37, rng=np.random.default_rng(0))
+    image, depth = render_frame(world, 10, calib, 122, 37, rng=np.random.default_rng(0), camera=camera)
     assert image.shape == (37, 122, 3) and image.dtype == np.uint8
     from reliocc.data.synthetic.rig import camera_view
 
-    view = camera_view(calib, world.world_from_velo(10), 122, 37)
+    view = camera_view(calib, world.world_from_velo(10), 122, 37, camera=camera)
+    velo = np.linalg.inv(world.world_from_velo(10)) @ np.append(view.centre, 1.0)
+    np.testing.assert_allclose((calib.velo_to_cam3 if camera == 3 else calib.velo_to_cam2) @ velo, [0, 0, 0, 1],
+                               atol=1e-9)  # the view's centre is the camera's origin of the calibration
     dirs = view.directions()
     hit = np.isfinite(depth)
     assert 0.5 < hit.mean() < 1.0  # ground and buildings, some sky
@@ -185,14 +190,16 @@ def test_objects_of_the_street_never_overlap() -> None:
 
 def test_same_seed_same_bytes_across_processes_and_worker_counts(tree: Path, tmp_path: Path) -> None:
     other = tmp_path / "other"
-    code = ("import sys; from reliocc.data.synthetic import SyntheticConfig, generate_dataset; "
+    code = ("import sys; from reliocc.data.synthetic.config import SyntheticConfig; "
+            "from reliocc.data.synthetic.writer import generate_dataset; "
             f"generate_dataset(sys.argv[1], SyntheticConfig(**{SMALL!r}), workers=2)")
     subprocess.run([sys.executable, "-c", code, str(other)], check=True)
     a = json.loads((tree / "manifest.json").read_text())
     b = json.loads((other / "manifest.json").read_text())
     assert a == b and a["content_hash"].startswith("sha256:")
     assert (tree / "manifest.json").read_bytes() == (other / "manifest.json").read_bytes()
-    for rel in ("sequences/01/image_2/000003.png", "sequences/00/voxels/000005.label", "sequences/00/poses.txt"):
+    for rel in ("sequences/01/image_2/000003.png", "sequences/01/image_3/000003.png", "sequences/00/depth_3/000004.png",
+                "sequences/00/voxels/000005.label", "sequences/00/poses.txt"):
         assert (tree / rel).read_bytes() == (other / rel).read_bytes()
 
 
@@ -214,6 +221,10 @@ def test_manifest_records_grid_splits_and_histograms(tree: Path) -> None:
     assert sum(hist.values()) == 2 * 64 * 64 * 8 and hist["road"] > 0 and hist["ignore"] > 0
     assert m["generator"]["seed"] == 3 and "workers" not in m["generator"]
     assert m["num_files"] == len([p for p in tree.rglob("*") if p.is_file()]) - 1
+    assert m["cameras"] == {"00": ["image_2", "image_3"], "01": ["image_2", "image_3"]}
+    for seq in ("00", "01"):
+        for folder in ("image_2", "depth_2", "image_3", "depth_3"):
+            assert len(list((tree / "sequences" / seq / folder).glob("*.png"))) == 6, (seq, folder)
 
 
 @pytest.mark.parametrize(

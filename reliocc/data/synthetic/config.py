@@ -9,13 +9,21 @@ import numpy as np
 from reliocc.data.grid import SEMANTICKITTI_ORIGIN_M, SEMANTICKITTI_SHAPE, SEMANTICKITTI_VOXEL_M, VoxelGrid
 from reliocc.errors import ConfigError
 
-__all__ = ["SPLITS", "SPLIT_CODE", "SyntheticConfig", "GENERATOR_VERSION", "sequence_rng"]
+__all__ = ["SPLITS", "SPLIT_CODE", "SyntheticConfig", "GENERATOR_VERSION", "sequence_rng", "STREAM_WORLD",
+           "STREAM_SENSOR", "STREAM_SENSOR_RIGHT", "SENSOR_STREAMS"]
 
 SPLITS = ("train", "calib", "val")
 SPLIT_CODE = {"train": 0, "calib": 1, "val": 2}
-GENERATOR_VERSION = "synthetic-street-1"
+GENERATOR_VERSION = "synthetic-street-2"
+"""2: adds the right camera (image_3/, depth_3/); camera 2's files are those of version 1."""
 STREAM_WORLD = 0
+"""The world of a sequence: ``sequence_rng(seed, split, index, STREAM_WORLD)``."""
 STREAM_SENSOR = 1
+"""Camera 2's sensor noise of frame t: ``sequence_rng(seed, split, index, STREAM_SENSOR, t)``."""
+STREAM_SENSOR_RIGHT = 2
+"""Camera 3's sensor noise of frame t: ``sequence_rng(seed, split, index, STREAM_SENSOR_RIGHT, t)``."""
+SENSOR_STREAMS = {2: STREAM_SENSOR, 3: STREAM_SENSOR_RIGHT}
+"""Sensor-noise stream of each camera (KITTI camera id)."""
 _EXTENT_M = tuple(n * SEMANTICKITTI_VOXEL_M for n in SEMANTICKITTI_SHAPE)
 
 

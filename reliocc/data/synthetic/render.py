@@ -1,4 +1,8 @@
-"""Render a camera frame of the world: exact ray casting, textures, Lambertian light, shadows, sky, sensor.
+"""Render the camera frames of the world: exact ray casting, textures, Lambertian light, shadows, sky, sensor.
+
+Both KITTI colour cameras (2 left, 3 right) are rendered from one per-sequence ``Renderer`` (shadow
+map, lookup tables, vignette) and, per frame, one set of actors and actor shadows; each camera has
+its own rays and its own sensor-noise generator.
 
 Radiance is computed in linear RGB: albedo x (sun x max(0, n . s) x lit + ambient x sky visibility),
 with ``lit`` from a sun shadow map (an orthographic depth map along the sun direction), a little
@@ -9,6 +13,7 @@ Depth is the exact distance along each pixel's ray to the first occupied voxel (
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +22,7 @@ from reliocc.classes import RAW_ID
 from reliocc.data.semantickitti import Calib
 from reliocc.data.synthetic.boxes import BoxSet
 from reliocc.data.synthetic.raycast import GROUND, OrthoView, Rays, cast, hit_faces, rays_for
-from reliocc.data.synthetic.rig import camera_view
+from reliocc.data.synthetic.rig import CAMERA_IDS, camera_view
 from reliocc.data.synthetic.textures import Material, albedo, fbm
 from reliocc.data.synthetic.world import Lighting, World
 
@@ -102,7 +107,9 @@ def sky_radiance(dirs: np.ndarray, light: Lighting, seed: int) -> np.ndarray:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Renderer:
-    """What stays the same for every frame of a sequence: the world, its shadow map, lookup tables, vignette."""
+    """What stays the same for every frame of a sequence, shared by its cameras: the world, its shadow
+    map, lookup tables, the vignette, and each camera's ray directions (the cameras only translate).
+    """
 
     world: World
     calib: Calib
@@ -112,42 +119,78 @@ class Renderer:
     ground_material: np.ndarray
     ground_colour: np.ndarray
     vignette: np.ndarray
-    camera_rays: Rays
+    camera_rays: dict[int, Rays]
 
     @staticmethod
-    def for_world(world: World, calib: Calib, width: int, height: int) -> Renderer:
+    def for_world(world: World, calib: Calib, width: int, height: int,
+                  cameras: tuple[int, ...] = CAMERA_IDS) -> Renderer:
+        """Precompute a sequence once for ``cameras`` (KITTI ids: 2 left, 3 right)."""
         terrain = world.ground.colours[RAW_ID["terrain"]]
         vv, uu = np.mgrid[0:height, 0:width]
         r2 = ((uu - width / 2) / (width / 2)) ** 2 + ((vv - height / 2) / (width / 2)) ** 2
         return Renderer(
             world=world, calib=calib, width=width, height=height, shadows=ShadowMap.static(world),
             ground_material=np.array([_GROUND_MATERIAL.get(r, Material.GRASS) for r in range(256)], dtype=np.uint8),
-            camera_rays=rays_for(camera_view(calib, world.world_from_velo(0), width, height)),
+            camera_rays={c: rays_for(camera_view(calib, world.world_from_velo(0), width, height, camera=c))
+                         for c in cameras},
             ground_colour=np.stack([world.ground.colours.get(r, terrain) for r in range(256)]),
             vignette=(1.0 - 0.22 * r2)[..., None].astype(np.float32),
         )
 
-    def render(self, frame: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """Render ``frame``: (H, W, 3) uint8 RGB image and (H, W) float64 metres along the ray (inf = sky).
+    def render(self, frame: int, rng: np.random.Generator, *, camera: int = 2) -> tuple[np.ndarray, np.ndarray]:
+        """Render ``frame`` of ``camera``: (H, W, 3) uint8 RGB image and (H, W) float64 metres along the ray (inf = sky).
 
         ``rng`` draws only the sensor noise; the scene and its light come from the world.
         """
-        return _render(self, frame, rng)
+        return self.render_cameras(frame, {camera: rng})[camera]
+
+    def render_cameras(self, frame: int, rngs: Mapping[int, np.random.Generator]
+                       ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Render ``frame`` for each camera of ``rngs`` (camera id -> its sensor-noise generator).
+
+        The frame's actors and their sun shadows are computed once for all cameras.
+        Returns camera id -> ((H, W, 3) uint8 RGB, (H, W) float64 metres along that camera's rays).
+        """
+        scene = _frame_scene(self, frame)
+        out = {}
+        for camera, rng in rngs.items():
+            radiance, depth = _radiance(self, scene, frame, camera)
+            out[camera] = (_sensor(self, radiance, frame, rng), depth)
+        return out
+
+    def radiance(self, frame: int, *, camera: int = 2) -> tuple[np.ndarray, np.ndarray]:
+        """Noise-free linear radiance (H, W, 3) float32 before exposure, vignetting and gamma, and depth (H, W) m."""
+        return _radiance(self, _frame_scene(self, frame), frame, camera)
 
 
 def render_frame(world: World, frame: int, calib: Calib, width: int, height: int, *,
-                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """One frame without reuse (tests); sequences use ``Renderer.for_world(...).render``."""
-    return Renderer.for_world(world, calib, width, height).render(frame, rng)
+                 rng: np.random.Generator, camera: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """One frame without reuse (tests); sequences use ``Renderer.for_world(...).render_cameras``."""
+    return Renderer.for_world(world, calib, width, height, cameras=(camera,)).render(frame, rng, camera=camera)
 
 
-def _render(r: Renderer, frame: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    world, width, height, shadows = r.world, r.width, r.height, r.shadows
-    view = camera_view(r.calib, world.world_from_velo(frame), width, height)
-    dynamic = world.dynamic_at(frame)
-    boxes = BoxSet.concat([world.static, dynamic])
+@dataclass(frozen=True, slots=True)
+class _FrameScene:
+    """What every camera of one frame sees: all boxes, the actors, and the shadow map with the actors."""
+
+    boxes: BoxSet
+    dynamic: BoxSet
+    shadows: ShadowMap
+
+
+def _frame_scene(r: Renderer, frame: int) -> _FrameScene:
+    dynamic = r.world.dynamic_at(frame)
+    return _FrameScene(boxes=BoxSet.concat([r.world.static, dynamic]), dynamic=dynamic,
+                       shadows=r.shadows.with_boxes(dynamic, r.world.step))
+
+
+def _radiance(r: Renderer, scene: _FrameScene, frame: int, camera: int) -> tuple[np.ndarray, np.ndarray]:
+    """Linear radiance (H, W, 3) float32 and ray length (H, W) float64 (inf = sky) of one camera."""
+    world, width, height = r.world, r.width, r.height
+    view = camera_view(r.calib, world.world_from_velo(frame), width, height, camera=camera)
+    boxes = scene.boxes
     centre = np.asarray(view.centre, dtype=np.float64)
-    base = r.camera_rays  # the camera only translates between frames: same directions
+    base = r.camera_rays[camera]  # the camera only translates between frames: same directions
     rays = Rays(origins=np.broadcast_to(centre, base.dirs.shape), dirs=base.dirs, inv=base.inv, org=list(centre),
                 origin_point=centre)
     hit = cast(view, boxes, world.step, rays=rays)
@@ -176,8 +219,7 @@ def _render(r: Renderer, frame: int, rng: np.random.Generator) -> tuple[np.ndarr
     galb[painted] = _PAINT_ALBEDO * (0.85 + 0.15 * fbm(gp[painted, 0] * 3, gp[painted, 1] * 3, 7, 1))[:, None]
     alb[on_ground] = galb
 
-    sh = shadows.with_boxes(dynamic, world.step)
-    lit = sh.lit(p, n)
+    lit = scene.shadows.lit(p, n)
     ndotl = np.clip(np.einsum("ij,j->i", n, light.sun), 0.0, 1.0) * lit
     sky_vis = 0.55 + 0.45 * n[:, 2]
     rad = alb * (light.sun_rgb * ndotl[:, None] + light.ambient_rgb * sky_vis[:, None])
@@ -187,10 +229,14 @@ def _render(r: Renderer, frame: int, rng: np.random.Generator) -> tuple[np.ndarr
     radiance[solid] = rad * haze + horizon * (1 - haze)
     sky = ~solid
     radiance[sky] = sky_radiance(hit.dirs[sky], light, world.ground.seed)
+    return radiance, hit.t
 
+
+def _sensor(r: Renderer, radiance: np.ndarray, frame: int, rng: np.random.Generator) -> np.ndarray:
+    """The camera: exposure, vignetting, gamma 2.2, Gaussian noise drawn from ``rng``, 8 bits -> (H, W, 3) uint8."""
+    light = r.world.lighting
     exposure = light.exposure_at(frame)
     linear = np.clip(radiance * np.float32(exposure) * r.vignette, 0.0, 1.0)
     display = _GAMMA[(linear * (_GAMMA.size - 1)).astype(np.int64)]
     display += rng.standard_normal(display.shape, dtype=np.float32) * np.float32(light.noise_sigma)
-    image = np.clip(np.rint(display * 255.0), 0, 255).astype(np.uint8)
-    return image, hit.t
+    return np.clip(np.rint(display * 255.0), 0, 255).astype(np.uint8)

@@ -1,10 +1,12 @@
 """The synthetic car's sensor rig: KITTI's calibration (sequences 04-10), scaled to the image size.
 
-The left colour camera (P2) and the velodyne -> camera 0 transform (Tr) are KITTI odometry's
-published values. Intrinsics refer to the 1220 x 370 crop SSC methods use (a top-left crop, so
-the numbers are those of the 1241 x 376 image) and are scaled to the rendered size. The velodyne
-sits ``VELODYNE_HEIGHT_M`` above the road (KITTI: about 1.73 m; 1.8 m here puts the road surface
-on a voxel boundary of the SemanticKITTI grid, whose z starts 2 m below the velodyne).
+The colour cameras (left P2, right P3) and the velodyne -> camera 0 transform (Tr) are KITTI
+odometry's published values; both cameras are rendered exactly where their projections put them
+(P3 = K [I | t3] with P2's K; camera 3's centre 0.535 m right of camera 2's). Intrinsics refer to
+the 1220 x 370 crop SSC methods use (a top-left crop, so the numbers are those of the 1241 x 376
+image) and are scaled to the rendered size. The velodyne sits ``VELODYNE_HEIGHT_M`` above the
+road (KITTI: about 1.73 m; 1.8 m here puts the road surface on a voxel boundary of the
+SemanticKITTI grid, whose z starts 2 m below the velodyne).
 """
 
 from __future__ import annotations
@@ -14,12 +16,15 @@ import numpy as np
 from reliocc.data.camera import scale_projection
 from reliocc.data.semantickitti import Calib
 from reliocc.data.synthetic.raycast import PinholeView
+from reliocc.errors import ConfigError
 
-__all__ = ["KITTI_IMAGE_SIZE", "VELODYNE_HEIGHT_M", "kitti_calib", "camera_view"]
+__all__ = ["KITTI_IMAGE_SIZE", "VELODYNE_HEIGHT_M", "CAMERA_IDS", "kitti_calib", "camera_view", "projection_view"]
 
 KITTI_IMAGE_SIZE = (1220, 370)
 """(W, H) of the crop the KITTI intrinsics below are quoted for."""
 VELODYNE_HEIGHT_M = 1.8
+CAMERA_IDS = (2, 3)
+"""KITTI's colour cameras: 2 (left, ``P2``, ``image_2/``) and 3 (right, ``P3``, ``image_3/``)."""
 
 _P0 = np.array([[7.070912e02, 0.0, 6.018873e02, 0.0], [0.0, 7.070912e02, 1.831104e02, 0.0], [0.0, 0.0, 1.0, 0.0]])
 _P1 = np.array([[7.070912e02, 0.0, 6.018873e02, -3.798145e02], [0.0, 7.070912e02, 1.831104e02, 0.0], [0.0, 0.0, 1.0, 0.0]])
@@ -43,13 +48,22 @@ def kitti_calib(width: int, height: int) -> Calib:
                  Tr=_TR.copy())
 
 
-def camera_view(calib: Calib, world_from_velo: np.ndarray, width: int, height: int) -> PinholeView:
-    """Camera 2 as a pinhole view in the world, for the velodyne pose ``world_from_velo`` (4, 4).
+def camera_view(calib: Calib, world_from_velo: np.ndarray, width: int, height: int, *, camera: int = 2) -> PinholeView:
+    """Camera ``camera`` (2: ``P2``, 3: ``P3``) as a pinhole view in the world, for the velodyne pose (4, 4)."""
+    if camera not in CAMERA_IDS:
+        raise ConfigError(f"camera must be one of {CAMERA_IDS}, got {camera!r}")
+    return projection_view(calib.P2 if camera == 2 else calib.P3, calib.Tr, world_from_velo, width, height)
 
-    A world point X projects to ``P2 @ Tr @ inv(world_from_velo) @ X``; writing that 3x4 matrix as
-    ``[A | b]`` gives ``K2 @ M @ (X - c)`` with ``M = inv(K2) @ A`` and ``c = -inv(A) @ b``.
+
+def projection_view(P: np.ndarray, Tr: np.ndarray, world_from_velo: np.ndarray, width: int, height: int) -> PinholeView:
+    """The pinhole view of a rectified KITTI projection ``P = K [I | t]`` (3, 4) of camera-0 coordinates.
+
+    A world point X projects to ``P @ Tr @ inv(world_from_velo) @ X``; writing that 3x4 matrix as
+    ``[A | b]`` gives ``K @ M @ (X - c)`` with ``K = P[:, :3]``, ``M = inv(K) @ A`` and ``c = -inv(A) @ b``.
     """
-    P = calib.P2 @ calib.Tr @ np.linalg.inv(world_from_velo)
-    A, b = P[:, :3], P[:, 3]
-    K = calib.K2
-    return PinholeView(K=K, M=np.linalg.solve(K, A), centre=-np.linalg.solve(A, b), width=width, height=height)
+    K = np.asarray(P, dtype=np.float64)[:, :3]
+    if np.any(K[2] != (0.0, 0.0, 1.0)) or K[1, 0] != 0.0:
+        raise ConfigError(f"expected a rectified projection K [I | t] (K upper triangular, last row 0 0 1), got {K.tolist()}")
+    full = P @ Tr @ np.linalg.inv(world_from_velo)
+    A, b = full[:, :3], full[:, 3]
+    return PinholeView(K=K.copy(), M=np.linalg.solve(K, A), centre=-np.linalg.solve(A, b), width=width, height=height)

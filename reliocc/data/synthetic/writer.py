@@ -1,7 +1,8 @@
 """Write the synthetic world as a SemanticKITTI tree with a manifest, in parallel, reproducibly.
 
 The work is cut into jobs that each depend only on the config: per sequence one ground-truth job
-(calib, poses, voxels) and render jobs of ``RENDER_CHUNK`` frames (images, depth). Every job
+(calib, poses, voxels) and render jobs of ``RENDER_CHUNK`` frames (images and depth of both
+cameras: ``image_2/``, ``depth_2/`` for camera 2, ``image_3/``, ``depth_3/`` for camera 3). Every job
 rebuilds its sequence's world from the sequence seed, so the files are the same whatever the
 number of worker processes or the order the jobs finish in. The tree is written into a temporary
 folder that replaces ``out`` only when complete.
@@ -21,12 +22,14 @@ import numpy as np
 from reliocc.atomic import atomic_dir
 from reliocc.classes import IGNORE, remap_lut
 from reliocc.data.manifest import MANIFEST_VERSION, content_hash, grid_to_json, histogram_to_json, tree_files, write_manifest
-from reliocc.data.semantickitti import frame_name, sequence_dir, write_calib, write_depth, write_image, write_poses, write_voxels
-from reliocc.data.synthetic.config import GENERATOR_VERSION, SPLITS, STREAM_SENSOR, STREAM_WORLD, SyntheticConfig, sequence_rng
+from reliocc.data.semantickitti import (
+    CAMERAS, depth_path, frame_name, image_path, sequence_dir, write_calib, write_depth, write_image, write_poses, write_voxels,
+)
+from reliocc.data.synthetic.config import GENERATOR_VERSION, SENSOR_STREAMS, SPLITS, STREAM_WORLD, SyntheticConfig, sequence_rng
 from reliocc.data.synthetic.labels import SweepSpec, label_frames
 from reliocc.data.synthetic.lidar import LidarSpec
 from reliocc.data.synthetic.render import Renderer
-from reliocc.data.synthetic.rig import kitti_calib
+from reliocc.data.synthetic.rig import CAMERA_IDS, kitti_calib
 from reliocc.data.synthetic.street import build_world
 from reliocc.data.synthetic.world import World
 
@@ -35,6 +38,8 @@ __all__ = ["generate_dataset", "build_sequence_world", "RENDER_CHUNK"]
 RENDER_CHUNK = 15
 """Frames per render job."""
 _RAW_TO_TRAIN = remap_lut()
+_FOLDER = dict(zip(CAMERA_IDS, CAMERAS))
+"""Camera id -> image folder: 2 -> image_2, 3 -> image_3."""
 
 
 def build_sequence_world(config: SyntheticConfig, split: str, index: int) -> World:
@@ -65,12 +70,12 @@ def _render_job(config: SyntheticConfig, name: str, split: str, index: int, fram
                 out: str) -> dict[str, Any]:
     world = build_sequence_world(config, split, index)
     calib = kitti_calib(config.image_width, config.image_height)
-    renderer = Renderer.for_world(world, calib, config.image_width, config.image_height)
-    folder = sequence_dir(out, name)
+    renderer = Renderer.for_world(world, calib, config.image_width, config.image_height, cameras=CAMERA_IDS)
     for t in range(*frames):
-        image, depth = renderer.render(t, sequence_rng(config.seed, split, index, STREAM_SENSOR, t))
-        write_image(folder / "image_2" / f"{frame_name(t)}.png", image)
-        write_depth(folder / "depth_2" / f"{frame_name(t)}.png", depth)
+        rngs = {c: sequence_rng(config.seed, split, index, SENSOR_STREAMS[c], t) for c in CAMERA_IDS}
+        for camera, (image, depth) in renderer.render_cameras(t, rngs).items():
+            write_image(image_path(out, name, t, _FOLDER[camera]), image)
+            write_depth(depth_path(out, name, t, _FOLDER[camera]), depth)
     return {"kind": "render", "name": name, "split": split, "frames": frames[1] - frames[0]}
 
 
@@ -165,5 +170,6 @@ def _manifest(config: SyntheticConfig, root: Path, results: list[dict[str, Any]]
     return {
         "format": "semantickitti", "kind": "synthetic", "version": MANIFEST_VERSION, "root": ".",
         "grid": grid_to_json(config.stored_grid), "image_size": [config.image_width, config.image_height],
-        "generator": generator, "splits": splits, "content_hash": content_hash(root, files), "num_files": len(files),
+        "generator": generator, "splits": splits, "cameras": {name: list(CAMERAS) for name, _, _ in plan},
+        "content_hash": content_hash(root, files), "num_files": len(files),
     }
