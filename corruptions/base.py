@@ -3,12 +3,17 @@
 A corruption is applied in two steps:
 
 1. ``sample(keys, window, severity) -> Record``: every random draw, from generators keyed by
-   (seed, corruption, severity, sequence, frame), into a frozen, JSON-serialisable record.
+   (seed, corruption, severity, sequence[, camera], frame), into a frozen, JSON-serialisable
+   record of one camera of one sequence.
 2. ``apply(frames, record, depth=None, intrinsics=None) -> frames``: a pure function of its
    arguments; ``apply(frames, record_from_json(record.to_json()))`` gives the same bytes.
 
 Shapes: frames ``(T, H, W, 3)`` uint8 RGB, oldest first; depth ``(T, H, W)`` float metres along
 the ray, ``inf`` for sky; intrinsics ``(3, 3)`` pixels of the given frames.
+
+Each corruption also states, per group of its record's fields, whether the cameras of a rig
+share the draw (drawn from the camera-less key, identical in every camera's record) or draw it
+per camera (:class:`RigGroup`).
 """
 
 from __future__ import annotations
@@ -22,11 +27,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from corruptions.errors import BadImage, BadParameter, BadRecord
-from corruptions.keys import Keys
+from corruptions.keys import DEFAULT_CAMERA, Keys
 
-RECORD_FORMAT = 1
+RECORD_FORMAT = 2  # 2: a camera per record, per-frame sensor-noise seeds; 1 (no camera) is not read
 MIN_SIDE_PX = 4
 SEVERITY_NAME = re.compile(r"^[a-z0-9_]+$")
+SHARED = "shared"
+PER_CAMERA = "per_camera"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -56,11 +63,38 @@ class NoFrameParams:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class RigGroup:
+    """A group of record fields and whether the cameras of a rig share their draw.
+
+    Attributes:
+        name: the group's name in the ``rig`` section of ``records.json`` (``medium``, ``streaks``).
+        sharing: ``shared`` (drawn from the camera-less key: equal in every camera's record) or
+            ``per_camera`` (keyed by the camera too).
+        sequence_fields: fields of the record's ``sequence_params`` in the group.
+        frame_fields: fields of each entry of the record's ``frame_params`` in the group.
+    """
+
+    name: str
+    sharing: str
+    sequence_fields: tuple[str, ...] = ()
+    frame_fields: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.sharing not in (SHARED, PER_CAMERA):
+            raise BadParameter(f"rig group {self.name}: sharing must be {SHARED} or {PER_CAMERA}; got {self.sharing!r}")
+
+    def fields(self) -> list[str]:
+        """``sequence_params.<field>`` and ``frame_params.<field>`` names of the group."""
+        return [f"sequence_params.{f}" for f in self.sequence_fields] + [f"frame_params.{f}" for f in self.frame_fields]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Record:
-    """Everything ``apply`` needs: the sampled parameters of one window of one sequence.
+    """Everything ``apply`` needs: the sampled parameters of one window of one sequence, one camera.
 
     ``sequence_params`` stay put along the sequence; ``frame_params[i]`` belongs to stored frame
-    ``frames[i]``. For ``clean`` the severity is ``"none"``.
+    ``frames[i]``. For ``clean`` the severity is ``"none"``. ``camera`` is the camera of the rig
+    whose frames the record corrupts (``image_2``, ``image_3``).
     """
 
     corruption: str
@@ -70,9 +104,12 @@ class Record:
     frames: tuple[int, ...]
     sequence_params: Any
     frame_params: tuple[Any, ...]
+    camera: str = DEFAULT_CAMERA
     format: int = RECORD_FORMAT
 
     def __post_init__(self) -> None:
+        if not isinstance(self.camera, str) or not self.camera:
+            raise BadRecord(f"record {self.condition}/{self.sequence}: camera id must be a non-empty string; got {self.camera!r}")
         if len(self.frames) != len(self.frame_params):
             raise BadRecord(
                 f"record {self.condition}/{self.sequence}: {len(self.frames)} frames but "
@@ -93,17 +130,20 @@ class Record:
         index = {f: i for i, f in enumerate(self.frames)}
         missing = [f for f in frames if f not in index]
         if missing:
-            raise BadRecord(f"record {self.condition}/{self.sequence} holds no parameters for frames {missing[:5]}")
+            raise BadRecord(f"record {self.condition}/{self.sequence}/{self.camera} holds no parameters for frames {missing[:5]}")
         return dataclasses.replace(
             self, frames=tuple(int(f) for f in frames), frame_params=tuple(self.frame_params[index[f]] for f in frames)
         )
 
     def merged(self, other: Record) -> Record:
-        """This record extended by another window of the same sequence and condition."""
-        if (other.corruption, other.severity, other.seed, other.sequence, other.sequence_params) != (
-            self.corruption, self.severity, self.seed, self.sequence, self.sequence_params
+        """This record extended by another window of the same sequence, camera and condition."""
+        if (other.corruption, other.severity, other.seed, other.sequence, other.camera, other.sequence_params) != (
+            self.corruption, self.severity, self.seed, self.sequence, self.camera, self.sequence_params
         ):
-            raise BadRecord(f"cannot merge records of {self.condition}/{self.sequence} and {other.condition}/{other.sequence}")
+            raise BadRecord(
+                f"cannot merge records of {self.condition}/{self.sequence}/{self.camera} and "
+                f"{other.condition}/{other.sequence}/{other.camera}"
+            )
         params = dict(zip(self.frames, self.frame_params))
         for f, p in zip(other.frames, other.frame_params):
             if f in params and params[f] != p:
@@ -121,6 +161,7 @@ class Record:
             "condition": self.condition,
             "seed": self.seed,
             "sequence": self.sequence,
+            "camera": self.camera,
             "frames": list(self.frames),
             "sequence_params": to_jsonable(self.sequence_params),
             "frame_params": [to_jsonable(p) for p in self.frame_params],
@@ -166,6 +207,12 @@ def check_number(where: str, value: Any, lo: float, hi: float, *, integer: bool 
     if isinstance(value, bool) or not ok_type or not (lo <= value <= hi):
         kind = "an integer" if integer else "a number"
         raise BadParameter(f"{where} must be {kind} in [{lo}, {hi}]; got {value!r}")
+
+
+def check_flag(where: str, value: Any) -> None:
+    """A severity switch must be a real bool (YAML ``true`` / ``false``), else BadParameter."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise BadParameter(f"{where} must be true or false; got {value!r}")
 
 
 def check_interval(where: str, pair: Any, lo: float, hi: float, *, integer: bool = False) -> None:
@@ -231,7 +278,7 @@ def check_record_fits(record: Record, n_frames: int, corruption: str) -> None:
         raise BadRecord(f"record is for {record.corruption!r}, not {corruption!r}")
     if len(record.frames) != n_frames:
         raise BadRecord(
-            f"record {record.condition}/{record.sequence} covers {len(record.frames)} frames; got {n_frames} frames"
+            f"record {record.condition}/{record.sequence}/{record.camera} covers {len(record.frames)} frames; got {n_frames} frames"
         )
 
 
@@ -247,10 +294,12 @@ class NumpyApply(Protocol):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CorruptionSpec:
-    """One corruption: its severity table type, record parameter types, sampler and two backends.
+    """One corruption: its severity table type, record parameter types, sampler, rig rule and two backends.
 
-    ``sample`` returns (sequence_params, frame_params per window frame); ``apply`` works on uint8
-    ``(T, H, W, 3)`` numpy frames; ``apply_torch`` on float ``(T, 3, H, W)`` tensors in [0, 1].
+    ``sample`` returns (sequence_params, frame_params per window frame) for the camera of its
+    keys; ``apply`` works on uint8 ``(T, H, W, 3)`` numpy frames; ``apply_torch`` on float
+    ``(T, 3, H, W)`` tensors in [0, 1]; ``rig(sequence_params)`` gives the groups of the record's
+    fields and whether the cameras share each (every field in exactly one group).
     """
 
     name: str
@@ -262,3 +311,4 @@ class CorruptionSpec:
     apply: NumpyApply
     apply_torch: Callable[..., Any]
     uses_depth: bool
+    rig: Callable[[Any], tuple[RigGroup, ...]]

@@ -32,17 +32,31 @@ def three_channels(plane: np.ndarray) -> np.ndarray:
     return cv2.merge([plane, plane, plane])
 
 
-def affine_u8(frame: np.ndarray, gain: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    """``round(frame * gain + offset)`` saturated to [0, 255].
+def quantise_u8(values: np.ndarray, *, signed: bool) -> np.ndarray:
+    """Round (H, W, 3) float32 grey levels to nearest, ties to even, saturated to [0, 255].
+
+    ``signed``: the values may be negative (sensor noise was added); they are clipped at 0 first
+    (in place), since ``cv2.convertScaleAbs`` would otherwise take their absolute value.
+    """
+    if signed:
+        cv2.max(values, 0.0, dst=values)
+    return cv2.convertScaleAbs(values)
+
+
+def affine_u8(frame: np.ndarray, gain: np.ndarray, offset: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+    """``round(frame * gain + offset [+ noise])`` saturated to [0, 255], quantised once.
 
     Args:
         frame: (H, W, 3) uint8.
         gain: (H, W) or (H, W, 3) float32, unitless.
         offset: (H, W) or (H, W, 3) float32, grey levels (0..255).
+        noise: optional (H, W, 3) float32 zero-mean grey levels (the sensor noise).
 
     Returns:
         (H, W, 3) uint8.
     """
     out = frame * three_channels(gain)
     out += three_channels(offset)
-    return cv2.convertScaleAbs(out)
+    if noise is not None:
+        out += noise
+    return quantise_u8(out, signed=noise is not None)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corruptions.base import NoFrameParams, Record, Window
+from corruptions.base import NoFrameParams, Record, RigGroup, Window
 from corruptions.keys import Keys
 
 SEVERITY = "none"
@@ -20,6 +20,11 @@ class CleanSeverity:
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CleanParams:
     """Nothing is sampled."""
+
+
+def rig(params: CleanParams) -> tuple[RigGroup, ...]:
+    """Nothing is drawn, nothing to share."""
+    return ()
 
 
 def sample(keys: Keys, window: Window, severity: CleanSeverity) -> tuple[CleanParams, tuple[NoFrameParams, ...]]:

@@ -6,6 +6,11 @@
 along the ray in metres (the per-pixel depth when given, sky = inf -> pure airlight; otherwise the
 flat-road fallback of :mod:`corruptions.geometry`). Meteorological visibility is about 3 / beta.
 The same ``beta`` and ``A`` hold for every frame of a sequence.
+
+Rig: one medium and one airlight for the scene, drawn from the camera-less key, so every camera
+of a rig sees the same fog; each camera passes its own depth map. With ``sensor_noise`` the
+sensor's noise is restored after the optics (:mod:`corruptions.sensor`, gain ``t``), from a
+field drawn per camera and per frame.
 """
 
 from __future__ import annotations
@@ -15,10 +20,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from corruptions.base import NoFrameParams, Record, Window, check_interval, check_number
-from corruptions.blend import affine_u8, row_strips, three_channels
+from corruptions import sensor
+from corruptions.base import PER_CAMERA, SHARED, Record, RigGroup, Window, check_flag, check_interval, check_number
+from corruptions.blend import affine_u8, row_strips
 from corruptions.geometry import distance_maps, transmission
-from corruptions.keys import Keys
+from corruptions.keys import Keys, Stream
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -30,18 +36,21 @@ class FogSeverity:
         airlight: [low, high] grey level of the airlight in [0, 1], drawn per sequence.
         fallback_camera_height_m: camera height above the road for the depth-free fallback.
         fallback_max_distance_m: distance given to the horizon and above when there is no depth.
+        sensor_noise: restore the frame's sensor noise after the optics (``corruptions.sensor``).
     """
 
     beta_per_m: float
     airlight: tuple[float, float]
     fallback_camera_height_m: float
     fallback_max_distance_m: float
+    sensor_noise: bool = True
 
     def __post_init__(self) -> None:
         check_number("fog.beta_per_m", self.beta_per_m, 0.0, 10.0)
         check_interval("fog.airlight", self.airlight, 0.0, 1.0)
         check_number("fog.fallback_camera_height_m", self.fallback_camera_height_m, 0.01, 100.0)
         check_number("fog.fallback_max_distance_m", self.fallback_max_distance_m, 1.0, 1.0e6)
+        check_flag("fog.sensor_noise", self.sensor_noise)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -52,10 +61,28 @@ class FogParams:
     airlight: float
     fallback_camera_height_m: float
     fallback_max_distance_m: float
+    sensor_noise: bool
 
 
-def sample(keys: Keys, window: Window, severity: FogSeverity) -> tuple[FogParams, tuple[NoFrameParams, ...]]:
-    """Draw the sequence's airlight; fog has no per-frame randomness."""
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FogFrameParams:
+    """One frame of one camera: the seed of its sensor-noise field."""
+
+    sensor_seed: int
+
+
+def rig(params: FogParams) -> tuple[RigGroup, ...]:
+    """The medium is the scene's (shared); the sensor noise is each camera's own."""
+    return (
+        RigGroup(name="medium", sharing=SHARED, sequence_fields=(
+            "beta_per_m", "airlight", "fallback_camera_height_m", "fallback_max_distance_m")),
+        RigGroup(name="sensor_model", sharing=SHARED, sequence_fields=("sensor_noise",)),
+        RigGroup(name="sensor_noise", sharing=PER_CAMERA, frame_fields=("sensor_seed",)),
+    )
+
+
+def sample(keys: Keys, window: Window, severity: FogSeverity) -> tuple[FogParams, tuple[FogFrameParams, ...]]:
+    """Draw the scene's airlight (shared by the cameras) and each frame's sensor-noise seed (per camera)."""
     u = float(keys.sequence_rng().random())
     lo, hi = severity.airlight
     params = FogParams(
@@ -63,16 +90,18 @@ def sample(keys: Keys, window: Window, severity: FogSeverity) -> tuple[FogParams
         airlight=lo + (hi - lo) * u,
         fallback_camera_height_m=float(severity.fallback_camera_height_m),
         fallback_max_distance_m=float(severity.fallback_max_distance_m),
+        sensor_noise=bool(severity.sensor_noise),
     )
-    return params, tuple(NoFrameParams() for _ in window.frames)
+    frames = tuple(FogFrameParams(sensor_seed=keys.camera_noise_seed(f, Stream.SENSOR)) for f in window.frames)
+    return params, frames
 
 
 def fog_maps(distance_m: np.ndarray, p: FogParams) -> tuple[np.ndarray, np.ndarray]:
-    """Gain ``t`` and offset ``255 A (1 - t)``, (H, W, 3) float32, from distance (H, W) metres."""
+    """Gain ``t`` and offset ``255 A (1 - t)``, (H, W) float32 each, from distance (H, W) metres."""
     t = transmission(distance_m, p.beta_per_m)
     air = 255.0 * p.airlight
     offset = cv2.addWeighted(t, -air, t, 0.0, air)
-    return three_channels(t), three_channels(offset)
+    return t, offset
 
 
 def apply(
@@ -84,6 +113,11 @@ def apply(
     dists = distance_maps(depth, n, h, w, intrinsics, p.fallback_camera_height_m, p.fallback_max_distance_m)
     out = np.empty_like(frames)
     for i in range(n):
+        if p.sensor_noise:
+            sigma = sensor.estimate_sigma(frames[i])
+            field = sensor.standard_normal_field(record.frame_params[i].sensor_seed, h, w)
         for rows in row_strips(h, w):
-            out[i, rows] = affine_u8(frames[i, rows], *fog_maps(dists[i][rows], p))
+            gain, offset = fog_maps(dists[i][rows], p)
+            noise = sensor.restoring_noise(gain, sigma, field[rows]) if p.sensor_noise else None
+            out[i, rows] = affine_u8(frames[i, rows], gain, offset, noise)
     return out

@@ -5,6 +5,12 @@ so a frame is lost or kept whatever window reads it. A lost frame becomes black 
 black``, as RoboBEV and MultiCorrupt do), or repeats the last kept frame of the sequence before
 it (``mode: stale``, a frozen driver buffer; black when no earlier frame was kept). The pattern is
 in the record (``Record.dropped()``), for model inputs and reports.
+
+Rig: by default a lost frame is a lost RIG frame (the synchronised capture of every camera is
+lost together; the drop is drawn from the camera-less key). With ``per_camera: true`` each
+camera loses frames on its own (drawn from the key with the camera, as RoboBEV's FrameLost drops
+each camera independently). A stale frame repeats the last frame *that camera* kept, so stale
+mode is consistent per camera in both settings.
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corruptions.base import Record, Window, check_number
+from corruptions.base import PER_CAMERA, SHARED, Record, RigGroup, Window, check_flag, check_number
 from corruptions.errors import BadImage, BadParameter
 from corruptions.keys import Keys
 
@@ -22,15 +28,24 @@ MODES = ("black", "stale")
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class FrameDropSeverity:
-    """One frame-drop level: loss probability per frame (0..1) and what a lost frame shows."""
+    """One frame-drop level.
+
+    Attributes:
+        probability: loss probability per frame (0..1).
+        mode: what a lost frame shows, ``black`` or ``stale``.
+        per_camera: False: a lost frame is lost by every camera of the rig; True: each camera
+            loses frames independently.
+    """
 
     probability: float
     mode: str
+    per_camera: bool = False
 
     def __post_init__(self) -> None:
         check_number("frame_drop.probability", self.probability, 0.0, 1.0)
         if self.mode not in MODES:
             raise BadParameter(f"frame_drop.mode must be one of {', '.join(MODES)}; got {self.mode!r}")
+        check_flag("frame_drop.per_camera", self.per_camera)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -39,6 +54,7 @@ class FrameDropParams:
 
     probability: float
     mode: str
+    per_camera: bool
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -49,21 +65,31 @@ class FrameDropFrameParams:
     source: int | None
 
 
-def is_dropped(keys: Keys, frame: int, probability: float) -> bool:
-    """Whether stored frame ``frame`` is lost (one uniform draw of its own generator)."""
-    return bool(keys.frame_rng(frame).random() < probability)
+def rig(params: FrameDropParams) -> tuple[RigGroup, ...]:
+    """The level is shared; the drops (and stale sources) are shared or per camera as the level says."""
+    return (
+        RigGroup(name="level", sharing=SHARED, sequence_fields=("probability", "mode", "per_camera")),
+        RigGroup(name="drops", sharing=PER_CAMERA if params.per_camera else SHARED, frame_fields=("dropped", "source")),
+    )
+
+
+def is_dropped(keys: Keys, frame: int, probability: float, per_camera: bool = False) -> bool:
+    """Whether stored frame ``frame`` is lost (one uniform draw of its own generator, the rig's or the camera's)."""
+    rng = keys.camera_frame_rng(frame) if per_camera else keys.frame_rng(frame)
+    return bool(rng.random() < probability)
 
 
 def sample(
     keys: Keys, window: Window, severity: FrameDropSeverity
 ) -> tuple[FrameDropParams, tuple[FrameDropFrameParams, ...]]:
-    """Draw each window frame's loss; for stale frames walk back to the last kept frame."""
+    """Draw each window frame's loss; for stale frames walk back to the last frame this camera kept."""
     p = float(severity.probability)
+    per_camera = bool(severity.per_camera)
     memo: dict[int, bool] = {}
 
     def dropped(frame: int) -> bool:
         if frame not in memo:
-            memo[frame] = is_dropped(keys, frame, p)
+            memo[frame] = is_dropped(keys, frame, p, per_camera)
         return memo[frame]
 
     entries = []
@@ -78,7 +104,7 @@ def sample(
                 j -= 1
             source = j if j >= 0 else None
         entries.append(FrameDropFrameParams(dropped=True, source=source))
-    return FrameDropParams(probability=p, mode=severity.mode), tuple(entries)
+    return FrameDropParams(probability=p, mode=severity.mode, per_camera=per_camera), tuple(entries)
 
 
 def source_positions(record: Record) -> list[int | None]:
@@ -98,7 +124,7 @@ def source_positions(record: Record) -> list[int | None]:
             out.append(position[fp.source])
         else:
             raise BadImage(
-                f"frame_drop stale: frame {frame} of sequence {record.sequence} repeats frame {fp.source}, "
+                f"frame_drop stale: frame {frame} of sequence {record.sequence} ({record.camera}) repeats frame {fp.source}, "
                 f"which is not among the given frames; pass frames from {fp.source} on"
             )
     return out

@@ -11,9 +11,14 @@ lens. Streaks: per frame, ``streak_density`` streaks per megapixel shared equall
 ``layer_distances_m`` (the far layers stand for many small drops, whose growing number with
 distance is absorbed into the veil, as in layered rain renderers); length and opacity shrink as
 d0 / d and sqrt(d0 / d). All streaks of a sequence fall at one angle; their
-positions are redrawn every frame from the frame's recorded ``noise_seed``. A streak point is
+positions are redrawn every frame from the frame's recorded ``streak_seed``. A streak point is
 hidden where the scene is nearer than its layer. The streak layer is blurred and blended in:
 ``out = x2 (1 - S) + b S``.
+
+Rig: one rain for the scene (veil extinction, airlight, fall angle), drawn from the camera-less
+key; the streaks are drawn per lens (``streak_seed`` keyed by the camera). With ``sensor_noise``
+the sensor's noise is restored after the optics with the combined gain ``g t (1 - h)(1 - S)``
+(:mod:`corruptions.sensor`), from a field drawn per camera and per frame.
 """
 
 from __future__ import annotations
@@ -24,11 +29,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from corruptions.base import Record, Window, check_interval, check_number
+from corruptions import sensor
+from corruptions.base import PER_CAMERA, SHARED, Record, RigGroup, Window, check_flag, check_interval, check_number
 from corruptions.blend import affine_u8, row_strips
 from corruptions.errors import BadParameter
 from corruptions.geometry import distance_maps, transmission
-from corruptions.keys import Keys, noise_rng
+from corruptions.keys import Keys, Stream, noise_rng
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -48,6 +54,7 @@ class RainSeverity:
         blur_sigma: Gaussian blur of the streak layer / W.
         layer_distances_m: distances of the streak layers, metres, nearest first.
         fallback_camera_height_m, fallback_max_distance_m: depth-free fallback (see geometry).
+        sensor_noise: restore the frame's sensor noise after the optics (``corruptions.sensor``).
     """
 
     rain_rate_mm_h: float
@@ -63,6 +70,7 @@ class RainSeverity:
     layer_distances_m: tuple[float, ...]
     fallback_camera_height_m: float
     fallback_max_distance_m: float
+    sensor_noise: bool = True
 
     def __post_init__(self) -> None:
         check_number("rain.rain_rate_mm_h", self.rain_rate_mm_h, 0.0, 1000.0)
@@ -84,6 +92,7 @@ class RainSeverity:
             raise BadParameter(f"rain.layer_distances_m must be nearest first (increasing); got {list(layers)}")
         check_number("rain.fallback_camera_height_m", self.fallback_camera_height_m, 0.01, 100.0)
         check_number("rain.fallback_max_distance_m", self.fallback_max_distance_m, 1.0, 1.0e6)
+        check_flag("rain.sensor_noise", self.sensor_noise)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -103,13 +112,29 @@ class RainParams:
     layer_distances_m: tuple[float, ...]
     fallback_camera_height_m: float
     fallback_max_distance_m: float
+    sensor_noise: bool
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class RainFrameParams:
-    """The seed of one frame's streak positions (see :func:`corruptions.keys.noise_rng`)."""
+    """One frame of one camera: the seeds of its streak positions and of its sensor-noise field."""
 
-    noise_seed: int
+    streak_seed: int
+    sensor_seed: int
+
+
+def rig(params: RainParams) -> tuple[RigGroup, ...]:
+    """One rain for the scene (veil, fall angle, streak look); streaks and sensor noise per lens."""
+    return (
+        RigGroup(name="veil", sharing=SHARED, sequence_fields=(
+            "beta_per_m", "illumination", "airlight", "lens_haze", "fallback_camera_height_m", "fallback_max_distance_m")),
+        RigGroup(name="fall", sharing=SHARED, sequence_fields=(
+            "angle_rad", "streak_density", "streak_length", "streak_alpha", "streak_brightness", "blur_sigma",
+            "layer_distances_m")),
+        RigGroup(name="streaks", sharing=PER_CAMERA, frame_fields=("streak_seed",)),
+        RigGroup(name="sensor_model", sharing=SHARED, sequence_fields=("sensor_noise",)),
+        RigGroup(name="sensor_noise", sharing=PER_CAMERA, frame_fields=("sensor_seed",)),
+    )
 
 
 def extinction_per_m(rain_rate_mm_h: float) -> float:
@@ -118,7 +143,7 @@ def extinction_per_m(rain_rate_mm_h: float) -> float:
 
 
 def sample(keys: Keys, window: Window, severity: RainSeverity) -> tuple[RainParams, tuple[RainFrameParams, ...]]:
-    """Draw the sequence's veil grey and fall angle, and each frame's streak seed."""
+    """Draw the scene's veil grey and fall angle (shared), each frame's streak and sensor seeds (per camera)."""
     u_air, u_angle = (float(x) for x in keys.sequence_rng().random(2))
     lo, hi = severity.airlight
     params = RainParams(
@@ -135,8 +160,13 @@ def sample(keys: Keys, window: Window, severity: RainSeverity) -> tuple[RainPara
         layer_distances_m=tuple(float(d) for d in severity.layer_distances_m),
         fallback_camera_height_m=float(severity.fallback_camera_height_m),
         fallback_max_distance_m=float(severity.fallback_max_distance_m),
+        sensor_noise=bool(severity.sensor_noise),
     )
-    return params, tuple(RainFrameParams(noise_seed=keys.noise_seed(f)) for f in window.frames)
+    frames = tuple(
+        RainFrameParams(streak_seed=keys.camera_noise_seed(f, Stream.STREAKS), sensor_seed=keys.camera_noise_seed(f, Stream.SENSOR))
+        for f in window.frames
+    )
+    return params, frames
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,9 +179,9 @@ class StreakLayer:
     distance_m: float
 
 
-def streak_layers(p: RainParams, noise_seed: int, height: int, width: int) -> list[StreakLayer]:
+def streak_layers(p: RainParams, streak_seed: int, height: int, width: int) -> list[StreakLayer]:
     """The streak pixels of one frame, far layer first; shared by both backends (exact integers)."""
-    rng = noise_rng(noise_seed)
+    rng = noise_rng(streak_seed)
     layers = np.asarray(p.layer_distances_m, dtype=np.float64)
     per_layer = int(round(p.streak_density * height * width / 1.0e6 / len(layers)))
     sin_a, cos_a = math.sin(p.angle_rad), math.cos(p.angle_rad)
@@ -199,7 +229,7 @@ def streak_mask(p: RainParams, frame: RainFrameParams, distance: np.ndarray) -> 
     sigma = p.blur_sigma * width
     gain = 1.0 / line_peak(sigma)  # a blurred 1-px line keeps its opacity
     mask = np.zeros((height, width), dtype=np.float32)
-    for layer in streak_layers(p, frame.noise_seed, height, width):
+    for layer in streak_layers(p, frame.streak_seed, height, width):
         visible = distance[layer.rows, layer.cols] > layer.distance_m
         rows, cols = layer.rows[visible], layer.cols[visible]
         mask[rows, cols] = np.maximum(mask[rows, cols], np.float32(layer.alpha * gain))
@@ -233,7 +263,12 @@ def apply(
     out = np.empty_like(frames)
     for i in range(n):
         mask = streak_mask(p, record.frame_params[i], dists[i])
+        if p.sensor_noise:
+            sigma = sensor.estimate_sigma(frames[i])
+            field = sensor.standard_normal_field(record.frame_params[i].sensor_seed, h, w)
         for rows in row_strips(h, w):
             t = transmission(dists[i][rows], p.beta_per_m)
-            out[i, rows] = affine_u8(frames[i, rows], *rain_maps(p, t, mask[rows]))
+            gain, offset = rain_maps(p, t, mask[rows])
+            noise = sensor.restoring_noise(gain, sigma, field[rows]) if p.sensor_noise else None
+            out[i, rows] = affine_u8(frames[i, rows], gain, offset, noise)
     return out

@@ -34,6 +34,7 @@ CLEAN_SPEC = CorruptionSpec(
     apply=clean.apply,
     apply_torch=_torch("clean_torch"),
     uses_depth=False,
+    rig=clean.rig,
 )
 
 REGISTRY: dict[str, CorruptionSpec] = {
@@ -49,28 +50,31 @@ REGISTRY: dict[str, CorruptionSpec] = {
             apply=frame_drop.apply,
             apply_torch=_torch("frame_drop_torch"),
             uses_depth=False,
+            rig=frame_drop.rig,
         ),
         CorruptionSpec(
             name="sunlight",
             description="a low sun in the frame: white core, glare halo, veiling glare, ghost flares",
             severity_type=sunlight.SunlightSeverity,
             sequence_params_type=sunlight.SunlightParams,
-            frame_params_type=NoFrameParams,
+            frame_params_type=sunlight.SunlightFrameParams,
             sample=sunlight.sample,
             apply=sunlight.apply,
             apply_torch=_torch("sunlight_torch"),
             uses_depth=False,
+            rig=sunlight.rig,
         ),
         CorruptionSpec(
             name="fog",
             description="Koschmieder fog I = J t + A (1 - t), t = exp(-beta l), depth-aware",
             severity_type=fog.FogSeverity,
             sequence_params_type=fog.FogParams,
-            frame_params_type=NoFrameParams,
+            frame_params_type=fog.FogFrameParams,
             sample=fog.sample,
             apply=fog.apply,
             apply_torch=_torch("fog_torch"),
             uses_depth=True,
+            rig=fog.rig,
         ),
         CorruptionSpec(
             name="rain",
@@ -82,6 +86,7 @@ REGISTRY: dict[str, CorruptionSpec] = {
             apply=rain.apply,
             apply_torch=_torch("rain_torch"),
             uses_depth=True,
+            rig=rain.rig,
         ),
     )
 }
@@ -136,12 +141,18 @@ def parse_condition(condition: str) -> tuple[str, str]:
 def severity_from_mapping(corruption: str, values: Mapping[str, Any]) -> Any:
     """Build a corruption's severity dataclass from a mapping (lists become tuples).
 
+    Keys with a default (``sensor_noise``, ``per_camera``) may be left out and take it.
+
     Raises:
         UnknownCorruption, BadParameter: unknown corruption, unknown / missing keys, bad values.
     """
     spec = get(corruption)
     fields = {f.name for f in dataclasses.fields(spec.severity_type)}
-    unknown, missing = sorted(set(values) - fields), sorted(fields - set(values))
+    required = {
+        f.name for f in dataclasses.fields(spec.severity_type)
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    }
+    unknown, missing = sorted(set(values) - fields), sorted(required - set(values))
     if unknown or missing:
         raise BadParameter(f"{corruption}: unknown keys {unknown}, missing keys {missing}")
     return spec.severity_type(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})

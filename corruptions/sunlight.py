@@ -13,11 +13,20 @@ Light is added by a screen blend ``x + L (1 - x)`` (never darkens), then the cor
 ``x (1 - a) + a``; together ``1 - out = (1 - x)(1 - L)(1 - a)``, one gain map computed once per
 sequence. Positions and sizes are fractions of the frame, so a record applies to
 any frame size.
+
+Rig: the sun is a direction at infinity. Rectified cameras with the same intrinsics and rotation
+(KITTI P2 / P3) project it to the same pixel, so the sun position (a fraction of the frame) is
+drawn once for the rig; the ghosts are internal reflections of identical lenses for that sun
+position, so their geometry and tint are shared too; the veil is the lens's scatter of the same
+sun at the same angle to the same optical axis, a table value, shared. Per camera: only the
+sensor noise (:mod:`corruptions.sensor`), restored with the gain on ``255 - x`` and faded out by
+``1 - a`` in the white core, where the sensor is saturated (a full well carries no noise).
 """
 
 from __future__ import annotations
 
 import colorsys
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -25,10 +34,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from corruptions.base import NoFrameParams, Record, Window, check_interval, check_number
-from corruptions.blend import row_strips
+from corruptions import sensor
+from corruptions.base import PER_CAMERA, SHARED, Record, RigGroup, Window, check_flag, check_interval, check_number
+from corruptions.blend import quantise_u8, row_strips
 from corruptions.errors import BadParameter
-from corruptions.keys import Keys
+from corruptions.keys import Keys, Stream
 
 GHOST_SOFT_EDGE = 0.35  # fraction of a ghost's radius over which it fades to 0
 
@@ -49,6 +59,7 @@ class SunlightSeverity:
         ghost_radius: [low, high] ghost radius / W.
         ghost_alpha: [low, high] ghost light (0..1).
         colour: RGB (0..1) of the sunlight in halo and veil.
+        sensor_noise: restore the frame's sensor noise after the optics (``corruptions.sensor``).
     """
 
     centre_u: tuple[float, float]
@@ -62,6 +73,7 @@ class SunlightSeverity:
     ghost_radius: tuple[float, float]
     ghost_alpha: tuple[float, float]
     colour: tuple[float, float, float]
+    sensor_noise: bool = True
 
     def __post_init__(self) -> None:
         check_interval("sunlight.centre_u", self.centre_u, -1.0, 2.0)
@@ -78,6 +90,7 @@ class SunlightSeverity:
             raise BadParameter(f"sunlight.colour must be [r, g, b] in [0, 1]; got {self.colour!r}")
         for i, c in enumerate(self.colour):
             check_number(f"sunlight.colour[{i}]", c, 0.0, 1.0)
+        check_flag("sunlight.sensor_noise", self.sensor_noise)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -97,6 +110,27 @@ class SunlightParams:
     ghost_radius: tuple[float, ...]
     ghost_alpha: tuple[float, ...]
     ghost_rgb: tuple[tuple[float, float, float], ...]
+    sensor_noise: bool
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SunlightFrameParams:
+    """One frame of one camera: the seed of its sensor-noise field."""
+
+    sensor_seed: int
+
+
+def rig(params: SunlightParams) -> tuple[RigGroup, ...]:
+    """Sun, veil and ghosts are shared by rectified cameras with the same K; the sensor noise is each camera's."""
+    return (
+        RigGroup(name="sun", sharing=SHARED, sequence_fields=(
+            "centre_u", "centre_v", "sun_sigma", "core_gain", "halo_strength", "halo_radius", "colour")),
+        RigGroup(name="veil", sharing=SHARED, sequence_fields=("veil",)),
+        RigGroup(name="ghosts", sharing=SHARED, sequence_fields=(
+            "ghost_u", "ghost_v", "ghost_radius", "ghost_alpha", "ghost_rgb")),
+        RigGroup(name="sensor_model", sharing=SHARED, sequence_fields=("sensor_noise",)),
+        RigGroup(name="sensor_noise", sharing=PER_CAMERA, frame_fields=("sensor_seed",)),
+    )
 
 
 def _lerp(pair: tuple[float, float], u: float) -> float:
@@ -105,8 +139,8 @@ def _lerp(pair: tuple[float, float], u: float) -> float:
 
 def sample(
     keys: Keys, window: Window, severity: SunlightSeverity
-) -> tuple[SunlightParams, tuple[NoFrameParams, ...]]:
-    """Draw the sun position and the ghosts once per sequence; nothing per frame."""
+) -> tuple[SunlightParams, tuple[SunlightFrameParams, ...]]:
+    """Draw the sun position and the ghosts once per sequence (shared), each frame's sensor seed per camera."""
     rng = keys.sequence_rng()
     u, v, count_u = (float(x) for x in rng.random(3))
     cu, cv = _lerp(severity.centre_u, u), _lerp(severity.centre_v, v)
@@ -135,8 +169,9 @@ def sample(
         ghost_radius=tuple(radius),
         ghost_alpha=tuple(alpha),
         ghost_rgb=tuple(rgb),
+        sensor_noise=bool(severity.sensor_noise),
     )
-    return params, tuple(NoFrameParams() for _ in window.frames)
+    return params, tuple(SunlightFrameParams(sensor_seed=keys.camera_noise_seed(f, Stream.SENSOR)) for f in window.frames)
 
 
 CORE_REACH_SIGMAS = 4.5  # the core is computed within 4.5 sigma of the sun (1.5 exp(-10.1) < 1e-4 beyond)
@@ -150,11 +185,24 @@ def glare_gain(p: SunlightParams, height: int, width: int) -> np.ndarray:
     the blend towards white. Pixel (row y, column x) has centre (x, y); the sun is at (u W, v H).
     The gain depends on the sequence's parameters only, so a sequence pays for it once.
     """
-    return _glare_gain(p, int(height), int(width))
+    return _glare_maps(_without_noise_switch(p), int(height), int(width))[0]
+
+
+def noise_scale(p: SunlightParams, height: int, width: int) -> np.ndarray:
+    """``sqrt(1 - G^2) (1 - a)``: the sensor-noise scale under the glare, (H, W, 3) float32, read-only and cached.
+
+    ``G`` is :func:`glare_gain`; ``1 - a`` fades the restored noise out in the saturated core.
+    """
+    return _glare_maps(_without_noise_switch(p), int(height), int(width))[1]
+
+
+def _without_noise_switch(p: SunlightParams) -> SunlightParams:
+    """The glare does not depend on ``sensor_noise``: one cache entry for both settings."""
+    return p if p.sensor_noise else dataclasses.replace(p, sensor_noise=True)
 
 
 @functools.lru_cache(maxsize=8)
-def _glare_gain(p: SunlightParams, height: int, width: int) -> np.ndarray:
+def _glare_maps(p: SunlightParams, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
     xs = np.arange(width, dtype=np.float64)
     ys = np.arange(height, dtype=np.float64)
     sigma = p.sun_sigma * width
@@ -179,19 +227,37 @@ def _glare_gain(p: SunlightParams, height: int, width: int) -> np.ndarray:
         box = gain[y0:y1, x0:x1]
         box -= cv2.merge([profile * np.float32(c) for c in rgb])
         np.maximum(box, 0.0, out=box)
+    scale = sensor.restoring_scale(gain)  # before the core: its (1 - a) enters once below
     x0, x1, y0, y1 = pixel_box(sx, sy, CORE_REACH_SIGMAS * sigma, width, height)
     if x0 < x1 and y0 < y1:
         gy = (p.core_gain * np.exp(-dy2[y0:y1] / (2 * sigma**2))).astype(np.float32)
         gx = np.exp(-dx2[x0:x1] / (2 * sigma**2)).astype(np.float32)
-        keep = 1.0 - np.minimum(np.outer(gy, gx), np.float32(1.0))
-        gain[y0:y1, x0:x1] *= cv2.merge([keep, keep, keep])
+        keep = cv2.merge([1.0 - np.minimum(np.outer(gy, gx), np.float32(1.0))] * 3)
+        box = gain[y0:y1, x0:x1]
+        box *= keep
+        scale[y0:y1, x0:x1] = sensor.restoring_scale(np.ascontiguousarray(box)) * keep
     gain.setflags(write=False)
-    return gain
+    scale.setflags(write=False)
+    return gain, scale
 
 
-def screen_u8(frame: np.ndarray, gain: np.ndarray) -> np.ndarray:
-    """``255 - round((255 - frame) * gain)``: (H, W, 3) uint8 frame, (H, W, 3) float32 gain."""
-    return np.subtract(255, cv2.convertScaleAbs(cv2.multiply(255 - frame, gain, dtype=cv2.CV_32F)), dtype=np.uint8)
+def screen_u8(frame: np.ndarray, gain: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+    """``255 - round((255 - frame) * gain)``, or ``round(255 - (255 - frame) * gain + noise)``.
+
+    Args:
+        frame: (H, W, 3) uint8.
+        gain: (H, W, 3) float32 gain on ``255 - frame``.
+        noise: optional (H, W, 3) float32 grey levels added before the one quantisation.
+
+    Returns:
+        (H, W, 3) uint8.
+    """
+    dark = cv2.multiply(255 - frame, gain, dtype=cv2.CV_32F)
+    if noise is None:
+        return np.subtract(255, cv2.convertScaleAbs(dark), dtype=np.uint8)
+    values = cv2.subtract(noise, dark)
+    values += np.float32(255.0)
+    return quantise_u8(values, signed=True)
 
 
 def pixel_box(cx: float, cy: float, reach: float, width: int, height: int) -> tuple[int, int, int, int]:
@@ -205,10 +271,16 @@ def apply(
     frames: np.ndarray, record: Record, depth: np.ndarray | None, intrinsics: np.ndarray | None
 ) -> np.ndarray:
     """Sunlight on (T, H, W, 3) uint8 frames; the gain is built once for the sequence."""
+    p: SunlightParams = record.sequence_params
     n, h, w = frames.shape[:3]
-    gain = glare_gain(record.sequence_params, h, w)
+    gain = glare_gain(p, h, w)
+    scale = noise_scale(p, h, w) if p.sensor_noise else None
     out = np.empty_like(frames)
     for i in range(n):
+        if scale is not None:
+            sigma = sensor.estimate_sigma(frames[i])
+            field = sensor.standard_normal_field(record.frame_params[i].sensor_seed, h, w)
         for rows in row_strips(h, w):
-            out[i, rows] = screen_u8(frames[i, rows], gain[rows])
+            noise = None if scale is None else sensor.scaled_noise(scale[rows], sigma, field[rows])
+            out[i, rows] = screen_u8(frames[i, rows], gain[rows], noise)
     return out

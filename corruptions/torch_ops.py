@@ -1,10 +1,16 @@
 """The torch backend: every corruption on float ``(T, 3, H, W)`` tensors in [0, 1], any device.
 
 It replays the same numpy-sampled :class:`~corruptions.base.Record` as the OpenCV/numpy reference
-and draws nothing itself (rain streak pixels come from the shared integer rasteriser), so the two
-backends agree within ``PARITY_TOLERANCE`` grey levels after quantisation. Only functional torch
-and kornia ops are used (never kornia augmentation modules, whose randomness is global). The
-device and dtype follow the input frames; maps are computed in float32.
+and draws nothing itself (rain streak pixels come from the shared integer rasteriser; the
+sensor-noise field is the numpy array of :func:`corruptions.sensor.standard_normal_field`, moved
+to the device), so the two backends agree within ``PARITY_TOLERANCE`` grey levels after
+quantisation. Only functional torch and kornia ops are used (``kornia.filters.gaussian_blur2d``
+for the streaks; ``kornia.color.rgb_to_grayscale``, ``kornia.filters.spatial_gradient`` and
+``kornia.filters.filter2d`` for the noise estimator), never kornia augmentation modules, whose
+randomness is global. The device and dtype follow the input frames; maps are computed in float32.
+
+:func:`apply_uint8` is the ``backend="kornia"`` path of :func:`corruptions.apply`: uint8 numpy in,
+uint8 numpy out, the work on the caller's device.
 """
 
 from __future__ import annotations
@@ -16,9 +22,9 @@ import kornia
 import numpy as np
 import torch
 
-from corruptions import frame_drop, rain
+from corruptions import frame_drop, rain, sensor
 from corruptions.base import MIN_SIDE_PX, Record
-from corruptions.errors import BadImage
+from corruptions.errors import BadImage, BadParameter
 from corruptions.geometry import default_intrinsics
 from corruptions.sunlight import CORE_REACH_SIGMAS, GHOST_SOFT_EDGE, SunlightParams, pixel_box
 
@@ -100,6 +106,95 @@ def _affine(frames: torch.Tensor, gain: torch.Tensor, offset: torch.Tensor) -> t
     return torch.addcmul(offset, frames.float(), gain).clamp_(0.0, 1.0).to(frames.dtype)
 
 
+def resolve_device(device: str | torch.device | None) -> torch.device:
+    """``device`` as a torch device (None: cpu); BadParameter for a name torch does not know or CUDA that is absent."""
+    try:
+        d = torch.device("cpu" if device is None else device)
+    except (RuntimeError, TypeError) as exc:
+        raise BadParameter(f"device must be a torch device such as 'cpu' or 'cuda'; got {device!r} ({exc})".splitlines()[0]) from None
+    if d.type == "cuda" and not torch.cuda.is_available():
+        raise BadParameter(f"device {str(d)!r} was asked for but torch sees no CUDA device; use device='cpu'")
+    return d
+
+
+def _window_extremes(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Min and max of (T, C, H, W) over each 3 x 3 window and the channels: (T, H - 2, W - 2) each (interior)."""
+    low, high = x.amin(dim=1), x.amax(dim=1)
+    low = torch.minimum(torch.minimum(low[:, :, :-2], low[:, :, 1:-1]), low[:, :, 2:])
+    high = torch.maximum(torch.maximum(high[:, :, :-2], high[:, :, 1:-1]), high[:, :, 2:])
+    low = torch.minimum(torch.minimum(low[:, :-2], low[:, 1:-1]), low[:, 2:])
+    high = torch.maximum(torch.maximum(high[:, :-2], high[:, 1:-1]), high[:, 2:])
+    return low, high
+
+
+def estimate_sigma(frames: torch.Tensor) -> torch.Tensor:
+    """Twin of :func:`corruptions.sensor.estimate_sigma` for a batch: (T, 3) float32 in [0, 1] units.
+
+    Args:
+        frames: (T, 3, H, W) float in [0, 1] (any float dtype; computed in float32 grey levels).
+    """
+    x = frames.float() * 255.0
+    t, _, h, w = x.shape
+    low, high = _window_extremes(x)
+    usable = (low > 0.0) & (high < 255.0)
+    grey = kornia.color.rgb_to_grayscale(x)
+    grad = kornia.filters.spatial_gradient(grey, mode="sobel", order=1, normalized=False)[:, 0, :, 1:-1, 1:-1]
+    gradient = grad[:, 0].abs() + grad[:, 1].abs()
+    mask = torch.tensor(sensor.IMMERKAER_MASK, device=x.device)[None]
+    # one channel per batch entry: on the CPU kornia's filter2d is faster so than on 3 grouped channels
+    response = kornia.filters.filter2d(x.reshape(t * 3, 1, h, w), mask, border_type="reflect")
+    response = response.reshape(t, 3, h, w)[..., 1:-1, 1:-1].abs()
+    sigma = torch.zeros((t, 3), dtype=torch.float64, device=x.device)
+    for i in range(t):  # the order statistic is per frame, over its usable pixels
+        candidates = gradient[i][usable[i]]
+        if candidates.numel() == 0:
+            continue
+        threshold = torch.kthvalue(candidates, sensor.flat_rank(candidates.numel()) + 1).values
+        keep = usable[i] & (gradient[i] <= threshold)
+        picked = response[i][:, keep].double()  # (3, n)
+        sigma[i] = sensor.MEAN_ABS_TO_SIGMA * picked.sum(dim=1) / picked.shape[1]
+    return (sigma / 255.0).float()
+
+
+def noise_fields(record: Record, height: int, width: int, device: torch.device) -> torch.Tensor:
+    """The record's unit Gaussian sensor-noise fields, (T, 3, H, W) float32 on ``device`` (drawn by numpy)."""
+    fields = np.stack([sensor.standard_normal_field(fp.sensor_seed, height, width) for fp in record.frame_params])
+    return torch.from_numpy(fields).to(device).permute(0, 3, 1, 2)
+
+
+def restoring_noise(frames: torch.Tensor, record: Record, scale: torch.Tensor) -> torch.Tensor:
+    """Twin of :func:`corruptions.sensor.restoring_noise`: ``sigma_c * scale * z``, (T, 3, H, W) in [0, 1] units.
+
+    ``scale`` is ``sqrt(1 - g^2)`` (sunlight: times ``1 - a``), broadcastable to (T, 3, H, W).
+    """
+    _, _, h, w = frames.shape
+    sigma = estimate_sigma(frames)[:, :, None, None]
+    return noise_fields(record, h, w, frames.device) * (scale * sigma)
+
+
+def _restoring_scale(gain: torch.Tensor) -> torch.Tensor:
+    return torch.sqrt(torch.clamp(1.0 - gain * gain, min=0.0))
+
+
+def apply_uint8(
+    frames: np.ndarray,
+    record: Record,
+    depth: np.ndarray | None,
+    intrinsics: np.ndarray | None,
+    device: str | torch.device | None,
+) -> np.ndarray:
+    """The kornia backend on uint8 frames: (T, H, W, 3) uint8 numpy in and out, the work on ``device``.
+
+    Inputs are validated by :func:`corruptions.apply`; the result is quantised once, like the reference.
+    """
+    from corruptions.registry import get
+
+    d = resolve_device(device)
+    x = to_tensor(frames, d)
+    depth_t = None if depth is None else torch.from_numpy(np.ascontiguousarray(depth)).to(d)
+    return to_uint8(get(record.corruption).apply_torch(x, record, depth_t, intrinsics))
+
+
 def clean_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
     return frames.clone()
 
@@ -116,11 +211,19 @@ def fog_torch(frames: torch.Tensor, record: Record, depth: torch.Tensor | None, 
     p = record.sequence_params
     _, _, h, w = frames.shape
     t = transmission(_distances(depth, h, w, intrinsics, p, frames.device), p.beta_per_m)[:, None]
-    return _affine(frames, t, p.airlight * (1.0 - t))
+    offset = p.airlight * (1.0 - t)
+    if p.sensor_noise:
+        offset = offset + restoring_noise(frames, record, _restoring_scale(t))
+    return _affine(frames, t, offset)
 
 
 def glare_gain(p: SunlightParams, height: int, width: int, device: torch.device) -> torch.Tensor:
     """Twin of :func:`corruptions.sunlight.glare_gain`: (3, H, W) float32 gain on ``1 - x``."""
+    return glare_maps(p, height, width, device)[0]
+
+
+def glare_maps(p: SunlightParams, height: int, width: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+    """Twin of :func:`corruptions.sunlight.glare_gain` and :func:`~corruptions.sunlight.noise_scale`: (3, H, W) each."""
     xs = torch.arange(width, dtype=torch.float64, device=device)
     ys = torch.arange(height, dtype=torch.float64, device=device)
     sigma = p.sun_sigma * width
@@ -141,17 +244,24 @@ def glare_gain(p: SunlightParams, height: int, width: int, device: torch.device)
         tint = torch.tensor(rgb, dtype=torch.float32, device=device)[:, None, None]
         planes[:, y0:y1, x0:x1] -= tint * profile[None]
     planes = planes.clamp_(min=0.0)
+    scale = _restoring_scale(planes)
     x0, x1, y0, y1 = pixel_box(sx, sy, CORE_REACH_SIGMAS * sigma, width, height)
     if x0 < x1 and y0 < y1:
         core = (p.core_gain * torch.exp(-dy2[y0:y1] / (2 * sigma**2)))[:, None] * torch.exp(-dx2[x0:x1] / (2 * sigma**2))[None, :]
-        planes[:, y0:y1, x0:x1] *= (1.0 - torch.clamp(core, max=1.0)).float()[None]
-    return planes
+        keep = (1.0 - torch.clamp(core, max=1.0)).float()[None]
+        planes[:, y0:y1, x0:x1] *= keep
+        scale[:, y0:y1, x0:x1] = _restoring_scale(planes[:, y0:y1, x0:x1]) * keep
+    return planes, scale
 
 
 def sunlight_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
+    p: SunlightParams = record.sequence_params
     _, _, h, w = frames.shape
-    gain = glare_gain(record.sequence_params, h, w, frames.device)[None]
-    return _affine(frames, gain, 1.0 - gain)  # 1 - (1 - x) g
+    gain, scale = glare_maps(p, h, w, frames.device)
+    offset = 1.0 - gain[None]  # 1 - (1 - x) g = x g + (1 - g)
+    if p.sensor_noise:
+        offset = offset + restoring_noise(frames, record, scale[None])
+    return _affine(frames, gain[None], offset)
 
 
 def streak_masks(p: rain.RainParams, frames: tuple[rain.RainFrameParams, ...], distance: torch.Tensor) -> torch.Tensor:
@@ -166,7 +276,7 @@ def streak_masks(p: rain.RainParams, frames: tuple[rain.RainFrameParams, ...], d
     masks = torch.zeros((n, height, width), dtype=torch.float32, device=distance.device)
     for i, frame in enumerate(frames):
         dist, mask = distance[i if distance.shape[0] == n else 0], masks[i]
-        for layer in rain.streak_layers(p, frame.noise_seed, height, width):
+        for layer in rain.streak_layers(p, frame.streak_seed, height, width):
             rows = torch.from_numpy(layer.rows).to(distance.device)
             cols = torch.from_numpy(layer.cols).to(distance.device)
             visible = dist[rows, cols] > layer.distance_m
@@ -187,4 +297,6 @@ def rain_torch(frames: torch.Tensor, record: Record, depth: torch.Tensor | None,
     clear = 1.0 - mask
     gain = (p.illumination * (1.0 - p.lens_haze)) * t * clear
     offset = p.airlight * (1.0 - (1.0 - p.lens_haze) * t) * clear + p.streak_brightness * mask
+    if p.sensor_noise:
+        offset = offset + restoring_noise(frames, record, _restoring_scale(gain))
     return _affine(frames, gain, offset)

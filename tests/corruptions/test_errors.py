@@ -106,6 +106,10 @@ def test_record_must_fit_the_frames() -> None:
         (lambda d: d["sequence_params"].update(typo=1), "unknown keys"),
         (lambda d: d["frame_params"].pop(), "frame_params"),
         (lambda d: d.update(frames=[0, 0, 1]), "repeat"),
+        (lambda d: d.update(camera=""), "camera id"),
+        (lambda d: d.pop("camera"), "lacks keys \\['camera'\\]"),
+        (lambda d: d.update(format=1), "format 1 predates cameras"),
+        (lambda d: d["frame_params"][0].pop("sensor_seed"), "missing keys \\['sensor_seed'\\]"),
     ],
 )
 def test_bad_records(mutate, match) -> None:
@@ -128,6 +132,10 @@ def test_bad_records(mutate, match) -> None:
         ("sunlight-weak", {"ghosts": (1.5, 2)}, "ghosts"),
         ("rain-weak", {"layer_distances_m": (4.0, 1.0)}, "nearest first"),
         ("rain-weak", {"angle_deg": 90.0}, "angle_deg"),
+        ("fog-weak", {"sensor_noise": 1}, "fog.sensor_noise must be true or false"),
+        ("rain-weak", {"sensor_noise": "yes"}, "rain.sensor_noise"),
+        ("sunlight-weak", {"sensor_noise": None}, "sunlight.sensor_noise"),
+        ("frame_drop-weak", {"per_camera": "no"}, "frame_drop.per_camera"),
     ],
 )
 def test_bad_severity_values(condition, change, match) -> None:
@@ -143,3 +151,10 @@ def test_bad_severity_table_type_and_name() -> None:
         corruptions.sample("fog", "very-strong", level("fog-weak")[2], seed=0, sequence="08", frames=[0])
     with pytest.raises(BadParameter, match="unknown keys"):
         corruptions.severity_from_mapping("fog", {"beta": 0.1})
+    with pytest.raises(BadParameter, match=r"missing keys \['airlight'"):
+        corruptions.severity_from_mapping("fog", {"beta_per_m": 0.1})
+    defaults = corruptions.severity_from_mapping("frame_drop", {"probability": 0.5, "mode": "black"})  # new keys may be left out
+    assert defaults.per_camera is False
+    assert corruptions.severity_from_mapping(
+        "fog", {"beta_per_m": 0.1, "airlight": [0.8, 0.9], "fallback_camera_height_m": 1.65, "fallback_max_distance_m": 80.0}
+    ).sensor_noise is True

@@ -7,7 +7,7 @@ import pytest
 
 import corruptions
 from corruptions.geometry import default_intrinsics, ground_plane_distance
-from tests.corruptions.conftest import corrupt, level
+from tests.corruptions.conftest import corrupt, level, quiet
 
 
 def naive_fog(image: np.ndarray, distance: np.ndarray, beta: float, airlight: float) -> np.ndarray:
@@ -21,8 +21,11 @@ def naive_fog(image: np.ndarray, distance: np.ndarray, beta: float, airlight: fl
 
 @pytest.mark.parametrize("severity", ["weak", "strong"])
 def test_matches_naive_reference(severity, street) -> None:
+    """Without the sensor noise, fog is Koschmieder's law to half a grey level."""
     frames, depth, k = street
-    out, record = corrupt(f"fog-{severity}", frames[:1, :24, :40], depth=depth[:1, :24, :40], intrinsics=k)
+    name, sev, table = quiet(f"fog-{severity}")
+    out, record = corruptions.corrupt(frames[:1, :24, :40], name, sev, table, seed=0, sequence="08",
+                                      depth=depth[:1, :24, :40], intrinsics=k)
     p = record.sequence_params
     ref = naive_fog(frames[0, :24, :40], depth[0, :24, :40], p.beta_per_m, p.airlight)
     assert np.abs(out[0] - ref).max() <= 0.51 + 1e-3

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from corruptions.errors import BadParameter
-from corruptions.keys import Keys, noise_rng, rng_for, stable_hash, torch_generator_for
+from corruptions.keys import Keys, Stream, noise_rng, noise_seed_for, rng_for, stable_hash, torch_generator_for
 
 
 def test_stable_hash_is_blake2b_not_python_hash() -> None:
@@ -82,3 +82,24 @@ def test_bad_strings() -> None:
         Keys(seed=0, corruption="fog", severity="weak", sequence=8)  # type: ignore[arg-type]
     with pytest.raises(BadParameter, match="noise_seed"):
         noise_rng(-3)
+
+
+def test_camera_keys_are_their_own_streams_and_the_shared_ones_unchanged() -> None:
+    shared = rng_for(0, "rain", "strong", "08", 3).random(4)
+    assert np.array_equal(shared, rng_for(0, "rain", "strong", "08", 3, camera=None).random(4))
+    left = rng_for(0, "rain", "strong", "08", 3, camera="image_2").random(4)
+    right = rng_for(0, "rain", "strong", "08", 3, camera="image_3").random(4)
+    assert not np.array_equal(left, right) and not np.array_equal(left, shared)
+    keys = Keys(seed=0, corruption="rain", severity="strong", sequence="08", camera="image_3")
+    assert keys.frame_rng(3).random() == shared[0]  # shared: the camera-less key
+    assert keys.camera_frame_rng(3).random() == right[0]
+    streaks, sensor = keys.camera_noise_seed(3, Stream.STREAKS), keys.camera_noise_seed(3, Stream.SENSOR)
+    assert streaks != sensor
+    assert streaks == noise_seed_for(0, "rain", "strong", "08", 3, "image_3")  # stream 0 is the first word
+    assert Keys(seed=0, corruption="rain", severity="strong", sequence="08").noise_seed(3) == noise_seed_for(0, "rain", "strong", "08", 3)
+
+
+@pytest.mark.parametrize("camera", ["", 2, b"image_2"])
+def test_bad_camera(camera) -> None:
+    with pytest.raises(BadParameter, match="camera id"):
+        Keys(seed=0, corruption="fog", severity="weak", sequence="08", camera=camera)  # type: ignore[arg-type]

@@ -1,8 +1,6 @@
-"""The ``corruptions`` params section: typed levels, unknown keys rejected, conversion to the library."""
+"""The pipeline's ``corruptions`` params section holds the library's own levels, new keys included."""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import pytest
 import yaml
@@ -10,24 +8,43 @@ from pydantic import ValidationError
 
 import corruptions
 from pipeline.params.corruptions import CorruptionsParams
-from tests.corruptions.conftest import ROOT
+from tests.corruptions.conftest import PARAMS, ROOT
 
 
 def section() -> dict:
     return yaml.safe_load((ROOT / "configs" / "tiny.yaml").read_text())["corruptions"]
 
 
+def tables(params: CorruptionsParams) -> dict:
+    return {c: {s: params.condition(c if c == "clean" else f"{c}-{s}")[2] for s in params.levels(c)} for c in corruptions.names()}
+
+
 def test_params_and_tiny_hold_the_same_levels() -> None:
     main = yaml.safe_load((ROOT / "params.yaml").read_text())["corruptions"]
-    assert CorruptionsParams.model_validate(main) == CorruptionsParams.model_validate(section())
+    assert tables(CorruptionsParams.model_validate(main)) == tables(CorruptionsParams.model_validate(section()))
 
 
-def test_every_level_converts_to_the_library_dataclass() -> None:
+def test_the_pipeline_reads_the_levels_the_library_reads() -> None:
+    """The tests' own reader (through ``severity_from_mapping``) and the pipeline agree on every level."""
     params = CorruptionsParams.model_validate(section())
-    for name, levels in params.tables().items():
-        for severity, table in levels.items():
+    assert params.conditions() == PARAMS.conditions()
+    for name in corruptions.names():
+        for severity, table in params.levels(name).items():
             assert isinstance(table, corruptions.get(name).severity_type), (name, severity)
-    assert params.severity("clean", "none") == corruptions.CleanSeverity()
+            assert table == PARAMS.severity(name, severity)
+
+
+def test_new_keys_default_and_switch() -> None:
+    """``sensor_noise`` (fog, rain, sunlight; default true) and ``per_camera`` (frame_drop; default false)."""
+    s = section()
+    params = CorruptionsParams.model_validate(s)
+    assert params.condition("fog-strong")[2].sensor_noise is True
+    assert params.condition("frame_drop-weak")[2].per_camera is False
+    s["fog"]["strong"]["sensor_noise"] = False
+    s["frame_drop"]["weak"]["per_camera"] = True
+    params = CorruptionsParams.model_validate(s)
+    assert params.condition("fog-strong")[2].sensor_noise is False
+    assert params.condition("frame_drop-weak")[2].per_camera is True
 
 
 @pytest.mark.parametrize(
@@ -35,6 +52,7 @@ def test_every_level_converts_to_the_library_dataclass() -> None:
     [
         lambda s: s["fog"]["strong"].update(betta_per_m=0.1),  # unknown key
         lambda s: s["fog"]["strong"].pop("airlight"),  # missing key
+        lambda s: s["fog"]["strong"].update(sensor_noise="maybe"),
         lambda s: s["frame_drop"]["weak"].update(mode="grey"),
         lambda s: s["frame_drop"]["weak"].update(probability=2.0),
         lambda s: s["rain"].update({"very-strong": s["rain"]["strong"]}),  # '-' would break condition names
@@ -44,7 +62,7 @@ def test_every_level_converts_to_the_library_dataclass() -> None:
 def test_bad_sections_are_rejected(edit) -> None:
     s = section()
     edit(s)
-    with pytest.raises(ValidationError):
+    with pytest.raises((ValidationError, corruptions.CorruptionError)):
         CorruptionsParams.model_validate(s)
 
 
@@ -53,11 +71,11 @@ def test_users_can_add_a_level() -> None:
     s["fog"]["medium"] = dict(s["fog"]["strong"], beta_per_m=0.03)
     params = CorruptionsParams.model_validate(s)
     assert "fog-medium" in params.conditions()
-    assert params.severity("fog", "medium").beta_per_m == 0.03
+    assert params.condition("fog-medium")[2].beta_per_m == 0.03
 
 
-def test_override_from_the_command_line(tmp_path: Path) -> None:
+def test_override_from_the_command_line() -> None:
     from pipeline.params import load_params
 
-    params = load_params(ROOT / "configs" / "tiny.yaml", ["corruptions.fog.strong.beta_per_m=0.03"])
-    assert params.corruptions.severity("fog", "strong").beta_per_m == 0.03
+    params = load_params(ROOT / "configs" / "tiny.yaml", ["corruptions.fog.strong.beta_per_m=0.03"], corruptions=CorruptionsParams)
+    assert params.corruptions.condition("fog-strong")[2].beta_per_m == 0.03

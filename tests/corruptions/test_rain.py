@@ -13,7 +13,8 @@ from tests.corruptions.conftest import level
 
 
 def without_streaks(condition: str) -> corruptions.RainSeverity:
-    return dataclasses.replace(level(condition)[2], streak_density=0.0)
+    """The rain veil alone: no streaks, no sensor noise."""
+    return dataclasses.replace(level(condition)[2], streak_density=0.0, sensor_noise=False)
 
 
 @pytest.mark.parametrize("severity", ["weak", "strong"])
@@ -47,7 +48,7 @@ def test_streaks_are_hidden_behind_near_objects() -> None:
 def test_streaks_move_between_frames_the_veil_and_angle_stay() -> None:
     name, sev, tab = level("rain-strong")
     record = corruptions.sample(name, sev, tab, seed=0, sequence="08", frames=[0, 1])
-    seeds = [fp.noise_seed for fp in record.frame_params]
+    seeds = [fp.streak_seed for fp in record.frame_params]
     assert seeds[0] != seeds[1]
     a, b = (streak_layers(record.sequence_params, s, 100, 300) for s in seeds)
     assert not np.array_equal(a[-1].cols, b[-1].cols)

@@ -122,10 +122,12 @@ def test_replay_from_saved_record(condition, street) -> None:
 
 @pytest.mark.parametrize("condition", CONDITIONS)
 @pytest.mark.parametrize("with_depth", [True, False])
-def test_backend_parity(condition, with_depth, street) -> None:
-    """torch/kornia on float tensors == OpenCV/numpy on uint8 within 2/255 after quantisation."""
-    frames, depth, k = street
-    ref, record = corrupt(condition, frames, depth=depth if with_depth else None, intrinsics=k)
+@pytest.mark.parametrize("camera", corruptions.STEREO_CAMERAS)
+def test_backend_parity(condition, with_depth, camera, stereo) -> None:
+    """torch/kornia on float tensors == OpenCV/numpy on uint8 within 2/255 after quantisation, for
+    both cameras of a rig (each with its own frames, depth and draws), sensor noise included."""
+    frames, depth, k = stereo[camera]
+    ref, record = corrupt(condition, frames, depth=depth if with_depth else None, intrinsics=k, camera=camera)
     x = torch_ops.to_tensor(frames)
     d = torch.from_numpy(depth) if with_depth else None
     out = corruptions.apply_torch(x, record, depth=d, intrinsics=k)
@@ -134,6 +136,8 @@ def test_backend_parity(condition, with_depth, street) -> None:
     diff = np.abs(torch_ops.to_uint8(out).astype(np.int16) - ref.astype(np.int16))
     assert diff.max() <= torch_ops.PARITY_TOLERANCE, (condition, diff.max())
     assert (diff > 0).mean() < 0.01  # almost every pixel agrees exactly
+    picked = corruptions.apply(frames, record, depth=depth if with_depth else None, intrinsics=k, backend="kornia", device="cpu")
+    assert picked.dtype == np.uint8 and np.array_equal(picked, torch_ops.to_uint8(out))  # the same path, uint8 in and out
 
 
 def test_torch_backend_keeps_half_precision_and_draws_nothing(street) -> None:

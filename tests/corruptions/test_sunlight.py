@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from corruptions.sunlight import GHOST_SOFT_EDGE
-from tests.corruptions.conftest import corrupt, level
+import corruptions
+from tests.corruptions.conftest import corrupt, level, quiet
 
 
 def naive_pixel(x: np.ndarray, p, u: int, v: int, width: int, height: int) -> np.ndarray:
@@ -29,8 +30,10 @@ def naive_pixel(x: np.ndarray, p, u: int, v: int, width: int, height: int) -> np
 
 @pytest.mark.parametrize("severity", ["weak", "strong"])
 def test_matches_naive_reference_and_only_adds_light(severity, street) -> None:
+    """Without the sensor noise (which may darken a pixel by its noise), glare only adds light."""
     frames, depth, k = street
-    out, record = corrupt(f"sunlight-{severity}", frames[:2], intrinsics=k)
+    name, sev, table = quiet(f"sunlight-{severity}")
+    out, record = corruptions.corrupt(frames[:2], name, sev, table, seed=0, sequence="08", intrinsics=k)
     p = record.sequence_params
     h, w = frames.shape[1:3]
     assert (out >= frames[:2]).all()  # glare never darkens
