@@ -1,17 +1,27 @@
 # Two entry points for a fresh machine: `make repro` (the whole benchmark) and `make test`.
-# Both create (or reuse) the virtual environment .venv.
+# Both create (or reuse) the virtual environment .venv; no shell activation is needed: every
+# target runs with the venv's bin/ first on PATH (the DVC stages call `reliocc`).
 #
 # torch: the CPU build is installed first so that no multi-GB CUDA build is pulled in.
 #   Here `pip install torch==2.13.0` resolves to a CPU wheel on disk. Elsewhere on a CPU-only
 #   machine:  make TORCH_INDEX=https://download.pytorch.org/whl/cpu repro
 #   GPU users: make TORCH_SPEC='torch==2.13.0' TORCH_INDEX=https://download.pytorch.org/whl/cu128 repro
+#
+# Profiles: `make repro PARAMS=configs/tiny.yaml` copies that file over params.yaml first (the
+# README's tiny profile; `git checkout params.yaml` restores the default).
 VENV ?= .venv
-PY := $(VENV)/bin/python
+VENV_BIN := $(abspath $(VENV))/bin
+PY := $(VENV_BIN)/python
 TORCH_SPEC ?= torch==2.13.0
 TORCH_INDEX ?=
 PIP_TORCH_FLAGS := $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX),)
+PARAMS ?=
+DVC_ARGS ?=
+# Every recipe sees the venv first on PATH, whatever the calling shell has.
+export PATH := $(VENV_BIN):$(PATH)
+unexport VIRTUAL_ENV PYTHONPATH
 
-.PHONY: setup repro test tiny
+.PHONY: setup repro test tiny dvc
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -23,11 +33,17 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 setup: $(VENV)/.installed
 
 repro: $(VENV)/.installed
-	$(VENV)/bin/dvc repro
+	$(if $(PARAMS),cp $(PARAMS) params.yaml,)
+	dvc repro $(DVC_ARGS)
 
 test: $(VENV)/.installed
-	$(VENV)/bin/python -m pytest -q
+	python -m pytest -q
 
-# The whole pipeline on configs/tiny.yaml in a scratch copy of the repo (what CI runs besides the tests).
-tiny: $(VENV)/.installed
+# Any dvc command with the venv on PATH, e.g. `make dvc DVC_ARGS="metrics show"`.
+dvc: $(VENV)/.installed
+	dvc $(DVC_ARGS)
+
+# The README's `make repro` on configs/tiny.yaml in a scratch copy of the repository, from a
+# shell without the venv on PATH (what CI runs besides the tests).
+tiny:
 	bash .ci/tiny_pipeline.sh

@@ -1,14 +1,24 @@
 # The benchmark: dataset -> online training -> offline calibration -> corrupted val frames ->
 # evaluation of every (model, condition) -> report. Which models and conditions run is set in
 # params.yaml (`evaluate:`). Every stage runs a thin `reliocc` command (pipeline/) that calls the
-# library (reliocc/, corruptions/); each lists the params it reads and the folders it imports.
+# library (reliocc/, corruptions/); its deps are every file that command can import
+# (tests/test_dvc_deps.py walks the imports and fails when one is missing) and the data it reads,
+# and its params exactly the keys whose values reach its outputs.
 stages:
   data:
     cmd: reliocc data prepare --params params.yaml --out data/dataset
     deps:
+      - pipeline/__init__.py
+      - pipeline/cli.py
+      - pipeline/options.py
       - pipeline/data.py
-      - reliocc/data
+      - pipeline/params
+      - reliocc/__init__.py
+      - reliocc/atomic.py
       - reliocc/classes.py
+      - reliocc/errors.py
+      - reliocc/schema.py
+      - reliocc/data
     params:
       - data.root
       - data.splits
@@ -24,11 +34,23 @@ stages:
         --out models/${item}.pt --log reports/train/${item}.csv
       deps:
         - data/dataset
+        - pipeline/__init__.py
+        - pipeline/cli.py
+        - pipeline/options.py
         - pipeline/train.py
+        - pipeline/params
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/errors.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
+        - reliocc/calibration/__init__.py
+        - reliocc/calibration/config.py
         - reliocc/data
-        - reliocc/models
-        - reliocc/losses
         - reliocc/engine
+        - reliocc/losses
+        - reliocc/models
       params:
         - seed
         - device
@@ -52,12 +74,27 @@ stages:
         --data data/dataset --condition clean --out reports/metrics/${item}/clean.json
       deps:
         - data/dataset
+        - corruptions
+        - pipeline/__init__.py
+        - pipeline/cli.py
+        - pipeline/options.py
+        - pipeline/display.py
         - pipeline/train.py
+        - pipeline/evaluate.py
         - pipeline/evaluate_model.py
+        - pipeline/params
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/errors.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
+        - reliocc/calibration
         - reliocc/data
-        - reliocc/models
         - reliocc/engine
+        - reliocc/losses
         - reliocc/metrics
+        - reliocc/models
       params:
         - data.window
         - data.image_size
@@ -73,27 +110,42 @@ stages:
     foreach: ${evaluate.calibrators}
     do:
       cmd: >-
-        reliocc calibrate --params params.yaml --method ${item} --checkpoint models/baseline.pt
-        --data data/dataset --out models/offline/${item}.pt --log reports/train/${item}.csv
+        reliocc calibrate --params params.yaml --method ${item}
+        --checkpoint models/${evaluate.calibration_base}.pt --data data/dataset
+        --out models/offline/${item}.pt --log reports/train/${item}.csv
       deps:
         - data/dataset
-        - models/baseline.pt
+        - models/${evaluate.calibration_base}.pt
+        - corruptions
+        - pipeline/__init__.py
+        - pipeline/cli.py
+        - pipeline/options.py
         - pipeline/calibrate.py
+        - pipeline/params
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/errors.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
         - reliocc/calibration
         - reliocc/data
-        - reliocc/models
         - reliocc/engine
+        - reliocc/losses
+        - reliocc/metrics
+        - reliocc/models
       params:
-        - seed
         - device
         - data.window
         - data.image_size
         - data.grid_downsample
         - models.architecture
-        - models.online.baseline
+        - models.online.${evaluate.calibration_base}
         # the three reliocc_cal ablations read the reliocc_cal section: the whole section is tracked
         - models.offline
         - calibrate
+        - evaluate.calibration_base
+        - evaluate.metrics.ece_bins
       outs:
         - models/offline/${item}.pt
         - reports/train/${item}.csv:
@@ -107,9 +159,17 @@ stages:
         --out data/corrupted/${key}
       deps:
         - data/dataset
-        - pipeline/corrupt.py
-        - pipeline/corrupt_io.py
         - corruptions
+        - pipeline/__init__.py
+        - pipeline/cli.py
+        - pipeline/options.py
+        - pipeline/corrupt.py
+        - pipeline/params
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/errors.py
+        - reliocc/schema.py
         - reliocc/data
       params:
         - corruptions.seed
@@ -131,18 +191,34 @@ stages:
       - data/dataset
       - data/corrupted/${item.condition}
       - models/${item.model}.pt
+      - corruptions
+      - pipeline/__init__.py
+      - pipeline/cli.py
+      - pipeline/options.py
+      - pipeline/display.py
+      - pipeline/evaluate.py
       - pipeline/evaluate_model.py
+      - pipeline/params
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/classes.py
+      - reliocc/errors.py
+      - reliocc/schema.py
+      - reliocc/seeds.py
+      - reliocc/calibration
       - reliocc/data
-      - reliocc/models
       - reliocc/engine
+      - reliocc/losses
       - reliocc/metrics
+      - reliocc/models
     params:
+      - seed
       - device
       - data.window
       - data.image_size
       - data.grid_downsample
+      - models.architecture
       - models.online.${item.model}
-      - evaluate.batch_size
       - evaluate.metrics
       - evaluate.save_samples
     metrics:
@@ -151,33 +227,50 @@ stages:
     outs:
       - artifacts/samples/${item.model}/${item.condition}.npz
 
-  # The offline calibrators share one forward pass of the frozen baseline per condition; each
+  # The offline calibrators share one forward pass of the frozen network per condition; each
   # calibrator still gets its own metrics file reports/metrics/offline/<condition>/<method>.json.
   evaluate_calibrated:
     foreach: ${evaluate.conditions}
     do:
       cmd: >-
-        reliocc evaluate calibrated --params params.yaml --checkpoint models/baseline.pt
-        --data data/dataset --images data/corrupted/${key} --condition ${key}
+        reliocc evaluate calibrated --params params.yaml --checkpoint models/${evaluate.calibration_base}.pt
+        --calibrators-dir models/offline --data data/dataset --images data/corrupted/${key} --condition ${key}
         --out-dir reports/metrics/offline/${key} --samples-dir artifacts/samples/offline/${key}
       deps:
         - data/dataset
         - data/corrupted/${key}
-        - models/baseline.pt
+        - models/${evaluate.calibration_base}.pt
         - models/offline
+        - corruptions
+        - pipeline/__init__.py
+        - pipeline/cli.py
+        - pipeline/options.py
+        - pipeline/display.py
+        - pipeline/evaluate.py
         - pipeline/evaluate_calibrated.py
+        - pipeline/params
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/errors.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
         - reliocc/calibration
         - reliocc/data
-        - reliocc/models
         - reliocc/engine
+        - reliocc/losses
         - reliocc/metrics
+        - reliocc/models
       params:
+        - seed
         - device
         - data.window
         - data.image_size
         - data.grid_downsample
+        - models.architecture
+        - models.online.${evaluate.calibration_base}
+        - evaluate.calibration_base
         - evaluate.calibrators
-        - evaluate.batch_size
         - evaluate.metrics
         - evaluate.save_samples
       metrics:
@@ -199,14 +292,28 @@ stages:
       - reports/train
       - artifacts/samples
       - data/dataset
-      - pipeline/report.py
-      - pipeline/corrupt.py
-      - pipeline/corrupt_io.py
-      - reliocc/report
       - corruptions
+      - pipeline/__init__.py
+      - pipeline/cli.py
+      - pipeline/options.py
+      - pipeline/corrupt.py
+      - pipeline/report.py
+      - pipeline/params
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/classes.py
+      - reliocc/errors.py
+      - reliocc/schema.py
+      - reliocc/calibration/__init__.py
+      - reliocc/calibration/config.py
+      - reliocc/data
+      - reliocc/models/__init__.py
+      - reliocc/models/config.py
+      - reliocc/report
     params:
       - report
       - evaluate
+      - corruptions
     outs:
       - reports/README.md:
           cache: false

@@ -10,19 +10,19 @@ data:
   window: 4                 # previous frames per sample (the paper: current + 4)
   image_size: [320, 96]     # W, H fed to the models (KITTI 1220x370 crop, scaled)
   grid_downsample: 2        # model grid = stored grid / this (128x128x16 -> 64x64x8 at 0.8 m); SemanticKITTI 1:N rule
+  workers: 2                # processes generating the synthetic world; the output is the same for any number
   splits:                   # sequences per split of a real tree (paper: val 08; calib held out of train)
     train: ["00", "01", "02", "03", "04", "05", "06", "07", "09"]
     calib: ["10"]
     val: ["08"]
-  synthetic:                # the embedded street world (docs/dataset.md); ~165 s CPU (~1.5 min on 2 cores), 228 MB
-    seed: 0                 # data seed: sequence i of a split draws from SeedSequence(seed, (split, i, stream))
+  synthetic:                # the embedded street world (docs/dataset.md); ~157 s CPU (~1.6 min on 2 cores), 388 MB
+    seed: 0               # data seed: sequence i of a split draws from SeedSequence(seed, (split, i, stream))
     sequences: {train: 6, calib: 2, val: 2}  # one street each: 72 train samples, 24 for calibrators, 24 to evaluate
     frames_per_sequence: 60 # ~60 m of driving (~1 m a frame, KITTI at 10 Hz): 12 labelled frames per sequence
     label_every: 5          # a labelled frame every 5 frames, as SemanticKITTI
     image_width: 610        # half of KITTI's 1220x370 SSC crop: detail for the corruptions, cheap to render
     image_height: 185
     grid: [128, 128, 16]    # same extent as SemanticKITTI (51.2 x 51.2 x 6.4 m) at 0.4 m (2x its 0.2 m)
-    workers: 2              # generator processes; the output is the same for any number
 
 # ---------------------------------------------------------------- corruptions (issue: corruptions)
 corruptions:
@@ -172,16 +172,17 @@ train:
   occupancy_loss: {ce: 1.0, geo_scal: 0.5, sem_scal: 0.1}  # L_occ term weights (MonoScene: 1, 1, 1; see docs/models.md)
 
 calibrate:                  # fitting of every offline calibrator (network frozen, calib split only, never val)
-  seed: 0                   # seed of the generator of shuffles, random pairs, noise, MetaC's held-out voxels
-  steps: 2000               # AdamW steps, cycling through shuffled passes over the calib voxels (paper: 20 epochs at lr 1e-3); Adam moves a parameter ~lr per step, so log T can move ~2
-  lr: 0.001                 # AdamW learning rate (paper: 1e-3)
-  weight_decay: 0.0         # decay would pull DiriS's W and ReliOcc's diagonal W to 0, not to the identity
-  batch_size: 1024          # voxels per step: 2000 x 1024 ~ 2M voxel visits, 2-10 CPU s per method (docs/calibration.md)
+  fit:                      # how each method is fitted (reliocc.calibration.config.FitSettings)
+    seed: 0                 # seed of the generator of shuffles, random pairs, noise, MetaC's held-out voxels
+    steps: 2000             # AdamW steps, cycling through shuffled passes over the calib voxels (paper: 20 epochs at lr 1e-3); Adam moves a parameter ~lr per step, so log T can move ~2
+    lr: 0.001               # AdamW learning rate (paper: 1e-3)
+    weight_decay: 0.0       # decay would pull DiriS's W and ReliOcc's diagonal W to 0, not to the identity
+    batch_size: 1024        # voxels per step: 2000 x 1024 ~ 2M voxel visits, 2-10 CPU s per method (docs/calibration.md)
+    log_every: 100          # steps per row of the fitting curve (reports/train/<method>.csv; 'epoch' there = passes so far, fractional)
   scans_per_batch: 2        # scans per forward of the frozen network when collecting the calib outputs
   workers: 0                # DataLoader workers for that pass (results do not depend on it)
   threads: 2                # torch CPU threads of the frozen network's pass over the calib split
   fit_threads: 1            # torch CPU threads while fitting: ~1e3-voxel batches run fastest on one, immune to oversubscribed cores
-  log_every: 100            # steps per row of the fitting curve (reports/train/<method>.csv; 'epoch' there = passes so far, fractional)
 
 # ---------------------------------------------------------------- evaluation and report (issue: pipeline)
 evaluate:
@@ -189,7 +190,9 @@ evaluate:
   models: [baseline, reliocc, reliocc_abs, reliocc_rel, hau, dul, mcd]
   # Trivial reference predictors, evaluated on clean data only.
   references: [empty, prior]
-  # Offline calibrators fitted on the calib split on top of the frozen baseline (calibrate@ stages).
+  # The frozen network the offline calibrators are fitted on (one of the models above).
+  calibration_base: baseline
+  # Offline calibrators fitted on the calib split on top of that frozen network (calibrate@ stages).
   calibrators: [temps, diris, metac, depts, reliocc_cal, reliocc_cal_scale, reliocc_cal_abs, reliocc_cal_rel]
   # Condition name -> the params key holding its corruption parameters (DVC tracks exactly that key,
   # so changing one severity re-runs only that condition). `clean` reads only the seed.
@@ -203,7 +206,9 @@ evaluate:
     fog-strong: corruptions.fog.strong
     rain-weak: corruptions.rain.weak
     rain-strong: corruptions.rain.strong
-  batch_size: 2
+  batch_size: 2              # scans per forward pass
+  workers: 0                # DataLoader worker processes (results do not depend on it)
+  threads: 2                # torch CPU threads of an evaluation
   metrics:
     ece_bins: 15            # the paper's M = 15 equal-width bins
     prr_bins: 10000         # confidence histogram for PRR: within 1e-4 of the exact sort

@@ -33,7 +33,8 @@ from pipeline.data import synthetic_config  # noqa: E402
 from pipeline.params import load_params  # noqa: E402
 from reliocc.data.dataset import OccupancyDataset  # noqa: E402
 from reliocc.data.downsample import downsample_labels  # noqa: E402
-from reliocc.data.synthetic import SyntheticConfig, generate_dataset  # noqa: E402
+from reliocc.data.synthetic.config import SyntheticConfig
+from reliocc.data.synthetic.writer import generate_dataset  # noqa: E402
 from reliocc.data.synthetic import raycast  # noqa: E402
 from reliocc.data.synthetic.labels import SweepSpec, label_frames  # noqa: E402
 from reliocc.data.synthetic.lidar import LidarSpec, Scanner  # noqa: E402

@@ -26,7 +26,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from reliocc.metrics import OccupancyMetrics  # noqa: E402
+from reliocc.metrics.accumulators import OccupancyMetrics
 
 NUM_CLASSES = 20
 

@@ -33,8 +33,8 @@ sys.path.insert(0, str(ROOT))
 from pipeline.params import load_params  # noqa: E402
 from reliocc.classes import NUM_CLASSES  # noqa: E402
 from reliocc.data.grid import VoxelGrid  # noqa: E402
-from reliocc.losses import Objective  # noqa: E402
-from reliocc.models import build_model  # noqa: E402
+from reliocc.losses.objective import Objective
+from reliocc.models.factory import build_model
 
 TR = torch.tensor(
     [[-0.001858, -0.999966, -0.008040, -0.004784], [-0.006481, 0.008052, -0.999947, -0.073374],

@@ -10,19 +10,19 @@ data:
   window: 4                 # previous frames per sample (the paper: current + 4)
   image_size: [320, 96]     # W, H fed to the models (KITTI 1220x370 crop, scaled); tiny renders at this size
   grid_downsample: 2        # model grid = stored grid / this (tiny: 64x64x8 -> 32x32x4); SemanticKITTI 1:N rule
+  workers: 2                # processes generating the synthetic world; the output is the same for any number
   splits:                   # sequences per split of a real tree (paper: val 08; calib held out of train)
     train: ["00", "01", "02", "03", "04", "05", "06", "07", "09"]
     calib: ["10"]
     val: ["08"]
-  synthetic:                # the embedded street world (docs/dataset.md); tiny: ~13 s CPU (~10 s on 2 cores), 6 MB
-    seed: 0                 # data seed: sequence i of a split draws from SeedSequence(seed, (split, i, stream))
+  synthetic:                # the embedded street world (docs/dataset.md); tiny: ~9 s CPU (~5-7 s on 2 cores), 12 MB
+    seed: 0               # data seed: sequence i of a split draws from SeedSequence(seed, (split, i, stream))
     sequences: {train: 2, calib: 1, val: 1}  # one street each; the fewest that exercise every split
     frames_per_sequence: 15 # ~15 m of driving: 3 labelled frames per sequence
     label_every: 5          # a labelled frame every 5 frames, as SemanticKITTI
     image_width: 320        # rendered size = the model input, so no resizing cost in tests
     image_height: 96
     grid: [64, 64, 8]       # stored grid over SemanticKITTI's 51.2 x 51.2 x 6.4 m at 0.8 m (a multiple of the 0.2 m world)
-    workers: 2              # generator processes; the output is the same for any number
 
 # ---------------------------------------------------------------- corruptions (issue: corruptions)
 corruptions:               # the same levels as params.yaml: corrupting costs little, and tiny runs exercise the defaults
@@ -172,16 +172,17 @@ train:
   occupancy_loss: {ce: 1.0, geo_scal: 0.5, sem_scal: 0.1}  # L_occ term weights (MonoScene: 1, 1, 1; see docs/models.md)
 
 calibrate:                  # fitting of every offline calibrator (network frozen, calib split only, never val)
-  seed: 0                   # seed of the generator of shuffles, random pairs, noise, MetaC's held-out voxels
-  steps: 200                # AdamW steps (tiny: a smoke test, not converged)
-  lr: 0.001                 # AdamW learning rate (paper: 1e-3)
-  weight_decay: 0.0         # decay would pull DiriS's W and ReliOcc's diagonal W to 0, not to the identity
-  batch_size: 512           # voxels per step
+  fit:                      # how each method is fitted (reliocc.calibration.config.FitSettings)
+    seed: 0                 # seed of the generator of shuffles, random pairs, noise, MetaC's held-out voxels
+    steps: 200              # AdamW steps (tiny: a smoke test, not converged)
+    lr: 0.001               # AdamW learning rate (paper: 1e-3)
+    weight_decay: 0.0       # decay would pull DiriS's W and ReliOcc's diagonal W to 0, not to the identity
+    batch_size: 512         # voxels per step
+    log_every: 20           # steps per row of the fitting curve (reports/train/<method>.csv; 'epoch' there = passes so far, fractional)
   scans_per_batch: 2        # scans per forward of the frozen network when collecting the calib outputs
   workers: 0                # DataLoader workers for that pass (results do not depend on it)
   threads: 2                # torch CPU threads of the frozen network's pass over the calib split
   fit_threads: 1            # torch CPU threads while fitting: ~1e3-voxel batches run fastest on one, immune to oversubscribed cores
-  log_every: 20             # steps per row of the fitting curve (reports/train/<method>.csv; 'epoch' there = passes so far, fractional)
 
 # ---------------------------------------------------------------- evaluation and report (issue: pipeline)
 evaluate:
@@ -192,7 +193,9 @@ evaluate:
   models: [baseline, reliocc, mcd]
   # Trivial reference predictors, evaluated on clean data only.
   references: [empty, prior]
-  # Offline calibrators fitted on the calib split on top of the frozen baseline (calibrate@ stages).
+  # The frozen network the offline calibrators are fitted on (one of the models above).
+  calibration_base: baseline
+  # Offline calibrators fitted on the calib split on top of that frozen network (calibrate@ stages).
   calibrators: [temps, metac, reliocc_cal]
   # Condition name -> the params key holding its corruption parameters (DVC tracks exactly that key,
   # so changing one severity re-runs only that condition). `clean` reads only the seed.
@@ -202,7 +205,9 @@ evaluate:
     sunlight-strong: corruptions.sunlight.strong
     fog-strong: corruptions.fog.strong
     rain-strong: corruptions.rain.strong
-  batch_size: 2
+  batch_size: 2              # scans per forward pass
+  workers: 0                # DataLoader worker processes (results do not depend on it)
+  threads: 2                # torch CPU threads of an evaluation
   metrics:
     ece_bins: 15            # the paper's M = 15 equal-width bins
     prr_bins: 10000         # confidence histogram for PRR: within 1e-4 of the exact sort

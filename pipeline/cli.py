@@ -1,25 +1,63 @@
-"""The root ``reliocc`` command line; ``python -m pipeline`` reaches the same app."""
+"""The root ``reliocc`` command line; ``python -m pipeline`` reaches the same app.
+
+Command modules are imported only when their command runs (``LazyCommands``), so a stage's
+``reliocc train`` imports the train command and what it needs, nothing else: the DVC stages' deps
+(checked by ``tests/test_dvc_deps.py``) can then be exactly the files a command reaches.
+"""
 
 from __future__ import annotations
 
-import typer
+import importlib
+from typing import Any
 
-from pipeline import calibrate, corrupt, data, evaluate, report, run, train
+import typer
+from typer.core import TyperGroup
+
+COMMANDS: dict[str, str] = {
+    "data": "pipeline.data",
+    "corrupt": "pipeline.corrupt",
+    "train": "pipeline.train",
+    "calibrate": "pipeline.calibrate",
+    "evaluate": "pipeline.evaluate",
+    "run": "pipeline.run",
+    "report": "pipeline.report",
+}
+"""Command name -> the module whose ``app`` (a typer app) implements it."""
+
+
+class LazyCommands(TyperGroup):
+    """A group whose subcommands are the ``app`` of modules imported on first use (``commands_by_module``)."""
+
+    modules: dict[str, str] = {}
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        return list(self.modules)
+
+    def get_command(self, ctx: Any, name: str) -> Any:
+        if name not in self.modules:
+            return None
+        command = typer.main.get_command(importlib.import_module(self.modules[name]).app)
+        command.name = name
+        return command
+
+
+class RootCommands(LazyCommands):
+    modules = COMMANDS
+
 
 app = typer.Typer(
+    cls=RootCommands,
     name="reliocc",
     help="Accuracy and reliability benchmark for camera-based 3D semantic occupancy.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-app.add_typer(data.app, name="data")
-app.add_typer(corrupt.app, name="corrupt")
-app.add_typer(evaluate.app, name="evaluate")
-train.register(app)
-calibrate.register(app)
-run.register(app)
-report.register(app)
+
+
+@app.callback()
+def _root() -> None:
+    """Accuracy and reliability benchmark for camera-based 3D semantic occupancy."""
 
 
 def main() -> None:

@@ -14,7 +14,7 @@ one image), from which ``corruptions.apply`` replays the output byte for byte.
 from __future__ import annotations
 
 import json
-import shutil
+import time
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -24,8 +24,11 @@ from typer.core import TyperGroup
 import corruptions
 from corruptions.base import to_jsonable
 from corruptions.preview import contact_sheet
-from pipeline import corrupt_io as io
-from pipeline.options import ParamsPath, SetOverrides, fail, load, reports_errors
+from pipeline.options import DataDir, ParamsPath, SetOverrides, fail, load, record_timing, reports_errors
+from pipeline.params.corruptions import CorruptionsParams
+from pipeline.params.data import DataParams
+from reliocc.atomic import atomic_dir, write_json
+from reliocc.data import corrupted as io
 
 
 class DefaultApplyGroup(TyperGroup):
@@ -54,17 +57,6 @@ Depth = Annotated[
 SequenceId = Annotated[str | None, typer.Option("--sequence", help="Sequence id in the random key (default: folder name).")]
 
 
-def _table(params: Any, corruption: str, severity: str | None) -> tuple[str, Any]:
-    """(severity name, library severity table) of a condition, with clear errors."""
-    corruptions.get(corruption)
-    if corruption == corruptions.CLEAN:
-        return "none", corruptions.CleanSeverity()
-    if severity is None:
-        levels = ", ".join(params.corruptions.levels(corruption))
-        raise corruptions.BadSeverity(f"--severity is required for {corruption}; expected one of {levels}")
-    return severity, params.corruptions.severity(corruption, severity)
-
-
 @app.command("apply")
 @reports_errors
 def apply_command(
@@ -79,8 +71,8 @@ def apply_command(
     sets: SetOverrides = None,
 ) -> None:
     """Corrupt INPUT into OUTPUT and write the parameter record beside it."""
-    p = load(params, sets)
-    severity_name, table = _table(p, corruption, severity)
+    p = load(params, sets, corruptions=CorruptionsParams)
+    severity_name, table = p.corruptions.severity(corruption, severity)
     source = io.discover(input_path, depth=depth, sequence=sequence)
     seed = p.corruptions.seed if seed is None else seed
     frames = sorted(source.images)
@@ -91,12 +83,12 @@ def apply_command(
     else:
         if output.exists() and not output.is_dir():
             raise fail(f"{output}: exists and is not a folder; a folder INPUT needs a folder OUTPUT")
-        with io.atomic_dir(output) as tmp:
+        with atomic_dir(output) as tmp:
             record = io.corrupt_frames(
                 source, frames, corruption, severity_name, table, seed,
                 write=lambda f, image: io.write_image(tmp / source.names[f], image),
             )
-            io.write_json(tmp / "records.json", corruptions.records_document(corruption, severity_name, table, seed, {source.sequence: record}))
+            write_json(tmp / "records.json", corruptions.records_document(corruption, severity_name, table, seed, {source.sequence: record}))
     typer.echo(f"{corruptions.condition_name(corruption, severity_name)}: wrote {len(frames)} frame(s) to {output}")
 
 
@@ -114,14 +106,13 @@ def preview_command(
     sets: SetOverrides = None,
 ) -> None:
     """Write one labelled grid PNG: clean and every condition of the params on the same frames."""
-    p = load(params, sets)
+    p = load(params, sets, corruptions=CorruptionsParams)
     source = io.discover(input_path, depth=depth, sequence=sequence)
     seed = p.corruptions.seed if seed is None else seed
     shown = sorted(source.images)[-frames:]
     rows = []
     for condition in p.corruptions.conditions():
-        name, severity_name = corruptions.parse_condition(condition)
-        severity_name, table = _table(p, name, severity_name)
+        name, severity_name, table = p.corruptions.condition(condition)
         out, record = io.corrupt_window(source, shown, name, severity_name, table, seed)
         labels = [f"#{f}" + ("  LOST" if lost else "") for f, lost in zip(shown, record.dropped())]
         rows.append((condition, out, labels))
@@ -137,11 +128,10 @@ def list_command(
     sets: SetOverrides = None,
 ) -> None:
     """Print the conditions and their parameters."""
-    p = load(params, sets)
+    p = load(params, sets, corruptions=CorruptionsParams)
     listing: dict[str, Any] = {}
     for condition in p.corruptions.conditions():
-        name, severity_name = corruptions.parse_condition(condition)
-        table = _table(p, name, severity_name)[1]
+        name, severity_name, table = p.corruptions.condition(condition)
         listing[condition] = {
             "corruption": name,
             "severity": severity_name,
@@ -158,49 +148,22 @@ def list_command(
             typer.echo(f"    {key:<26} {value}")
 
 
-def corrupt_dataset(p: Any, *, condition: str, data: Path, out: Path, seed: int | None = None) -> int:
-    """Corrupt every image the val split's samples read into ``out`` (replaced whole); returns the image count."""
-    corruption, severity_name = corruptions.parse_condition(condition)
-    severity_name, table = _table(p, corruption, severity_name)
-    seed = p.corruptions.seed if seed is None else seed
-    root, wanted_frames = io.val_frames(data, p.data.window, tuple(p.data.image_size), p.data.grid_downsample)
-    if out.exists() and not out.is_dir():
-        raise corruptions.BadImage(f"{out}: exists and is not a folder")
-    records: dict[str, corruptions.Record] = {}
-    count = 0
-    with io.atomic_dir(out) as tmp:
-        for sequence, wanted in wanted_frames.items():
-            source = io.discover(root / "sequences" / sequence, depth=None, sequence=sequence)
-            missing = sorted(set(wanted) - set(source.images))
-            if missing:
-                raise corruptions.BadImage(f"{source.path / 'image_2'}: frames {missing[:5]} are read by val samples but missing")
-            target = tmp / "sequences" / sequence
-            if corruption == corruptions.CLEAN:  # byte-identical copies
-                for f in wanted:
-                    (target / source.names[f]).parent.mkdir(parents=True, exist_ok=True)
-                    shutil.copyfile(source.images[f], target / source.names[f])
-                records[sequence] = corruptions.sample(corruption, severity_name, table, seed=seed, sequence=sequence, frames=wanted)
-            else:
-                records[sequence] = io.corrupt_frames(
-                    source, wanted, corruption, severity_name, table, seed,
-                    write=lambda f, image, target=target, source=source: io.write_image(target / source.names[f], image),
-                )
-            count += len(wanted)
-        io.write_json(tmp / "records.json", corruptions.records_document(corruption, severity_name, table, seed, records))
-    return count
-
-
 @app.command("dataset")
 @reports_errors
 def dataset_command(
     condition: Annotated[str, typer.Option("--condition", help="clean or <corruption>-<severity>, e.g. fog-strong.")],
-    data: Annotated[Path, typer.Option("--data", help="Dataset folder written by `reliocc data prepare` (holds manifest.json).")],
+    data: DataDir,
     out: Annotated[Path, typer.Option("--out", help="Output folder (replaced): OUT/sequences/SS/image_2/FFFFFF.png + records.json.")],
     seed: Seed = None,
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
 ) -> None:
     """Corrupt every image the val split's samples read (labelled frames and their window)."""
-    p = load(params, sets)
-    count = corrupt_dataset(p, condition=condition, data=data, out=out, seed=seed)
-    typer.echo(f"{condition}: wrote {count} frames to {out}")
+    p = load(params, sets, data=DataParams, corruptions=CorruptionsParams)
+    corruption, severity_name, table = p.corruptions.condition(condition)
+    start = time.perf_counter()
+    count = io.corrupt_dataset(data, out, corruption=corruption, severity_name=severity_name, severity=table,
+                               seed=p.corruptions.seed if seed is None else seed, window=p.data.window)
+    wall = time.perf_counter() - start
+    record_timing("corrupt", condition, wall, frames=count)
+    typer.echo(f"{condition}: wrote {count} frames to {out} in {wall:.1f} s")

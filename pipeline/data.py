@@ -9,8 +9,8 @@ from typing import Annotated, Any
 
 import typer
 
-from pipeline.options import ParamsPath, SetOverrides, load, progress_enabled, reports_errors
-from pipeline.params import Params
+from pipeline.options import ParamsPath, SetOverrides, load, progress_enabled, record_timing, reports_errors
+from pipeline.params.data import DataParams
 
 app = typer.Typer(help="Dataset commands: the synthetic SemanticKITTI-format world and real trees.", no_args_is_help=True)
 
@@ -22,21 +22,10 @@ def _group() -> None:
     """Dataset commands: the synthetic SemanticKITTI-format world and real trees."""
 
 
-def synthetic_config(params: Params):
-    """The library's generator config from ``data.synthetic``."""
-    from reliocc.data.synthetic import SyntheticConfig
+def _generate(data: DataParams, out: Path) -> dict[str, Any]:
+    from reliocc.data.synthetic.writer import generate_dataset
 
-    s = params.data.synthetic
-    return SyntheticConfig(
-        seed=s.seed, sequences=s.sequences.model_dump(), frames_per_sequence=s.frames_per_sequence,
-        label_every=s.label_every, image_width=s.image_width, image_height=s.image_height, grid=tuple(s.grid),
-    )
-
-
-def _generate(params: Params, out: Path) -> dict[str, Any]:
-    from reliocc.data.synthetic import generate_dataset
-
-    config = synthetic_config(params)
+    config = data.synthetic
     started = time.perf_counter()
     if progress_enabled():
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -53,16 +42,18 @@ def _generate(params: Params, out: Path) -> dict[str, Any]:
             state["bar"].update(state["task"], completed=done)
 
         try:
-            manifest = generate_dataset(out, config, workers=params.data.synthetic.workers, progress=progress)
+            manifest = generate_dataset(out, config, workers=data.workers, progress=progress)
         finally:
             if "bar" in state:
                 state["bar"].stop()
     else:
-        manifest = generate_dataset(out, config, workers=params.data.synthetic.workers)
+        manifest = generate_dataset(out, config, workers=data.workers)
     frames = sum(s["frames"] for s in manifest["splits"].values())
     labelled = sum(s["labelled_frames"] for s in manifest["splits"].values())
+    wall = time.perf_counter() - started
+    record_timing("data", "generate", wall, frames=frames, workers=data.workers)
     typer.echo(f"wrote {out}: {frames} frames, {labelled} labelled, grid {'x'.join(map(str, manifest['grid']['shape']))} "
-               f"in {time.perf_counter() - started:.1f} s; {manifest['content_hash']}")
+               f"in {wall:.1f} s; {manifest['content_hash']}")
     return manifest
 
 
@@ -70,8 +61,8 @@ def _generate(params: Params, out: Path) -> dict[str, Any]:
 @reports_errors
 def generate(out: OutDir = None, params: ParamsPath = Path("params.yaml"), sets: SetOverrides = None) -> None:
     """Generate the synthetic street world as a SemanticKITTI tree with manifest.json."""
-    p = load(params, sets)
-    _generate(p, out if out is not None else Path(p.data.synthetic_dir))
+    p = load(params, sets, data=DataParams)
+    _generate(p.data, out if out is not None else Path(p.data.synthetic_dir))
 
 
 @app.command()
@@ -83,9 +74,9 @@ def prepare(out: Annotated[Path, typer.Option("--out", help="Dataset folder to w
     from reliocc.data.grid import VoxelGrid
     from reliocc.data.manifest import prepare_real_manifest, write_manifest
 
-    p = load(params, sets)
+    p = load(params, sets, data=DataParams)
     if p.data.root is None:
-        _generate(p, out)
+        _generate(p.data, out)
         return
     manifest = prepare_real_manifest(Path(p.data.root), p.data.splits.model_dump(), VoxelGrid())
     with atomic_dir(out) as tmp:
@@ -161,7 +152,7 @@ def preview(path: Annotated[Path | None, typer.Argument(help="Dataset folder (de
     from reliocc.errors import DataFormatError
 
     if path is None:
-        path = Path(load(params, sets).data.synthetic_dir)
+        path = Path(load(params, sets, data=DataParams).data.synthetic_dir)
     root, manifest = resolve_tree(path)
     grid = grid_from_manifest(manifest)
     candidates = [(seq, f) for seq in splits_for(root, manifest, split) for f in list_labelled_frames(root, seq)]

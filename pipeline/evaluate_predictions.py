@@ -20,7 +20,9 @@ from rich.progress import Progress
 from rich.table import Table
 
 from pipeline.options import ParamsPath, SetOverrides, load, progress_enabled, reports_errors, resolve_device
-from pipeline.params import Params, params_hash
+from pipeline.params import params_hash
+from pipeline.params.data import DataParams
+from pipeline.params.evaluation import EvaluateParams
 from reliocc.atomic import write_json
 from reliocc.classes import NUM_CLASSES
 from reliocc.data.downsample import downsample_labels
@@ -28,13 +30,16 @@ from reliocc.data.grid import VoxelGrid
 from reliocc.data.manifest import MANIFEST_NAME, grid_from_manifest, resolve_tree, splits_for
 from reliocc.data.semantickitti import frame_name, list_labelled_frames, read_voxels, sequence_dir
 from reliocc.errors import ConfigError, DataFormatError
-from reliocc.metrics import OccupancyMetrics, headline_rows
+from reliocc.metrics.accumulators import OccupancyMetrics
+from reliocc.metrics.results import headline_rows
 from reliocc.metrics.external import PredictionFile, evaluate_prediction_files, plan_predictions
 
 SPLITS = ("train", "calib", "val")
 
+app = typer.Typer()
 
-def _label_tree(data: Path, split: str, params: Params) -> tuple[Path, VoxelGrid, list[str], dict[str, Any]]:
+
+def _label_tree(data: Path, split: str, params: Any) -> tuple[Path, VoxelGrid, list[str], dict[str, Any]]:
     """(tree root, stored label grid, sequences of the split, manifest or {}) of DATA_ROOT.
 
     A folder with a reliocc ``manifest.json`` (our ``data/dataset``) gives its grid and splits; a
@@ -89,6 +94,8 @@ def print_tables(result: dict[str, Any], console: Console) -> None:
     console.print(per_class)
 
 
+@app.command("predictions")
+@reports_errors
 def predictions(
     pred_dir: Annotated[Path, typer.Argument(help="Folder holding sequences/SS/predictions/FFFFFF.npz.")],
     data: Annotated[Path, typer.Option("--data", help="Our dataset folder (data/dataset) or a SemanticKITTI dataset/ folder.")],
@@ -105,7 +112,7 @@ def predictions(
     """Evaluate prediction files made elsewhere: IoU, mIoU, ECE and PRR (geometric and semantic)."""
     if split not in SPLITS:
         raise ConfigError(f"--split must be one of {', '.join(SPLITS)}; got {split!r}")
-    p = load(params, sets)
+    p = load(params, sets, device=str, data=DataParams, evaluate=EvaluateParams)
     device = resolve_device(p.device)
     root, grid, sequences, manifest = _label_tree(data, split, p)
     target = grid.downsampled(grid_downsample)
@@ -134,7 +141,6 @@ def predictions(
         "run": {
             "checkpoint_sha256": None,
             "num_samples": len(files),
-            "wall_time_s": round(time.perf_counter() - start, 3),
             "device": str(device),
             "mc_samples": 1,
             "calibrator": None,
@@ -155,9 +161,4 @@ def predictions(
     }
     write_json(out, record)
     print_tables(result, Console())
-    typer.echo(f"wrote {out}")
-
-
-def register(app: typer.Typer) -> None:
-    """Add ``predictions`` to the ``evaluate`` group."""
-    app.command("predictions")(reports_errors(predictions))
+    typer.echo(f"{len(files)} scans in {time.perf_counter() - start:.1f} s -> {out}")

@@ -1,4 +1,4 @@
-"""What every command shares: ``--params``/``--set`` options, device choice, error reporting.
+"""What every command shares: ``--params``/``--set`` options, device choice, error reporting, timings.
 
 Library errors (``ReliOccError``, ``CorruptionError``) and ``ParamsError`` become one line on
 stderr and exit code 1 at the command-line edge; nothing else prints a traceback on purpose.
@@ -14,8 +14,7 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 
-from corruptions.errors import CorruptionError
-from pipeline.params import Params, ParamsError, load_params
+from pipeline.params import ParamsError, load_params
 from reliocc.errors import ReliOccError
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -27,14 +26,27 @@ SetOverrides = Annotated[
     list[str] | None,
     typer.Option("--set", help="Override one value, e.g. --set train.epochs=2 (repeatable)."),
 ]
+DataDir = Annotated[Path, typer.Option("--data", help="Dataset folder (holds manifest.json).")]
 
-EXPECTED_ERRORS = (ReliOccError, CorruptionError, ParamsError)
+EXPECTED_ERRORS = (ReliOccError, ParamsError)
+"""Errors a command turns into one line; plus ``corruptions.errors.CorruptionError`` once a command has
+imported the corruptions package (only then can it be raised: importing it here for the ``except``
+would make every stage depend on the corruptions code)."""
+TIMINGS_DIR = Path("logs/timings")
+"""Where stages record how long they took: untracked (git-ignored, no DVC output), so that the
+versioned results of an identical run are byte-identical; the report shows them when present."""
 
 
 def fail(message: str) -> typer.Exit:
     """Print ``error: message`` on stderr and return the Exit(1) to raise."""
     typer.echo(f"error: {message}", err=True)
     return typer.Exit(code=1)
+
+
+def expected_errors() -> tuple[type[Exception], ...]:
+    """``EXPECTED_ERRORS`` and, when the corruptions package is loaded, its error base class."""
+    module = sys.modules.get("corruptions.errors")
+    return EXPECTED_ERRORS + ((module.CorruptionError,) if module is not None else ())
 
 
 def reports_errors(func: F) -> F:
@@ -44,15 +56,17 @@ def reports_errors(func: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return func(*args, **kwargs)
-        except EXPECTED_ERRORS as exc:
-            raise fail(str(exc)) from None
+        except Exception as exc:
+            if isinstance(exc, expected_errors()):
+                raise fail(str(exc)) from None
+            raise
 
     return wrapper  # type: ignore[return-value]
 
 
-def load(params: Path, sets: list[str] | None) -> Params:
-    """Load ``params`` with the ``--set`` overrides applied (raises ParamsError)."""
-    return load_params(params, sets or [])
+def load(params: Path, sets: list[str] | None, **sections: Any) -> Any:
+    """Load ``params`` with the ``--set`` overrides applied, validating ``sections`` (raises ParamsError)."""
+    return load_params(params, sets or [], **sections)
 
 
 def resolve_device(name: str) -> str:
@@ -69,3 +83,13 @@ def resolve_device(name: str) -> str:
 def progress_enabled() -> bool:
     """Progress bars only on an interactive terminal (CI logs stay readable)."""
     return sys.stderr.isatty()
+
+
+def record_timing(kind: str, name: str, seconds: float, **info: Any) -> None:
+    """Write ``logs/timings/<kind>/<name>.json`` (seconds and what was timed); never fails a stage."""
+    from reliocc.atomic import write_json
+
+    try:
+        write_json(TIMINGS_DIR / kind / f"{name}.json", {"kind": kind, "name": name, "wall_time_s": round(seconds, 3), **info})
+    except OSError:
+        pass

@@ -6,7 +6,8 @@ import pytest
 from typer.testing import CliRunner
 
 from pipeline.cli import app
-from pipeline.params import ParamsError, load_params
+from pipeline.params import ParamsError
+from tests.params_sections import load_all as load_params
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,7 +25,8 @@ def test_unknown_key_is_one_line_error(tmp_path: Path) -> None:
     with pytest.raises(ParamsError) as info:
         load_params(bad)
     message = str(info.value)
-    assert "\n" not in message and "data.windoww" in message and str(bad) in message
+    assert "\n" not in message and "data.windoww: unknown key (did you mean 'window'?)" in message and str(bad) in message
+    assert "more" not in message  # the missing 'window' is the typo's echo, not another error
 
 
 def test_wrong_type_names_key_and_value(tmp_path: Path) -> None:
@@ -67,10 +69,3 @@ def test_names_in_evaluate_must_exist(override: str, expected: str) -> None:
         load_params(ROOT / "params.yaml", overrides)
     message = str(info.value)
     assert "\n" not in message and expected in message and "params.yaml" in message
-
-
-def test_offline_method_names_match_the_calibration_registry() -> None:
-    from pipeline.params.calibration import OFFLINE_METHODS
-    from reliocc.calibration.registry import CALIBRATORS
-
-    assert OFFLINE_METHODS == tuple(CALIBRATORS)

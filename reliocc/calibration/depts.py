@@ -14,36 +14,16 @@ k d + b can reach 0 or go negative.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 from torch import nn
 
-from reliocc.calibration.base import Calibrator
-from reliocc.calibration.config import require
+from reliocc.calibration.protocol import Calibrator
+from reliocc.calibration.config import MIN_DEPTH_SCALE, DeptSConfig
 from reliocc.calibration.scores import predictive_entropy
 from reliocc.calibration.temps import temperature_scale
 from reliocc.errors import ConfigError
 from reliocc.models.outputs import VoxelOutputs
-
-MIN_DEPTH_SCALE = 1e-2
-"""Floor of alpha = k1 d + k2 (a numerical guard: the temperature alpha T stays > 0)."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class DeptSConfig:
-    threshold: float   # eta, entropy in nats separating the two temperatures
-    init_t1: float     # temperature of high-entropy voxels before fitting (> init_t2)
-    init_t2: float     # temperature of low-entropy voxels before fitting
-    init_k1: float     # depth slope of alpha, 1/m
-    init_k2: float     # depth intercept of alpha
-
-    def __post_init__(self) -> None:
-        require(self.threshold >= 0, "depts", f"threshold must be >= 0 nats, got {self.threshold}")
-        require(self.init_t1 > self.init_t2 > 0, "depts",
-                f"expected init_t1 > init_t2 > 0, got {self.init_t1}, {self.init_t2}")
-        require(self.init_k2 > MIN_DEPTH_SCALE, "depts", f"init_k2 must be > {MIN_DEPTH_SCALE}, got {self.init_k2}")
-
 
 class DepthAwareScaling(Calibrator):
     """Two entropy-selected temperatures, each scaled by a linear function of depth."""

@@ -11,25 +11,14 @@ the argmax, so ``preserves_argmax`` is False.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reliocc.calibration.base import Calibrator, VoxelBatch
-from reliocc.calibration.config import require
+from reliocc.calibration.protocol import Calibrator, VoxelBatch
+from reliocc.calibration.config import DiriSConfig
 from reliocc.calibration.scores import negative_log_likelihood
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class DiriSConfig:
-    odir_lambda: float  # weight of the off-diagonal penalty (normalised by C (C - 1))
-    odir_mu: float      # weight of the bias penalty (normalised by C)
-
-    def __post_init__(self) -> None:
-        require(self.odir_lambda >= 0 and self.odir_mu >= 0, "diris",
-                f"odir_lambda and odir_mu must be >= 0, got {self.odir_lambda}, {self.odir_mu}")
 
 
 def odir_penalty(weight: torch.Tensor, bias: torch.Tensor, odir_lambda: float, odir_mu: float) -> torch.Tensor:

@@ -15,30 +15,17 @@ is False. The entropy is that of the uncalibrated softmax.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reliocc.calibration.base import Calibrator
-from reliocc.calibration.config import require
+from reliocc.calibration.protocol import Calibrator
+from reliocc.calibration.config import MetaCConfig
 from reliocc.calibration.scores import predictive_entropy
 from reliocc.calibration.temps import temperature_scale
 from reliocc.errors import ConfigError
 from reliocc.models.outputs import VoxelOutputs
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class MetaCConfig:
-    miscoverage: float        # target fraction of correct voxels above the threshold (Meta-Cal alpha)
-    threshold_samples: int    # at most this many correct voxels set the threshold (Meta-Cal: 500)
-    init_temperature: float   # T before fitting
-
-    def __post_init__(self) -> None:
-        require(0 < self.miscoverage < 1, "metac", f"miscoverage must be in (0, 1), got {self.miscoverage}")
-        require(self.threshold_samples >= 1, "metac", f"threshold_samples must be >= 1, got {self.threshold_samples}")
-        require(self.init_temperature > 0, "metac", f"init_temperature must be > 0, got {self.init_temperature}")
 
 
 def entropy_threshold(entropy: torch.Tensor, miscoverage: float) -> float:

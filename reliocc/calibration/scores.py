@@ -1,14 +1,14 @@
-"""Per-voxel scores the calibrators share: predictive entropy, NLL, a top-1 ECE for diagnostics.
-
-The reported metrics come from ``reliocc.metrics``; ``top1_ece`` here only prints a before/after
-number when a calibrator is fitted (15 equal-width (lo, hi] bins over all voxels given).
-"""
+"""Per-voxel scores the calibrators share: predictive entropy, NLL, and the before/after diagnostics
+printed when a calibrator is fitted (NLL, top-1 ECE with the metrics' own bins and formula, accuracy)."""
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
+from reliocc.metrics.binning import ece_bin_index
+from reliocc.metrics.functional import expected_calibration_error
 from reliocc.models.outputs import VoxelOutputs
 
 
@@ -29,23 +29,6 @@ def negative_log_likelihood(log_probs: torch.Tensor, labels: torch.Tensor) -> to
     return -log_probs.gather(1, labels[:, None]).mean()
 
 
-def top1_ece(probs: torch.Tensor, labels: torch.Tensor, bins: int = 15) -> float:
-    """Expected calibration error of the top-1 confidence, (lo, hi] bins, fraction in [0, 1].
-
-    probs (N, C), labels (N,). Bin b holds confidences in (b/bins, (b+1)/bins]; a confidence of
-    exactly 0 cannot occur for a top-1 probability (it is at least 1/C).
-    """
-    if probs.shape[0] == 0:
-        return float("nan")
-    confidence, prediction = probs.max(dim=-1)
-    correct = (prediction == labels).double()
-    index = (torch.ceil(confidence.double() * bins) - 1).clamp(0, bins - 1).long()
-    count = torch.zeros(bins, dtype=torch.float64, device=probs.device).index_add_(0, index, torch.ones_like(correct))
-    conf_sum = torch.zeros_like(count).index_add_(0, index, confidence.double())
-    acc_sum = torch.zeros_like(count).index_add_(0, index, correct)
-    return float((conf_sum - acc_sum).abs().sum() / probs.shape[0])
-
-
 @torch.no_grad()
 def calibration_scores(
     outputs: VoxelOutputs, calibrator: torch.nn.Module | None = None, *, bins: int = 15, chunk: int = 1 << 18
@@ -53,34 +36,28 @@ def calibration_scores(
     """NLL (nats), top-1 ECE and accuracy of softmax(z) (``calibrator`` None) or of a calibrator,
     over all voxels of ``outputs``, plus the fraction of voxels whose argmax the calibrator changed.
 
-    Runs in chunks of ``chunk`` voxels (bounded memory); the ECE histogram is summed over chunks.
+    Runs in chunks of ``chunk`` voxels (bounded memory); the ECE tallies (``reliocc.metrics``'
+    bins and formula) are summed over chunks.
     """
     n = len(outputs)
-    count = torch.zeros(bins, dtype=torch.float64)
-    conf_sum = torch.zeros_like(count)
-    acc_sum = torch.zeros_like(count)
+    tally = np.zeros((bins, 2), dtype=np.int64)
+    conf_sum = np.zeros(bins, dtype=np.float64)
     nll_sum = changed = correct_sum = 0.0
     for lo in range(0, n, chunk):
         logits = outputs.logits[lo : lo + chunk]
-        labels = outputs.labels[lo : lo + chunk]
+        labels = outputs.labels[lo : lo + chunk].cpu()
         if calibrator is None:
             probs = torch.softmax(logits.float(), dim=-1)
         else:
             probs = calibrator(logits, features=outputs.features[lo : lo + chunk], depth=outputs.depth[lo : lo + chunk])
         probs = probs.double().cpu()
-        labels = labels.cpu()
         nll_sum += float(-probs.gather(1, labels[:, None]).clamp_min(1e-300).log().sum())
         confidence, prediction = probs.max(dim=-1)
-        hit = (prediction == labels).double()
+        hit = (prediction == labels).long()
         correct_sum += float(hit.sum())
         changed += float((prediction != logits.argmax(dim=-1).cpu()).sum())
-        index = (torch.ceil(confidence * bins) - 1).clamp(0, bins - 1).long()
-        count.index_add_(0, index, torch.ones_like(hit))
-        conf_sum.index_add_(0, index, confidence)
-        acc_sum.index_add_(0, index, hit)
-    return {
-        "nll": nll_sum / n,
-        "ece": float((conf_sum - acc_sum).abs().sum() / n),
-        "accuracy": correct_sum / n,
-        "argmax_changed": changed / n,
-    }
+        index = ece_bin_index(confidence, bins).long()
+        tally += np.stack([np.bincount(index[hit == k].numpy(), minlength=bins) for k in (0, 1)], axis=1)
+        conf_sum += np.bincount(index.numpy(), weights=confidence.numpy(), minlength=bins)
+    ece, _ = expected_calibration_error(tally, conf_sum)
+    return {"nll": nll_sum / n, "ece": ece, "accuracy": correct_sum / n, "argmax_changed": changed / n}

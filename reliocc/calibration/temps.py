@@ -7,21 +7,12 @@ argmax. Fitted by NLL on the calib split.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 from torch import nn
 
-from reliocc.calibration.base import Calibrator
-from reliocc.calibration.config import require
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class TempSConfig:
-    init_temperature: float  # T before fitting (1 = the uncalibrated softmax)
-
-    def __post_init__(self) -> None:
-        require(self.init_temperature > 0, "temps", f"init_temperature must be > 0, got {self.init_temperature}")
+from reliocc.calibration.protocol import Calibrator
+from reliocc.calibration.config import TempSConfig
 
 
 def temperature_scale(logits: torch.Tensor, temperature: torch.Tensor) -> torch.Tensor:

@@ -25,81 +25,21 @@ False unless the config sets ``affine: false`` (w fixed at 1, b at 0; only T_i t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reliocc.calibration.base import Calibrator, VoxelBatch
-from reliocc.calibration.config import require
+from reliocc.calibration.protocol import Calibrator, VoxelBatch
+from reliocc.calibration.config import MIN_TEMPERATURE, SIGMA_FLOOR, ReliOccCalConfig
 from reliocc.calibration.scores import negative_log_likelihood
-from reliocc.losses.uncertainty import mix_pairs, soft_cross_entropy
+from reliocc.losses.uncertainty import absolute_uncertainty_loss, relative_uncertainty_loss
 from reliocc.models.outputs import VoxelOutputs
 
-MIN_TEMPERATURE = 1e-2
-"""Floor of T_sigma (a numerical guard that keeps the temperature positive)."""
-SIGMA_FLOOR = 1e-4
-"""sigma = softplus(.) + SIGMA_FLOOR > 0, so lambda = sigma_i / (sigma_i + sigma_j) is defined."""
 FEATURE_STD_FLOOR = 1e-6
 """Features with a smaller calib-split standard deviation are only centred."""
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class ReliOccCalConfig:
-    hidden: int            # width of the uncertainty MLP's hidden layer
-    init_sigma: float      # sigma of every voxel before fitting
-    init_k1: float         # T_sigma slope before fitting
-    init_k2: float         # T_sigma intercept before fitting
-    affine: bool           # learn the diagonal W and bias b (paper); false keeps the argmax
-    weight_au: float       # weight of L_au (paper: 1.5)
-    weight_ru: float       # weight of L_ru (paper: 1.0)
-    weight_calib: float    # weight of L_calib (paper: 4.0)
-
-    def __post_init__(self) -> None:
-        name = "reliocc_cal"
-        require(self.hidden >= 1, name, f"hidden must be >= 1, got {self.hidden}")
-        require(self.init_sigma > SIGMA_FLOOR, name, f"init_sigma must be > {SIGMA_FLOOR}, got {self.init_sigma}")
-        require(self.init_k2 > MIN_TEMPERATURE, name, f"init_k2 must be > {MIN_TEMPERATURE}, got {self.init_k2}")
-        require(min(self.weight_au, self.weight_ru) >= 0 and self.weight_calib > 0, name,
-                f"expected weight_au, weight_ru >= 0 and weight_calib > 0, got "
-                f"{self.weight_au}, {self.weight_ru}, {self.weight_calib}")
-
-
-# ---------------------------------------------------------------------- losses (pure)
-def mix_weight(sigma_i: torch.Tensor, sigma_j: torch.Tensor) -> torch.Tensor:
-    """lambda = sigma_i / (sigma_i + sigma_j) in (0, 1): the more uncertain voxel gets the larger share."""
-    return sigma_i / (sigma_i + sigma_j)
-
-
-def absolute_uncertainty_loss(
-    logits: torch.Tensor, sigma: torch.Tensor, labels: torch.Tensor, noise: torch.Tensor
-) -> torch.Tensor:
-    """L_au = mean CE(z + sigma * eps, y): logits (N, C), sigma (N,), labels (N,), noise eps (N, C).
-
-    Unweighted by class (the online loss in ``reliocc.losses`` is class-weighted like L_occ):
-    the calibration objective must see the calib split's own class balance.
-    """
-    return F.cross_entropy(logits + sigma[:, None] * noise, labels)
-
-
-def relative_uncertainty_loss(
-    head: nn.Module, features: torch.Tensor, sigma: torch.Tensor, labels: torch.Tensor,
-    partner: torch.Tensor, num_classes: int,
-) -> torch.Tensor:
-    """L_ru: soft CE of head(lambda v_i + (1 - lambda) v_j) against onehot(y_i) + onehot(y_j).
-
-    features (N, D), sigma (N,), labels (N,), partner (N,) long index j of each i. The mix is
-    ``reliocc.losses.uncertainty.mix_pairs`` (shared with the online loss). The target sums to
-    2, as the paper writes it (not weighted by lambda), so L_ru is twice the CE against the
-    (0.5, 0.5) mixture; the online loss normalises the target to sum 1 instead.
-    """
-    mixed, _ = mix_pairs(features, sigma, partner)
-    target = F.one_hot(labels, num_classes).float() + F.one_hot(labels[partner], num_classes).float()
-    return soft_cross_entropy(head(mixed), target).mean()
-
-
-# ---------------------------------------------------------------------- module
 class UncertaintyAwareCalibration(Calibrator):
     """``reliocc_cal``: softmax((w z + b) / T_sigma) with sigma from an MLP on v, L_au + L_ru + L_calib."""
 
@@ -171,13 +111,10 @@ class UncertaintyAwareCalibration(Calibrator):
         sigma = self.sigma(batch.features)
         log_p = F.log_softmax(self._affine(batch.logits, sigma), dim=-1)
         terms = {"calib": negative_log_likelihood(log_p, batch.labels)}
-        if self.uses_au:
-            noise = torch.randn(batch.logits.shape, generator=generator, device=generator.device)
-            terms["au"] = absolute_uncertainty_loss(batch.logits, sigma, batch.labels, noise.to(batch.logits.device))
-        if self.uses_ru:
-            n = batch.labels.shape[0]
-            partner = torch.randperm(n, generator=generator, device=generator.device).to(batch.labels.device)
-            terms["ru"] = relative_uncertainty_loss(head, batch.features, sigma, batch.labels, partner, self.num_classes)
+        if self.uses_au:  # unweighted by class: the calibration objective sees the calib split's own balance
+            terms["au"] = absolute_uncertainty_loss(batch.logits, sigma, batch.labels, None, generator)
+        if self.uses_ru:  # the paper's target onehot(y_i) + onehot(y_j) sums to 2: twice the online (halved) loss
+            terms["ru"] = 2.0 * relative_uncertainty_loss(batch.features, sigma, batch.labels, head, None, generator)
         return terms
 
     def loss_weights(self) -> dict[str, float]:

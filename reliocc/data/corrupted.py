@@ -1,12 +1,16 @@
-"""Files of ``reliocc corrupt``: find an input's frames, read them with depth, corrupt them in chunks.
+"""Corrupted copies of camera frames: find an input's frames, corrupt them in chunks, write a tree.
 
-Frames are read and corrupted ``CHUNK_FRAMES`` at a time, so a long sequence never sits in memory
-whole; a stale frame-drop frame whose source lies before its chunk has the source read too, so
-every frame's output is what a whole-sequence call would give.
+``corrupt_dataset`` writes the corrupted copy of every frame the val split's samples read
+(``OUT/sequences/SS/image_2/FFFFFF.png`` + ``records.json``); ``discover`` / ``corrupt_frames``
+serve ``reliocc corrupt`` on an image, a folder or a sequence. Frames are read and corrupted
+``CHUNK_FRAMES`` at a time, so a long sequence never sits in memory whole; a stale frame-drop frame
+whose source lies before its chunk has the source read too, so every frame's output is what a
+whole-sequence call would give.
 """
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,12 +22,11 @@ import corruptions
 from corruptions.errors import BadImage
 from reliocc.atomic import atomic_dir, write_json
 from reliocc.data import semantickitti as sk
-from reliocc.data.dataset import dataset_for_split
 from reliocc.data.manifest import resolve_tree, splits_for
 
 __all__ = [
-    "FrameSource", "discover", "read_frames", "corrupt_window", "corrupt_frames", "write_single",
-    "val_frames", "val_sequences", "atomic_dir", "write_json", "write_image",
+    "FrameSource", "discover", "read_frames", "corrupt_window", "corrupt_frames", "corrupt_dataset", "write_single",
+    "val_frames", "write_image",
 ]
 
 CHUNK_FRAMES = 32
@@ -90,8 +93,8 @@ def discover(path: Path, *, depth: Path | None, sequence: str | None) -> FrameSo
     folder (``manifest.json``) or a tree (``sequences/``) stands for its first val sequence.
     """
     if path.is_dir() and (path / "manifest.json").is_file():
-        root, names = val_sequences(path)
-        path = sk.sequence_dir(root, names[0])
+        root, manifest = resolve_tree(path)
+        path = sk.sequence_dir(root, splits_for(root, manifest, "val")[0])
     elif path.is_dir() and (path / "sequences").is_dir():
         names = sorted(p.name for p in (path / "sequences").iterdir() if (p / "image_2").is_dir())
         if not names:
@@ -229,25 +232,58 @@ def write_single(output: Path, image: np.ndarray, document: dict[str, Any]) -> N
     write_json(output.with_suffix(".json"), document)
 
 
-def val_frames(data: Path, window: int, image_size: tuple[int, int], grid_downsample: int) -> tuple[Path, dict[str, list[int]]]:
-    """The tree of a dataset folder and, per val sequence, every stored frame its samples read.
+def val_frames(data: Path, window: int) -> tuple[Path, dict[str, list[int]]]:
+    """The tree of a dataset folder and, per val sequence, every stored frame its samples read:
+    each labelled frame and the ``window`` previous ones, clamped at the sequence's first frame
+    (what ``OccupancyDataset.frame_window`` reads)."""
+    root, manifest = resolve_tree(data)
+    wanted: dict[str, list[int]] = {}
+    for seq in splits_for(root, manifest, "val"):
+        labelled = sk.list_labelled_frames(root, seq)
+        if not labelled:
+            raise BadImage(f"{sk.sequence_dir(root, seq)}: val sequence without labelled frames (voxels/*.label)")
+        first = sk.list_frames(root, seq)[0]
+        wanted[seq] = sorted({max(first, f - k) for f in labelled for k in range(window + 1)})
+    return root, wanted
 
-    The val ``OccupancyDataset`` itself says which frames a sample reads (its labelled frame and
-    the ``window`` previous ones, clamped at the sequence's first frame).
+
+def corrupt_dataset(data: Path, out: Path, *, corruption: str, severity_name: str, severity: Any, seed: int,
+                    window: int) -> int:
+    """Corrupt every image the val split's samples read into ``out`` (replaced whole, atomically).
+
+    Args:
+        data: a dataset folder (``manifest.json``).
+        out: the output tree: ``out/sequences/SS/image_2/FFFFFF.png`` and ``out/records.json``.
+        corruption, severity_name, severity: the condition and its level's table (the
+            corruption's severity dataclass; ``clean`` copies the frames byte for byte).
+        seed: the corruptions seed; ``window``: previous frames per sample.
+
+    Returns:
+        The number of images written.
     """
-    dataset = dataset_for_split(data, "val", window=window, image_size=image_size, grid_downsample=grid_downsample)
-    root, manifest = resolve_tree(data)
-    wanted: dict[str, set[int]] = {seq: set() for seq in splits_for(root, manifest, "val")}
-    first = {seq: sk.list_frames(root, seq)[0] for seq in wanted}
-    for seq, frame in dataset.items:
-        wanted[seq].update(dataset.frame_window(frame, first[seq]))
-    empty = [seq for seq, frames in wanted.items() if not frames]
-    if empty:
-        raise BadImage(f"{sk.sequence_dir(root, empty[0])}: val sequence without labelled frames (voxels/*.label)")
-    return root, {seq: sorted(frames) for seq, frames in wanted.items()}
-
-
-def val_sequences(data: Path) -> tuple[Path, list[str]]:
-    """The tree behind a prepared dataset folder (``manifest.json``) and its val sequences."""
-    root, manifest = resolve_tree(data)
-    return root, splits_for(root, manifest, "val")
+    root, wanted_frames = val_frames(data, window)
+    if out.exists() and not out.is_dir():
+        raise BadImage(f"{out}: exists and is not a folder")
+    records: dict[str, corruptions.Record] = {}
+    count = 0
+    with atomic_dir(out) as tmp:
+        for sequence, wanted in wanted_frames.items():
+            source = discover(sk.sequence_dir(root, sequence), depth=None, sequence=sequence)
+            missing = sorted(set(wanted) - set(source.images))
+            if missing:
+                raise BadImage(f"{source.path / 'image_2'}: frames {missing[:5]} are read by val samples but missing")
+            target = tmp / "sequences" / sequence
+            if corruption == corruptions.CLEAN:  # byte-identical copies
+                for f in wanted:
+                    (target / source.names[f]).parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(source.images[f], target / source.names[f])
+                records[sequence] = corruptions.sample(corruption, severity_name, severity, seed=seed, sequence=sequence,
+                                                       frames=wanted)
+            else:
+                records[sequence] = corrupt_frames(
+                    source, wanted, corruption, severity_name, severity, seed,
+                    write=lambda f, image, target=target, source=source: write_image(target / source.names[f], image),
+                )
+            count += len(wanted)
+        write_json(tmp / "records.json", corruptions.records_document(corruption, severity_name, severity, seed, records))
+    return count

@@ -25,14 +25,14 @@ from torch.utils.data import Dataset
 from reliocc.data.camera import scale_intrinsics
 from reliocc.data.downsample import downsample_labels
 from reliocc.data.grid import VoxelGrid
-from reliocc.data.manifest import MANIFEST_NAME, grid_from_manifest, read_manifest, resolve_tree, splits_for
+from reliocc.data.manifest import MANIFEST_NAME, data_fingerprint, grid_from_manifest, read_manifest, resolve_tree, splits_for
 from reliocc.data.semantickitti import (
     Calib, frame_name, list_frames, list_labelled_frames, read_calib, read_depth, read_image, read_poses,
     read_voxels, sequence_dir,
 )
 from reliocc.errors import ConfigError, DataFormatError
 
-__all__ = ["Sample", "Batch", "collate_samples", "OccupancyDataset", "splits_for", "resolve_tree", "dataset_for_split"]
+__all__ = ["Sample", "Batch", "collate_samples", "OccupancyDataset", "open_split"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -203,11 +203,13 @@ class OccupancyDataset(Dataset):
         )
 
 
-def dataset_for_split(dataset_dir: str | os.PathLike[str], split: str, *, window: int, image_size: tuple[int, int],
-                      grid_downsample: int, image_root: str | os.PathLike[str] | None = None,
-                      with_depth: bool = False) -> OccupancyDataset:
-    """The ``OccupancyDataset`` of one split of a dataset folder (synthetic tree or prepared manifest)."""
+def open_split(dataset_dir: str | os.PathLike[str], split: str, *, window: int, image_size: tuple[int, int],
+               grid_downsample: int, image_root: str | os.PathLike[str] | None = None,
+               with_depth: bool = False) -> tuple[OccupancyDataset, str]:
+    """The ``OccupancyDataset`` of one split of a dataset folder (synthetic tree or prepared manifest),
+    and the data's fingerprint (``manifest.data_fingerprint``) that checkpoints are checked against."""
     root, manifest = resolve_tree(dataset_dir)
-    return OccupancyDataset(root, splits_for(root, manifest, split), window=window, image_size=image_size,
-                            grid_downsample=grid_downsample, image_root=image_root, with_depth=with_depth,
-                            grid=grid_from_manifest(manifest))
+    dataset = OccupancyDataset(root, splits_for(root, manifest, split), window=window, image_size=image_size,
+                               grid_downsample=grid_downsample, image_root=image_root, with_depth=with_depth,
+                               grid=grid_from_manifest(manifest))
+    return dataset, data_fingerprint(manifest)

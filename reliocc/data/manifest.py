@@ -8,8 +8,11 @@ folder itself) or alone, pointing at a real SemanticKITTI tree (``kind: real``, 
      "image_size": [W, H] | null, "generator": {...} | null,
      "splits": {"train": {"sequences": [...], "frames": N, "labelled_frames": M,
                           "class_histogram": {"empty": n, ..., "ignore": n} | null}, ...},
+     "cameras": {"00": ["image_2", "image_3"], ...},
      "content_hash": "sha256:...", "num_files": N}
 
+``cameras`` lists per sequence the camera folders it has (``image_2``, and ``image_3`` when it holds
+the same frames; ``cameras_for`` reads it, or looks at the tree for a manifest written before it).
 A synthetic tree's hash covers every file (relative path and bytes, in sorted order); a real
 tree's is a cheap fingerprint (file names and sizes, and the bytes of calib.txt and poses.txt).
 """
@@ -27,12 +30,15 @@ import numpy as np
 from reliocc.atomic import write_json
 from reliocc.classes import CLASS_NAMES, IGNORE
 from reliocc.data.grid import VoxelGrid
-from reliocc.data.semantickitti import list_frames, list_labelled_frames, read_calib, read_poses, sequence_dir
+from reliocc.data.semantickitti import (
+    list_frames, list_labelled_frames, read_calib, read_poses, sequence_cameras, sequence_dir,
+)
 from reliocc.errors import DataFormatError
 
 __all__ = [
     "MANIFEST_NAME", "MANIFEST_VERSION", "resolve_tree", "read_manifest", "write_manifest", "grid_from_manifest",
     "grid_to_json", "splits_for", "content_hash", "histogram_to_json", "prepare_real_manifest", "tree_files",
+    "cameras_for",
 ]
 
 MANIFEST_NAME = "manifest.json"
@@ -127,10 +133,27 @@ def splits_for(root: str | os.PathLike[str], manifest: dict[str, Any], split: st
     return sequences
 
 
+def cameras_for(root: str | os.PathLike[str], manifest: dict[str, Any]) -> dict[str, list[str]]:
+    """Sequence name -> its camera folders (e.g. ``["image_2", "image_3"]``) for every sequence of the splits.
+
+    From the manifest's ``cameras``; a sequence it does not list (a manifest written before cameras
+    were recorded) is looked up in the tree under ``root`` (``semantickitti.sequence_cameras``).
+    """
+    recorded = manifest.get("cameras") or {}
+    out: dict[str, list[str]] = {}
+    for split in manifest.get("splits", {}).values():
+        for seq in (str(s) for s in split.get("sequences", [])):
+            if seq not in out:
+                out[seq] = [str(c) for c in recorded[seq]] if seq in recorded else sequence_cameras(root, seq)
+    return out
+
+
 def prepare_real_manifest(root: str | os.PathLike[str], splits: dict[str, list[str]], grid: VoxelGrid) -> dict[str, Any]:
     """Check a real SemanticKITTI tree and describe it (fingerprint, frame counts); raises DataFormatError.
 
-    Every sequence of every split needs calib.txt, poses.txt, image_2 frames and voxel labels.
+    Every sequence of every split needs calib.txt, poses.txt, image_2 frames and voxel labels; the
+    cameras of each sequence are recorded (``image_3`` when it holds the frames of ``image_2``) and
+    their folders enter the fingerprint.
     """
     root = Path(root)
     if not root.is_dir():
@@ -139,6 +162,7 @@ def prepare_real_manifest(root: str | os.PathLike[str], splits: dict[str, list[s
         raise DataFormatError(f"data.root {root}: no sequences/ folder inside (expected dataset/sequences/SS/...)")
     h = hashlib.sha256()
     out_splits: dict[str, Any] = {}
+    cameras: dict[str, list[str]] = {}
     num_files = 0
     for split in _SPLITS:
         frames_total = labelled_total = 0
@@ -157,7 +181,8 @@ def prepare_real_manifest(root: str | os.PathLike[str], splits: dict[str, list[s
                                       "SemanticKITTI's voxel ground truth is needed (val: sequence 08)")
             if len(poses) < frames[-1] + 1:
                 raise DataFormatError(f"{folder / 'poses.txt'}: {len(poses)} poses for {frames[-1] + 1} frames")
-            for sub in ("image_2", "voxels"):
+            cameras[seq] = sequence_cameras(root, seq)
+            for sub in (*cameras[seq], "voxels"):
                 for name in sorted(os.listdir(folder / sub)):
                     h.update(f"{seq}/{sub}/{name}\0{(folder / sub / name).stat().st_size}\0".encode())
                     num_files += 1
@@ -172,4 +197,19 @@ def prepare_real_manifest(root: str | os.PathLike[str], splits: dict[str, list[s
         raise DataFormatError("data.splits.val is empty: the val split needs at least one labelled sequence")
     return {"format": "semantickitti", "kind": "real", "version": MANIFEST_VERSION, "root": str(root.resolve()),
             "grid": grid_to_json(grid), "image_size": None, "generator": None, "splits": out_splits,
-            "content_hash": "sha256:" + h.hexdigest(), "num_files": num_files}
+            "cameras": cameras, "content_hash": "sha256:" + h.hexdigest(), "num_files": num_files}
+
+
+def manifest_hash(manifest: dict[str, Any]) -> str:
+    """sha256 (hex) of a data manifest as canonical JSON (sorted keys)."""
+    blob = json.dumps(manifest, sort_keys=True, separators=(",", ":"), default=str).encode()
+    return hashlib.sha256(blob).hexdigest()
+
+
+def data_fingerprint(manifest: dict[str, Any]) -> str:
+    """What identifies a dataset: its manifest's ``content_hash`` (hash of the tree's files),
+    else ``sha256:`` + :func:`manifest_hash` of the whole manifest."""
+    content = manifest.get("content_hash")
+    if isinstance(content, str) and content:
+        return content
+    return "sha256:" + manifest_hash(manifest)

@@ -20,7 +20,8 @@ from torch import nn
 from reliocc.atomic import atomic_file
 from reliocc.classes import IGNORE
 from reliocc.errors import ConfigError
-from reliocc.metrics import OccupancyMetrics
+from reliocc.metrics.accumulators import OccupancyMetrics
+from reliocc.seeds import torch_generator
 from reliocc.models.outputs import VoxelOutputs
 
 RAW = "model"
@@ -140,7 +141,7 @@ def run_evaluation(
         metric_kwargs: ``OccupancyMetrics`` arguments (``ece_bins``, ``prr_bins``, ...).
         save_samples: keep this many scans' arrays per head (``Evaluation.samples``).
         uncertainty: also rank PRR by the model's sigma (raw head of models with an uncertainty head).
-        seed: seed of the MC-dropout masks (drawn in batch order).
+        seed: master seed of the MC-dropout masks (stream ``evaluate/mc_dropout``, drawn in batch order).
     """
     heads = dict(calibrators) if calibrators else {RAW: None}
     if mc_samples < 1:
@@ -155,8 +156,10 @@ def run_evaluation(
     with_sigma = uncertainty and getattr(model, "uncertainty", None) is not None
     metrics = {name: OccupancyMetrics(model.num_classes, **dict(metric_kwargs or {})) for name in heads}
     keeper = _SampleKeeper(save_samples)
-    generator = torch.Generator(device=device).manual_seed(seed) if mc_samples > 1 else None
-    depth = centre_depth(model, device) if any(c is not None for c in heads.values()) else None
+    generator = torch_generator(seed, "evaluate", "mc_dropout", device=device) if mc_samples > 1 else None
+    calibrated = {name: c for name, c in heads.items() if c is not None}
+    depth = centre_depth(model, device) if calibrated else None
+    needs_features = any(getattr(c, "needs_features", True) for c in calibrated.values())
     scans = 0
     for batch in loader:
         batch = batch.to(device)
@@ -174,15 +177,26 @@ def run_evaluation(
         sigma = None if out is None else out.sigma
         if keep:
             keeper.add_meta(batch, keep)
+        if calibrated:
+            assert out is not None and depth is not None
+            valid = (labels != IGNORE).reshape(-1)
+            logits = _flat(out.logits)[valid].float()
+            features = _flat(out.features)[valid].float() if needs_features else None
+            voxel_depth = depth.repeat(b)[valid]
         for name, calibrator in heads.items():
-            if calibrator is None:
-                head_probs = probs
-                metrics[name].update(head_probs, labels, sigma if with_sigma else None)
-            else:
-                assert out is not None and depth is not None
-                flat = calibrator(_flat(out.logits).float(), features=_flat(out.features).float(), depth=depth.repeat(b))
+            head_probs = probs
+            if calibrator is not None:
+                # Calibrated at the valid voxels only (the metrics read nothing else); the other
+                # voxels keep the raw softmax, and the saved samples get full calibrated volumes.
+                head_probs = probs.clone()
+                flat = head_probs.movedim(1, -1).reshape(-1, probs.shape[1])
+                flat[valid] = calibrator(logits, features=features, depth=voxel_depth)
                 head_probs = flat.reshape(b, *labels.shape[1:], -1).movedim(-1, 1)
-                metrics[name].update(head_probs, labels)
+                if keep:
+                    whole = calibrator(_flat(out.logits[:keep]).float(), features=_flat(out.features[:keep]).float(),
+                                       depth=depth.repeat(keep))
+                    head_probs[:keep] = whole.reshape(keep, *labels.shape[1:], -1).movedim(-1, 1)
+            metrics[name].update(head_probs, labels, sigma if (with_sigma and calibrator is None) else None)
             if keep:
                 keeper.add(name, head_probs, labels, sigma if calibrator is None else None, keep)
         keeper.kept += keep
@@ -190,25 +204,6 @@ def run_evaluation(
     if scans == 0:
         raise ConfigError("evaluation: the loader yielded no batches")
     return Evaluation(metrics={k: m.compute() for k, m in metrics.items()}, samples=keeper.arrays(), num_samples=scans)
-
-
-def evaluate_loader(
-    model: nn.Module,
-    loader: Iterable[Any],
-    device: torch.device | str,
-    *,
-    calibrators: Mapping[str, nn.Module | None] | None = None,
-    mc_samples: int = 1,
-    metric_kwargs: Mapping[str, Any] | None = None,
-    save_samples: int = 0,
-    uncertainty: bool = False,
-    seed: int = 0,
-) -> dict[str, dict[str, Any]]:
-    """{head name: metrics dict}: ``run_evaluation(...).metrics`` (see there for the arguments)."""
-    return run_evaluation(
-        model, loader, device, calibrators=calibrators, mc_samples=mc_samples, metric_kwargs=metric_kwargs,
-        save_samples=save_samples, uncertainty=uncertainty, seed=seed,
-    ).metrics
 
 
 def save_samples_npz(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarray]) -> None:

@@ -1,8 +1,8 @@
-"""Per-epoch training logs: ``reports/train/<model>.csv`` and a JSON twin with provenance.
+"""Per-epoch training logs ``reports/train/<model>.csv``: versioned, so nothing time-dependent.
 
-CSV columns: ``epoch, loss, <each loss term>, lr, wall_time_s`` (wall time = seconds since the
-start of training at the end of the epoch). The JSON holds the same rows under ``epochs`` plus
-``meta`` (model, settings, checkpoint hash, total wall time, ...).
+Columns: ``epoch, loss, <each loss term>, lr`` and, when the run evaluates the val split after
+every epoch, ``val_<metric>`` columns. The same inputs give the same bytes; wall times go to the
+untracked stage timings (``reliocc.timings``).
 """
 
 from __future__ import annotations
@@ -11,34 +11,28 @@ import csv
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
-from reliocc.atomic import atomic_file, write_json
+from reliocc.atomic import atomic_file
 from reliocc.engine.train import EpochRecord
 
 
-def log_columns(terms: Sequence[str]) -> list[str]:
-    """CSV header for a model whose objective logs ``terms``."""
-    return ["epoch", "loss", *terms, "lr", "wall_time_s"]
+def log_columns(terms: Sequence[str], val_metrics: Sequence[str] = ()) -> list[str]:
+    """CSV header for a model whose objective logs ``terms`` (and, per epoch, ``val_metrics``)."""
+    return ["epoch", "loss", *terms, "lr", *(f"val_{m}" for m in val_metrics)]
 
 
 def write_training_log(
-    csv_path: str | os.PathLike[str],
-    records: Sequence[EpochRecord],
-    terms: Sequence[str],
-    *,
-    meta: dict[str, Any] | None = None,
+    csv_path: str | os.PathLike[str], records: Sequence[EpochRecord], terms: Sequence[str], val_metrics: Sequence[str] = ()
 ) -> Path:
-    """Write the CSV at ``csv_path`` and ``<same stem>.json`` beside it, atomically; returns the JSON path."""
+    """Write the CSV at ``csv_path`` atomically (rewritten after every epoch, so it can be watched)."""
     csv_path = Path(csv_path)
-    columns = log_columns(terms)
-    rows = [r.row() for r in records]
+    columns = log_columns(terms, val_metrics)
     with atomic_file(csv_path) as tmp:
         with open(tmp, "w", newline="") as handle:
             writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="raise")
             writer.writeheader()
-            for row in rows:
+            for record in records:
+                row = record.row()
+                row.update({f"val_{m}": record.val.get(m, float("nan")) for m in val_metrics})
                 writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    json_path = csv_path.with_suffix(".json")
-    write_json(json_path, {"columns": columns, "epochs": rows, "meta": dict(meta or {})})
-    return json_path
+    return csv_path

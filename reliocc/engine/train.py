@@ -24,64 +24,34 @@ import torch.distributed as dist
 from torch import nn
 from torch.utils.data import DataLoader, Dataset
 
+from reliocc.engine.settings import TrainSettings
 from reliocc.errors import ConfigError, ReliOccError
+from reliocc.seeds import torch_generator
 
-ORDER_STREAM = 1
-NOISE_STREAM = 2
-LOADER_STREAM = 3
 
 
 class TrainingDiverged(ReliOccError, FloatingPointError):
     """The loss became NaN or infinite."""
 
 
-def derive_seed(seed: int, *keys: int) -> int:
-    """A 63-bit seed for the stream ``keys`` of the master ``seed`` (numpy SeedSequence)."""
-    state = np.random.SeedSequence([int(seed), *[int(k) for k in keys]]).generate_state(2, dtype=np.uint32)
-    return int(state[0]) << 31 ^ int(state[1])
-
-
-@dataclass(frozen=True, kw_only=True)
-class TrainSettings:
-    """Optimisation settings (``params.train`` plus the master seed)."""
-
-    epochs: int
-    lr: float
-    weight_decay: float
-    batch_size: int
-    grad_clip: float
-    workers: int
-    threads: int
-    final_lr_ratio: float
-    cache_samples: bool
-    seed: int
-
-    def __post_init__(self) -> None:
-        for key in ("epochs", "batch_size", "threads"):
-            if getattr(self, key) < 1:
-                raise ConfigError(f"train.{key} must be >= 1, got {getattr(self, key)!r}")
-        if not self.lr > 0:
-            raise ConfigError(f"train.lr must be > 0, got {self.lr!r}")
-        for key in ("weight_decay", "grad_clip", "workers"):
-            if getattr(self, key) < 0:
-                raise ConfigError(f"train.{key} must be >= 0, got {getattr(self, key)!r}")
-        if not 0 <= self.final_lr_ratio <= 1:
-            raise ConfigError(f"train.final_lr_ratio must be in [0, 1], got {self.final_lr_ratio!r}")
-
-
 @dataclass(kw_only=True)
 class EpochRecord:
-    """One row of the training log: mean loss terms over the epoch's steps (all ranks)."""
+    """One row of the training log: mean loss terms over the epoch's steps (all ranks).
+
+    ``val`` holds the val-split metrics after the epoch when the caller evaluates them
+    (``on_epoch`` may fill it); ``wall_time_s`` (seconds since the start at the end of the epoch)
+    is for progress and timings only and never goes into the versioned log.
+    """
 
     epoch: int
     loss: float
     terms: dict[str, float] = field(default_factory=dict)
     lr: float = 0.0
+    val: dict[str, float] = field(default_factory=dict)
     wall_time_s: float = 0.0
-    """Seconds since the start of training, at the end of this epoch."""
 
     def row(self) -> dict[str, Any]:
-        return {"epoch": self.epoch, "loss": self.loss, **self.terms, "lr": self.lr, "wall_time_s": self.wall_time_s}
+        return {"epoch": self.epoch, "loss": self.loss, **self.terms, "lr": self.lr}
 
 
 class CachedSamples(Dataset):
@@ -119,7 +89,7 @@ class EpochBatches:
         return math.ceil(self.size / (self.batch_size * self.world))
 
     def __iter__(self) -> Iterator[list[int]]:
-        generator = torch.Generator().manual_seed(derive_seed(self.seed, ORDER_STREAM, self.epoch))
+        generator = torch_generator(self.seed, "train", "order", self.epoch)
         order = torch.randperm(self.size, generator=generator).tolist()
         step = self.batch_size * self.world
         if self.world > 1:  # every rank needs the same number of steps: wrap around
@@ -150,6 +120,7 @@ def train_model(
     dataset: Dataset,
     settings: TrainSettings,
     *,
+    seed: int,
     collate: Callable[[Sequence[Any]], Any],
     device: str | torch.device = "cpu",
     progress: bool = False,
@@ -164,6 +135,7 @@ def train_model(
             with ``.to(device)`` and ``.labels``. With ``settings.cache_samples`` each sample is
             loaded once and kept in memory (per worker process when ``workers`` > 0).
         settings: optimisation settings.
+        seed: master seed of the sample order, the noise draws and the loader's workers.
         device: where to train (the caller picks it; CUDA under DDP: ``cuda:<local rank>``).
         progress: show a rich progress bar with the running loss (rank 0 only).
         on_epoch: called with each epoch's record (rank 0 only), e.g. to write the log.
@@ -183,7 +155,7 @@ def train_model(
     optimiser = torch.optim.AdamW(params, lr=settings.lr, weight_decay=settings.weight_decay)
     if settings.cache_samples:
         dataset = CachedSamples(dataset)
-    batches = EpochBatches(len(dataset), settings.batch_size, seed=settings.seed, rank=rank, world=world)
+    batches = EpochBatches(len(dataset), settings.batch_size, seed=seed, rank=rank, world=world)
     loader = DataLoader(
         dataset,
         batch_sampler=batches,
@@ -191,13 +163,13 @@ def train_model(
         num_workers=settings.workers,
         persistent_workers=settings.workers > 0,
         # The loader draws its workers' base seed from this generator, not the global RNG.
-        generator=torch.Generator().manual_seed(derive_seed(settings.seed, LOADER_STREAM)),
+        generator=torch_generator(seed, "train", "loader"),
     )
     total_steps = settings.epochs * len(batches)
     scheduler = torch.optim.lr_scheduler.LambdaLR(
         optimiser, lambda step: cosine_lr(step, total_steps, settings.final_lr_ratio)
     )
-    noise = torch.Generator(device=device).manual_seed(derive_seed(settings.seed, NOISE_STREAM, rank))
+    noise = torch_generator(seed, "train", "noise", rank, device=device)
     term_names: tuple[str, ...] = tuple(getattr(objective, "terms", ()))
     records: list[EpochRecord] = []
     start = time.perf_counter()
@@ -269,12 +241,6 @@ class _ProgressBar:
         self.progress.stop()
 
 
-def records_as_dicts(records: Sequence[EpochRecord]) -> list[dict[str, Any]]:
-    """Plain rows (``epoch, loss, <terms>, lr, wall_time_s``) for CSV/JSON."""
-    return [r.row() for r in records]
-
-
 __all__ = [
-    "EpochBatches", "EpochRecord", "TrainSettings", "TrainingDiverged", "cosine_lr", "derive_seed",
-    "records_as_dicts", "train_model",
+    "EpochBatches", "EpochRecord", "TrainSettings", "TrainingDiverged", "cosine_lr", "train_model",
 ]

@@ -17,6 +17,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from reliocc.engine.settings import OccupancyLossWeights
 from reliocc.errors import ConfigError
 from reliocc.losses.occupancy import gather_voxels, occupancy_loss, valid_voxels, weighted_cross_entropy
 from reliocc.losses.uncertainty import (
@@ -50,22 +51,15 @@ class Objective(nn.Module):
     Args:
         model: an ``OccupancyNet`` (its ``method`` selects the terms).
         class_weights: (C,) weights of CE_w and the uncertainty terms, or None for uniform.
-        occupancy_weights: weights of L_occ's terms {"ce", "geo_scal", "sem_scal"} (default all 1,
-            MonoScene's); missing keys are 1.
+        occupancy_weights: weights of L_occ's terms (None: all 1, MonoScene's).
     """
 
     def __init__(
-        self, model: nn.Module, class_weights: torch.Tensor | None, occupancy_weights: dict[str, float] | None = None
+        self, model: nn.Module, class_weights: torch.Tensor | None, occupancy_weights: OccupancyLossWeights | None = None
     ) -> None:
         super().__init__()
-        weights = {name: 1.0 for name in OCCUPANCY_TERMS}
-        unknown = set(occupancy_weights or {}) - set(weights)
-        if unknown:
-            raise ConfigError(f"occupancy loss weights: unknown term {sorted(unknown)[0]!r} (expected {', '.join(weights)})")
-        weights.update({k: float(v) for k, v in (occupancy_weights or {}).items()})
-        if any(v < 0 for v in weights.values()):
-            raise ConfigError(f"occupancy loss weights must be >= 0, got {weights}")
-        self.occupancy_weights = weights
+        w = occupancy_weights or OccupancyLossWeights(ce=1.0, geo_scal=1.0, sem_scal=1.0)
+        self.occupancy_weights = {name: float(getattr(w, name)) for name in OCCUPANCY_TERMS}
         self.model = model
         self.method: Method = model.method
         if class_weights is not None:

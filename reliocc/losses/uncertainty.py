@@ -38,8 +38,13 @@ from reliocc.losses.occupancy import weighted_cross_entropy
 
 
 def standard_normal_like(x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-    """N(0, 1) noise of ``x``'s shape, dtype and device, drawn from ``generator``."""
-    return torch.randn(x.shape, generator=generator, device=x.device, dtype=x.dtype)
+    """N(0, 1) noise of ``x``'s shape and dtype on ``x``'s device, drawn from ``generator`` (on its own device)."""
+    return torch.randn(x.shape, generator=generator, device=generator.device, dtype=x.dtype).to(x.device)
+
+
+def random_partners(n: int, generator: torch.Generator, device: torch.device) -> torch.Tensor:
+    """A random permutation j = pi(i) of ``n`` voxels (int64 on ``device``), drawn from ``generator``."""
+    return torch.randperm(n, generator=generator, device=generator.device).to(device)
 
 
 def _column(sigma: torch.Tensor, n: int) -> torch.Tensor:
@@ -112,7 +117,7 @@ def relative_uncertainty_loss(
     n = features.shape[0]
     if n == 0:
         return features.sum() * 0.0
-    partner = torch.randperm(n, generator=generator, device=features.device)
+    partner = random_partners(n, generator, features.device)
     mixed, _ = mix_pairs(features, sigma, partner)
     logits = head(mixed)
     num_classes = logits.shape[1]

@@ -21,26 +21,11 @@ from torch import nn
 from reliocc.atomic import atomic_file
 from reliocc.data.grid import VoxelGrid
 from reliocc.errors import CheckpointError, ConfigError
-from reliocc.models.config import Architecture, parse_method
+from reliocc.models.config import Architecture, Method, parse_method
 from reliocc.models.factory import build_model
 
 FORMAT = "reliocc-checkpoint"
 VERSION = 1
-
-
-def manifest_hash(manifest: dict[str, Any]) -> str:
-    """sha256 (hex) of a data manifest as canonical JSON (sorted keys)."""
-    blob = json.dumps(manifest, sort_keys=True, separators=(",", ":"), default=str).encode()
-    return hashlib.sha256(blob).hexdigest()
-
-
-def data_fingerprint(manifest: dict[str, Any]) -> str:
-    """What identifies a dataset: its manifest's ``content_hash`` (hash of the tree's files),
-    else ``sha256:`` + :func:`manifest_hash` of the whole manifest."""
-    content = manifest.get("content_hash")
-    if isinstance(content, str) and content:
-        return content
-    return "sha256:" + manifest_hash(manifest)
 
 
 def file_sha256(path: str | os.PathLike[str]) -> str:
@@ -131,8 +116,8 @@ def load_checkpoint(
     path: str | os.PathLike[str],
     *,
     name: str | None = None,
-    architecture: dict[str, Any] | None = None,
-    method: dict[str, Any] | None = None,
+    architecture: Architecture | None = None,
+    method: Method | None = None,
     grid: VoxelGrid | None = None,
     data_manifest_sha256: str | None = None,
 ) -> tuple[nn.Module, dict[str, Any]]:
@@ -153,19 +138,16 @@ def load_checkpoint(
     if name is not None and meta["model"] != name:
         raise _mismatch(path, "model", meta["model"], name)
     if architecture is not None and meta["architecture"] is not None:
-        try:
-            expected = Architecture.from_dict(dict(architecture)).to_dict()
-        except ConfigError as exc:
-            raise CheckpointError(f"{path}: cannot compare with the given architecture: {exc}") from None
+        expected = architecture.to_dict()
         for key in sorted(set(expected) | set(meta["architecture"])):
             if meta["architecture"].get(key) != expected.get(key):
                 raise _mismatch(path, f"architecture.{key}", meta["architecture"].get(key), expected.get(key))
     if method is not None and meta["method"] is not None:
-        saved = parse_method(meta["model"], meta["method"]).training_dict()
         try:
-            wanted = parse_method(meta["model"], dict(method)).training_dict()
+            saved = parse_method(meta["model"], meta["method"]).training_dict()
         except ConfigError as exc:
-            raise CheckpointError(f"{path}: cannot compare with the given method settings: {exc}") from None
+            raise CheckpointError(f"{path}: the checkpoint's method settings are not valid here: {exc}") from None
+        wanted = method.training_dict()
         for key in sorted(set(saved) | set(wanted), key=lambda k: (k != "method", k)):
             if saved.get(key) != wanted.get(key):
                 raise _mismatch(path, f"method.{key}", saved.get(key), wanted.get(key))
@@ -177,9 +159,8 @@ def load_checkpoint(
             f"this dataset has {data_manifest_sha256[:23]}... (retrain, or point --data at the training data)"
         )
     try:
-        model = build_model(
-            meta["model"], meta["architecture"] or {}, _grid_from(meta["grid"]), meta["num_classes"], method=meta["method"]
-        )
+        model = build_model(meta["model"], _grid_from(meta["grid"]), architecture=meta["architecture"],
+                            method=meta["method"], num_classes=meta["num_classes"])
         model.load_state_dict(payload["state_dict"], strict=True)
     except (ConfigError, RuntimeError, KeyError) as exc:
         raise CheckpointError(f"{path}: weights do not fit the model they describe ({str(exc).splitlines()[0]})") from None

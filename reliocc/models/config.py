@@ -1,42 +1,29 @@
-"""Network architecture and online-method settings, validated from plain dicts.
+"""Network architecture and online-method settings: frozen dataclasses with their range checks.
 
-The pipeline passes ``params.models.architecture`` and ``params.models.online[name]`` as dicts;
-these dataclasses check them (unknown or missing keys, out-of-domain values -> ``ConfigError``)
-and are what the models, losses and checkpoints use.
+``reliocc.schema.parse`` builds them from mappings (``params.models.architecture``,
+``params.models.online[name]``, checkpoint metadata); unknown or missing keys and out-of-domain
+values are a ``ConfigError`` naming the key. Every value comes from params.yaml: no defaults.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
-from typing import Any, ClassVar
+from dataclasses import asdict, dataclass
+from typing import Annotated, Any, ClassVar, Literal, Union
+
+import pydantic
 
 from reliocc.errors import ConfigError
+from reliocc.schema import parse
 
 FUSIONS = ("mean", "mean_max", "mean_max_var")
 """How the features sampled from the T frames are pooled per voxel."""
+TRIVIAL_MODELS = ("empty", "prior")
+"""The reference predictors (``reliocc.models.trivial``): every voxel empty, the per-voxel training prior."""
 
 
-def _from_dict(cls: type, values: dict[str, Any], where: str) -> Any:
-    if not isinstance(values, dict):
-        raise ConfigError(f"{where}: expected a mapping, got {type(values).__name__}")
-    names = {f.name for f in fields(cls) if f.init}
-    unknown = sorted(set(values) - names)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r} (expected {', '.join(sorted(names))})")
-    missing = sorted(n for n in names if n not in values and not _has_default(cls, n))
-    if missing:
-        raise ConfigError(f"{where}: missing key {missing[0]!r}")
-    try:
-        return cls(**values)
-    except TypeError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-
-
-def _has_default(cls: type, name: str) -> bool:
-    from dataclasses import MISSING
-
-    f = next(f for f in fields(cls) if f.name == name)
-    return f.default is not MISSING or f.default_factory is not MISSING  # type: ignore[misc]
+def is_trivial(name: str) -> bool:
+    """Whether ``name`` is a reference predictor (no architecture, no method, nothing learned)."""
+    return name in TRIVIAL_MODELS
 
 
 def _positive(where: str, **values: float) -> None:
@@ -106,10 +93,6 @@ class Architecture:
             if size % self.norm_groups:
                 raise ConfigError(f"{where}.{key} ({size}) must be a multiple of norm_groups ({self.norm_groups})")
 
-    @classmethod
-    def from_dict(cls, values: dict[str, Any]) -> Architecture:
-        return _from_dict(cls, values, "models.architecture")
-
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
         out["encoder_channels"] = list(self.encoder_channels)
@@ -118,15 +101,14 @@ class Architecture:
 
 @dataclass(frozen=True, kw_only=True)
 class Method:
-    """Base of the online methods: what is trained beside L_occ."""
+    """Base of the online methods: what is trained beside L_occ; ``method`` names the kind."""
 
-    kind: ClassVar[str] = ""
     has_sigma: ClassVar[bool] = False
     test_time_keys: ClassVar[tuple[str, ...]] = ()
     """Keys that change evaluation only (not the trained weights): ignored by checkpoint checks."""
 
     def to_dict(self) -> dict[str, Any]:
-        return {"method": self.kind, **asdict(self)}
+        return asdict(self)
 
     def training_dict(self) -> dict[str, Any]:
         return {k: v for k, v in self.to_dict().items() if k not in self.test_time_keys}
@@ -136,18 +118,18 @@ class Method:
 class BaselineMethod(Method):
     """The plain network trained with L_occ."""
 
-    kind: ClassVar[str] = "baseline"
+    method: Literal["baseline"]
 
 
 @dataclass(frozen=True, kw_only=True)
 class ReliOccMethod(Method):
     """ReliOcc online: L_occ + alpha L_au + beta L_ru; sigma from an MLP on v (paper: 4.0, 6.0)."""
 
-    kind: ClassVar[str] = "reliocc"
     has_sigma: ClassVar[bool] = True
-    alpha: float = 4.0
-    beta: float = 6.0
-    sigma_hidden: int = 32
+    method: Literal["reliocc"]
+    alpha: float
+    beta: float
+    sigma_hidden: int
 
     def __post_init__(self) -> None:
         _non_negative("reliocc", alpha=self.alpha, beta=self.beta)
@@ -158,10 +140,10 @@ class ReliOccMethod(Method):
 class HAUMethod(Method):
     """HAU: scalar sigma from a linear layer on v; L_occ + weight * L_hau with T samples."""
 
-    kind: ClassVar[str] = "hau"
     has_sigma: ClassVar[bool] = True
-    weight: float = 1.0
-    samples: int = 10
+    method: Literal["hau"]
+    weight: float
+    samples: int
 
     def __post_init__(self) -> None:
         _positive("hau", weight=self.weight, samples=self.samples)
@@ -171,10 +153,10 @@ class HAUMethod(Method):
 class DULMethod(Method):
     """DUL: per-dimension feature sigma; L_occ + weight * CE_w(head(v + sigma eps)) + kl_weight * KL."""
 
-    kind: ClassVar[str] = "dul"
     has_sigma: ClassVar[bool] = True
-    weight: float = 1.0
-    kl_weight: float = 0.01
+    method: Literal["dul"]
+    weight: float
+    kl_weight: float
 
     def __post_init__(self) -> None:
         _positive("dul", weight=self.weight)
@@ -185,10 +167,10 @@ class DULMethod(Method):
 class MCDMethod(Method):
     """MC dropout: dropout on c (BEV output per voxel) and on v's learned channels; K passes at test time."""
 
-    kind: ClassVar[str] = "mcd"
     test_time_keys: ClassVar[tuple[str, ...]] = ("test_samples",)
-    dropout: float = 0.2
-    test_samples: int = 40
+    method: Literal["mcd"]
+    dropout: float
+    test_samples: int
 
     def __post_init__(self) -> None:
         if not 0.0 < self.dropout < 1.0:
@@ -196,32 +178,17 @@ class MCDMethod(Method):
         _positive("mcd", test_samples=self.test_samples)
 
 
-METHODS: dict[str, type[Method]] = {
-    m.kind: m for m in (BaselineMethod, ReliOccMethod, HAUMethod, DULMethod, MCDMethod)
-}
-
-DEFAULT_METHODS: dict[str, dict[str, Any]] = {
-    "baseline": {"method": "baseline"},
-    "reliocc": {"method": "reliocc", "alpha": 4.0, "beta": 6.0},
-    "reliocc_abs": {"method": "reliocc", "alpha": 4.0, "beta": 0.0},
-    "reliocc_rel": {"method": "reliocc", "alpha": 0.0, "beta": 6.0},
-    "hau": {"method": "hau"},
-    "dul": {"method": "dul"},
-    "mcd": {"method": "mcd"},
-}
-"""The paper's settings for every online model name (params.yaml overrides them)."""
+OnlineMethod = Annotated[
+    Union[BaselineMethod, ReliOccMethod, HAUMethod, DULMethod, MCDMethod], pydantic.Field(discriminator="method")
+]
+"""Any online method, told apart by its ``method`` key (the type params.yaml's models.online holds)."""
 
 
-def parse_method(name: str, values: dict[str, Any] | None = None) -> Method:
-    """Validate one online model's settings; ``values=None`` uses ``DEFAULT_METHODS[name]``."""
-    if values is None:
-        if name not in DEFAULT_METHODS:
-            raise ConfigError(f"model {name!r}: no settings given and no default (known: {', '.join(DEFAULT_METHODS)})")
-        values = DEFAULT_METHODS[name]
-    if not isinstance(values, dict) or "method" not in values:
-        raise ConfigError(f"models.online.{name}: expected a mapping with a 'method' key ({', '.join(METHODS)})")
-    kind = values["method"]
-    if kind not in METHODS:
-        raise ConfigError(f"models.online.{name}.method must be one of {', '.join(METHODS)}; got {kind!r}")
-    rest = {k: v for k, v in values.items() if k != "method"}
-    return _from_dict(METHODS[kind], rest, f"models.online.{name}")
+def parse_architecture(values: Any) -> Architecture:
+    """``models.architecture`` as an ``Architecture`` (ConfigError on a bad key or value)."""
+    return parse(Architecture, values, "models.architecture")
+
+
+def parse_method(name: str, values: Any) -> Method:
+    """One online model's settings ``models.online[name]`` as its method dataclass."""
+    return parse(OnlineMethod, values, f"models.online.{name}")

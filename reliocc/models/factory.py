@@ -9,43 +9,37 @@ from torch import nn
 
 from reliocc.classes import NUM_CLASSES
 from reliocc.data.grid import VoxelGrid
-from reliocc.errors import ConfigError
-from reliocc.models.config import DEFAULT_METHODS, Architecture, parse_method
+from reliocc.models.config import Architecture, Method, parse_architecture, parse_method
 from reliocc.models.occnet import OccupancyNet
-from reliocc.models.trivial import TRIVIAL_MODELS, EmptyPredictor, PriorPredictor
-
-ONLINE_MODELS = tuple(DEFAULT_METHODS)
-"""baseline, reliocc, reliocc_abs, reliocc_rel, hau, dul, mcd."""
+from reliocc.models.trivial import EmptyPredictor, PriorPredictor
 
 
 def build_model(
     name: str,
-    architecture: dict[str, Any],
     grid: VoxelGrid,
-    num_classes: int = NUM_CLASSES,
     *,
-    method: dict[str, Any] | None = None,
+    architecture: Architecture | dict[str, Any] | None = None,
+    method: Method | dict[str, Any] | None = None,
+    num_classes: int = NUM_CLASSES,
     seed: int = 0,
 ) -> nn.Module:
     """Build ``name`` on ``grid`` (the model grid).
 
     Args:
-        name: an online model (``ONLINE_MODELS``, or any name with a ``method`` dict) or a trivial
-            predictor (``empty``, ``prior``: the prior starts uniform; fit it with ``fit_prior``).
-        architecture: ``params.models.architecture`` (ignored by trivial predictors).
+        name: the model's name; ``empty`` and ``prior`` are the trivial predictors (the prior
+            starts uniform; fit it with ``fit_prior``), any other name is a network.
         grid: the model grid (the stored grid downsampled by ``data.grid_downsample``).
+        architecture: ``params.models.architecture`` (a dataclass or its mapping; networks only).
+        method: ``params.models.online[name]`` (a dataclass or its mapping; networks only).
         num_classes: C = S + 1.
-        method: ``params.models.online[name]``; None takes the paper's defaults for known names.
         seed: initial weights come from ``torch.Generator().manual_seed(seed)``.
     """
     if name == "empty":
         return EmptyPredictor(grid, num_classes)
     if name == "prior":
         return PriorPredictor(grid, num_classes)
-    if method is None and name not in ONLINE_MODELS:
-        known = ", ".join((*ONLINE_MODELS, *TRIVIAL_MODELS))
-        raise ConfigError(f"unknown model {name!r}: expected one of {known} (or give its method settings)")
-    arch, settings = Architecture.from_dict(dict(architecture)), parse_method(name, method)
+    arch = architecture if isinstance(architecture, Architecture) else parse_architecture(architecture)
+    settings = method if isinstance(method, Method) else parse_method(name, method)
     # Layer constructors draw torch's default init from the global RNG; fork_rng restores its
     # state afterwards (nothing is seeded) and every weight is then redrawn from our generator.
     with torch.random.fork_rng(devices=[]):

@@ -13,14 +13,11 @@ from pathlib import Path
 
 from reliocc.atomic import atomic_dir, atomic_file, write_json
 from reliocc.errors import DataFormatError
-from reliocc.report.catalog import BASELINE, CLEAN, ONLINE_MODELS, PROPOSED
-from reliocc.report.figures import (
-    error_uncertainty_figure,
-    rejection_figure,
-    reliability_figure,
-    robustness_figure,
-    training_figure,
-)
+from reliocc.report.catalog import BASELINE, CLEAN, PROPOSED, Roles
+from reliocc.report.figures.calibration import rejection_figure, reliability_figure
+from reliocc.report.figures.maps import error_uncertainty_figure
+from reliocc.report.figures.robustness import robustness_figure
+from reliocc.report.figures.training import training_figure
 from reliocc.report.inputs import ReportInputs, gather_inputs, read_samples
 from reliocc.report.provenance import collect_provenance
 from reliocc.report.readme import ReadmeContent, render_readme
@@ -40,9 +37,14 @@ class ReportSettings:
     reliability_margin: float
     map_samples: int
     map_condition: str
-    expected_models: tuple[str, ...] = ()  # models and calibrators meant to run under every condition
-    expected_references: tuple[str, ...] = ()  # trivial predictors meant to run on clean only
-    expected_conditions: tuple[str, ...] = ()
+    online_models: tuple[str, ...] = ()  # trained networks, run under every condition (each has a training log)
+    offline_methods: tuple[str, ...] = ()  # calibrators on the frozen network, run under every condition
+    references: tuple[str, ...] = ()  # trivial predictors, run on clean only
+    conditions: tuple[str, ...] = ()
+
+    @property
+    def roles(self) -> Roles:
+        return Roles(online=self.online_models, offline=self.offline_methods, references=self.references)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -55,6 +57,7 @@ class ReportSources:
     preview: Path | None = None
     data: Path | None = None
     notes: Path | None = None
+    timings: Path | None = None  # untracked stage timings (logs/timings), shown in the provenance when present
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -74,16 +77,16 @@ def find_missing(inputs: ReportInputs, sources: ReportSources, settings: ReportS
     missing = []
     if not sources.metrics.is_dir():
         missing.append(f"metrics folder `{sources.metrics}`")
-    expected = [(m, settings.expected_conditions) for m in settings.expected_models]
-    expected += [(m, (CLEAN,)) for m in settings.expected_references]
+    expected = [(m, settings.conditions) for m in (*settings.online_models, *settings.offline_methods)]
+    expected += [(m, (CLEAN,)) for m in settings.references]
     for model, conditions in expected:
         for condition in conditions:
             if (model, condition) not in inputs.runs:
                 missing.append(f"`{sources.metrics / model / (condition + '.json')}`")
-        if model in ONLINE_MODELS and model not in inputs.train_logs:
+        if model in settings.online_models and model not in inputs.train_logs:
             missing.append(f"`{sources.train / (model + '.csv')}`")
     for model in MAP_MODELS:
-        if model in settings.expected_models and (model, settings.map_condition) not in inputs.sample_paths:
+        if model in settings.online_models and (model, settings.map_condition) not in inputs.sample_paths:
             missing.append(f"`{sources.samples / model / (settings.map_condition + '.npz')}`")
     if sources.preview is None:
         missing.append("corruption preview (no `--preview` given)")
@@ -113,8 +116,8 @@ def _copy_preview(preview: Path | None, folder: Path) -> Path | None:
 
 def _draw_figures(inputs: ReportInputs, sources: ReportSources, settings: ReportSettings, folder: Path) -> dict:
     dpi = settings.figure_dpi
-    online = {m: log for m, log in inputs.train_logs.items() if m in ONLINE_MODELS}
-    offline = {m: log for m, log in inputs.train_logs.items() if m not in ONLINE_MODELS}
+    online = {m: inputs.train_logs[m] for m in settings.online_models if m in inputs.train_logs}
+    offline = {m: inputs.train_logs[m] for m in settings.offline_methods if m in inputs.train_logs}
     samples = {
         m: read_samples(inputs.sample_paths[(m, settings.map_condition)])
         for m in MAP_MODELS if (m, settings.map_condition) in inputs.sample_paths
@@ -144,13 +147,13 @@ def build_report(
     params_path: str,
 ) -> ReportResult:
     """Read every input, then write ``out/figures/``, ``out/summary.json`` and ``out/README.md``."""
-    inputs = gather_inputs(sources.metrics, sources.train, sources.samples)
+    inputs = gather_inputs(sources.metrics, sources.train, sources.samples, settings.roles)
     _check_preview(sources.preview)
     missing = find_missing(inputs, sources, settings)
     notes = sources.notes.read_text() if sources.notes is not None and sources.notes.is_file() else None
     exclude = sorted({str(p) for p in (out, sources.metrics, sources.train, sources.samples)} | {"dvc.lock"})
     provenance = collect_provenance(
-        inputs, repo=repo, params_hash=params_hash, params_path=params_path, data=sources.data,
+        inputs, repo=repo, params_hash=params_hash, params_path=params_path, data=sources.data, timings=sources.timings,
         exclude=[r for r in (_relative(p, repo) for p in exclude) if r is not None],
     )
     reading_text, reading_facts = honest_reading(

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from corruptions.registry import CLEAN, parse_condition
 from reliocc.classes import CLASS_NAMES
 
-CLEAN = "clean"
 CORRUPTIONS = ("frame_drop", "sunlight", "fog", "rain")
 SEVERITIES = ("weak", "strong")
 MISSING_CELL = "\u2013"  # en dash: no file, or the metric is undefined for that run
@@ -62,13 +62,24 @@ ACCURACY_METRICS = ("miou", "iou")
 SECOND_VIEW_COLUMNS = ("miou_present", "prr_sem_occupied", "ece_sem_occupied", "prr_sem_sigma", "prr_geo_sigma")
 """Columns of the second-view table; the sigma ones (PRR ranked by a learned sigma) only where a model has one."""
 
-ONLINE_MODELS = ("baseline", "hau", "dul", "mcd", "reliocc", "reliocc_abs", "reliocc_rel")
-OFFLINE_METHODS = (
-    "temps", "diris", "metac", "depts", "reliocc_cal",
-    "reliocc_cal_scale", "reliocc_cal_abs", "reliocc_cal_rel",
-)
-REFERENCE_MODELS = ("empty", "prior")
-"""Trivial predictors shown for scale, never marked best: all empty, per-voxel training prior."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Roles:
+    """Which models are online networks, offline calibrators and reference predictors (from
+    ``evaluate`` in params.yaml, in its order): tables, figures and the reading take them from
+    here, so a model a user adds is placed where its role says. References are shown for scale,
+    never marked best."""
+
+    online: tuple[str, ...] = ()
+    offline: tuple[str, ...] = ()
+    references: tuple[str, ...] = ()
+
+    def order(self, models: set[str] | list[str] | tuple[str, ...]) -> list[str]:
+        """``models`` in role order (online, offline, references, each as listed), unknown ones last, sorted."""
+        known = (*self.online, *self.offline, *self.references)
+        present = set(models)
+        return [m for m in known if m in present] + sorted(present - set(known))
 BASELINE = "baseline"
 PROPOSED = "reliocc"
 PROPOSED_OFFLINE = "reliocc_cal"
@@ -124,7 +135,7 @@ class TableSpec:
     caption: str
     rows: tuple[str, ...]
     metrics: tuple[str, ...]
-    references: tuple[str, ...] = ()
+    show_references: bool = False
     flags: tuple[str, ...] = ()
     flag_values: tuple[tuple[bool, ...], ...] = ()
 
@@ -134,7 +145,7 @@ ONLINE_TABLE = TableSpec(
     title="Online uncertainty learning (paper Table 2)",
     caption="Each method trained from scratch with the network; clean val split.",
     rows=("baseline", "hau", "dul", "mcd", "reliocc"),
-    references=REFERENCE_MODELS,
+    show_references=True,
     metrics=PAPER_COLUMNS,
 )
 OFFLINE_TABLE = TableSpec(
@@ -173,13 +184,6 @@ def display_name(model: str) -> str:
     return DISPLAY_NAMES.get(model, model)
 
 
-def model_order(models: set[str] | list[str] | tuple[str, ...]) -> list[str]:
-    """Known models in catalog order (online, offline, trivial), then unknown ones sorted."""
-    known = (*ONLINE_MODELS, *OFFLINE_METHODS, *REFERENCE_MODELS)
-    present = set(models)
-    return [m for m in known if m in present] + sorted(present - set(known))
-
-
 def model_colour(model: str) -> str:
     """A fixed hex colour per model, the same in every figure."""
     if model in _COLOURS:
@@ -188,32 +192,15 @@ def model_colour(model: str) -> str:
     return _FALLBACK_COLOURS[index]
 
 
-def split_condition(condition: str) -> tuple[str, str | None]:
-    """``"fog-strong"`` -> ``("fog", "strong")``; ``"clean"`` -> ``("clean", None)``."""
-    if condition == CLEAN or "-" not in condition:
-        return condition, None
-    corruption, _, severity = condition.rpartition("-")
-    return corruption, severity
-
-
 def condition_order(conditions: set[str] | list[str] | tuple[str, ...]) -> list[str]:
     """``clean`` first, then corruptions in the paper's order, weak before strong, unknown ones last."""
 
     def key(condition: str) -> tuple[int, int, int, str]:
         if condition == CLEAN:
             return (0, 0, 0, "")
-        corruption, severity = split_condition(condition)
+        corruption, severity = parse_condition(condition)
         c_rank = CORRUPTIONS.index(corruption) if corruption in CORRUPTIONS else len(CORRUPTIONS)
         s_rank = SEVERITIES.index(severity) if severity in SEVERITIES else len(SEVERITIES)
         return (1, c_rank, s_rank, condition)
 
     return sorted(set(conditions), key=key)
-
-
-def condition_label(condition: str) -> str:
-    """Short label for a figure axis: ``fog-strong`` -> ``fog (s)``."""
-    corruption, severity = split_condition(condition)
-    if severity is None:
-        return corruption.replace("_", " ")
-    short = {"weak": "w", "strong": "s"}.get(severity, severity)
-    return f"{corruption.replace('_', ' ')} ({short})"

@@ -2,7 +2,7 @@
 
 - ``<metrics>/<model>/<condition>.json``: ``{"model", "condition", "metrics", "run"}``
   (``docs/architecture.md``, "Per-run files the report reads").
-- ``<train>/<model>.csv``: one row per epoch, ``epoch, loss, <terms>, lr, wall_time_s``.
+- ``<train>/<model>.csv``: one row per epoch, ``epoch, loss, <terms>, lr`` and optional ``val_<metric>`` columns.
 - ``<samples>/<model>/<condition>.npz``: ``labels``, ``pred``, ``confidence`` (S, X, Y, Z), optional ``sigma``.
 
 A folder or file that is absent is not an error (the report leaves its cells out and lists it);
@@ -21,10 +21,11 @@ from typing import Any
 import numpy as np
 
 from reliocc.errors import DataFormatError
-from reliocc.report.catalog import SCALAR_METRICS
+from reliocc.report.catalog import SCALAR_METRICS, Roles
 
-TRAIN_BOOKKEEPING_COLUMNS = ("epoch", "lr", "wall_time_s")
-"""Columns of a training CSV that are not loss terms."""
+TRAIN_BOOKKEEPING_COLUMNS = ("epoch", "lr")
+"""Columns of a training CSV that are neither loss terms nor val metrics (``val_*``)."""
+VAL_PREFIX = "val_"
 TOTAL_LOSS_COLUMNS = ("loss", "total")
 """Names of the total-loss column (training logs say ``loss``, calibrator fits may say ``total``)."""
 
@@ -55,17 +56,14 @@ class TrainLog:
 
     @property
     def loss_terms(self) -> list[str]:
-        """Every column except ``epoch``, ``lr`` and ``wall_time_s``, the total loss first."""
-        terms = [c for c in self.columns if c not in TRAIN_BOOKKEEPING_COLUMNS]
+        """Every loss column (not ``epoch``, ``lr`` or a ``val_*`` metric), the total loss first."""
+        terms = [c for c in self.columns if c not in TRAIN_BOOKKEEPING_COLUMNS and not c.startswith(VAL_PREFIX)]
         return sorted(terms, key=lambda c: (c not in TOTAL_LOSS_COLUMNS, list(self.columns).index(c)))
 
     @property
-    def wall_time_s(self) -> float:
-        """Seconds the run took: the largest ``wall_time_s`` (elapsed at the end of each epoch, as
-        ``reliocc.engine.train`` writes it, so the last row); 0 when absent."""
-        col = self.columns.get("wall_time_s")
-        finite = col[np.isfinite(col)] if col is not None else np.array([])
-        return float(finite.max()) if finite.size else 0.0
+    def val_metrics(self) -> list[str]:
+        """The val metrics logged after every epoch (``val_iou`` -> ``iou``), in column order."""
+        return [c[len(VAL_PREFIX):] for c in self.columns if c.startswith(VAL_PREFIX)]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -84,6 +82,7 @@ class SampleSet:
 class ReportInputs:
     """Everything found on disk; ``runs`` keyed by (model, condition), ``samples`` by the same."""
 
+    roles: Roles = field(default_factory=Roles)
     runs: dict[tuple[str, str], RunRecord] = field(default_factory=dict)
     train_logs: dict[str, TrainLog] = field(default_factory=dict)
     sample_paths: dict[tuple[str, str], Path] = field(default_factory=dict)
@@ -141,9 +140,6 @@ def read_run(path: Path) -> RunRecord:
     run = doc.get("run", {})
     if not isinstance(run, dict):
         raise _fail(path, "key 'run' must be an object")
-    wall = run.get("wall_time_s")
-    if wall is not None and (isinstance(wall, bool) or not isinstance(wall, (int, float))):
-        raise _fail(path, f"run.wall_time_s must be a number of seconds, got {wall!r}")
     expected = layout_key(path)
     if (doc["model"], doc["condition"]) != expected:
         raise _fail(
@@ -222,9 +218,10 @@ def read_samples(path: Path) -> SampleSet:
     )
 
 
-def gather_inputs(metrics_dir: Path | None, train_dir: Path | None, samples_dir: Path | None) -> ReportInputs:
+def gather_inputs(metrics_dir: Path | None, train_dir: Path | None, samples_dir: Path | None,
+                  roles: Roles | None = None) -> ReportInputs:
     """Read every metrics file and training log found (in sorted order); index the samples files."""
-    inputs = ReportInputs()
+    inputs = ReportInputs(roles=roles or Roles())
     if metrics_dir is not None and metrics_dir.is_dir():
         for path in _tree_files(metrics_dir, ".json"):
             record = read_run(path)

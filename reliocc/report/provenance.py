@@ -80,11 +80,18 @@ def data_manifest(path: Path | None) -> dict:
     return {"path": str(manifest), "sha256": hashlib.sha256(blob).hexdigest(), "content_hash": content}
 
 
-def wall_time(inputs: ReportInputs) -> dict:
-    """Seconds spent: evaluation (sum of ``run.wall_time_s``) and training (sum over logs of their elapsed time)."""
-    evaluation = sum(float(r.run.get("wall_time_s") or 0.0) for r in inputs.runs.values())
-    training = sum(log.wall_time_s for log in inputs.train_logs.values())
-    return {"evaluation_s": evaluation, "training_s": training, "total_s": evaluation + training}
+def wall_time(timings: Path | None) -> dict:
+    """Seconds the stages took, summed per kind (``train``, ``evaluate``, ...), from the untracked
+    ``logs/timings/<kind>/<name>.json`` files the stages write; empty when there are none."""
+    per_kind: dict[str, float] = {}
+    if timings is not None and timings.is_dir():
+        for path in sorted(timings.glob("*/*.json")):
+            try:
+                seconds = float(json.loads(path.read_text())["wall_time_s"])
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+            per_kind[path.parent.name] = per_kind.get(path.parent.name, 0.0) + seconds
+    return {"per_kind_s": {k: round(v, 1) for k, v in sorted(per_kind.items())}, "total_s": round(sum(per_kind.values()), 1)}
 
 
 def collect_provenance(
@@ -94,6 +101,7 @@ def collect_provenance(
     params_hash: str,
     params_path: str,
     data: Path | None,
+    timings: Path | None = None,
     exclude: Iterable[str] = (),
 ) -> dict:
     """Every provenance fact of the report, JSON-ready."""
@@ -106,5 +114,5 @@ def collect_provenance(
         "python": platform.python_version(),
         "platform": platform.platform(),
         "devices": devices,
-        "wall_time": wall_time(inputs),
+        "wall_time": wall_time(timings),
     }

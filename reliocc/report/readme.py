@@ -10,7 +10,6 @@ from reliocc.report.catalog import (
     METRICS,
     PAPER_COLUMNS,
     condition_order,
-    model_order,
 )
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.tables import (
@@ -93,6 +92,14 @@ def _manifest_cell(data: dict) -> str:
     return f"`{data['path']}` sha256 `{data['sha256']}`{content}"
 
 
+def _wall_cell(wall: dict) -> str:
+    kinds = wall.get("per_kind_s") or {}
+    if not kinds:
+        return "not recorded (no `logs/timings/` from the stages)"
+    parts = ", ".join(f"{kind} {seconds:.0f} s" for kind, seconds in kinds.items())
+    return f"{wall.get('total_s', 0.0):.0f} s of stage time in total: {parts} (stages' own timings, `logs/timings/`)"
+
+
 def _provenance_section(prov: dict) -> str:
     git = prov.get("git", {})
     dirty = {True: "dirty (tracked files changed outside the pipeline's outputs)", False: "clean", None: "unknown"}
@@ -104,8 +111,7 @@ def _provenance_section(prov: dict) -> str:
         ("params", f"`{prov.get('params', {}).get('path')}`, hash `{prov.get('params', {}).get('hash')}`"),
         ("data manifest", _manifest_cell(data)),
         ("devices of the runs", ", ".join(prov.get("devices", [])) or "unknown"),
-        ("wall time", f"{wall.get('total_s', 0.0):.1f} s in total: training {wall.get('training_s', 0.0):.1f} s, "
-         f"evaluation {wall.get('evaluation_s', 0.0):.1f} s (sum of the per-run files)"),
+        ("wall time", _wall_cell(wall)),
         ("python", f"{prov.get('python')} on {prov.get('platform')}"),
         ("packages", packages),
     ]
@@ -134,7 +140,7 @@ def _definitions(content: ReadmeContent) -> str:
 def render_readme(content: ReadmeContent) -> str:
     """The whole page as markdown."""
     inputs = content.inputs
-    models, conditions = model_order(inputs.models), condition_order(inputs.conditions)
+    models, conditions = inputs.roles.order(inputs.models), condition_order(inputs.conditions)
     sources = ", ".join(f"`{v}`" for v in content.sources.values())
     header = "\n\n".join([
         TITLE,

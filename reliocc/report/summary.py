@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from reliocc.report.catalog import CLEAN, SCALAR_METRICS, condition_order, model_order
+from reliocc.report.catalog import CLEAN, SCALAR_METRICS, condition_order
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.resilience import resilience_table
 
@@ -41,7 +41,7 @@ def metrics_block(inputs: ReportInputs) -> dict:
 def resilience_block(inputs: ReportInputs) -> dict:
     """model -> {"rates": condition -> metric -> RR, "mrr": metric -> mRR}, for models with clean and a corruption."""
     block: dict = {}
-    for model in model_order(inputs.models):
+    for model in inputs.roles.order(inputs.models):
         conditions = [c for m, c in inputs.runs if m == model]
         if CLEAN not in conditions or len(conditions) < 2:
             continue
@@ -59,7 +59,7 @@ def build_summary(inputs: ReportInputs, *, reading: dict, missing: list[str], pr
     return {
         "schema": SCHEMA,
         "units": "metrics as fractions in [0, 1]; resilience rates as ratios corrupted / clean (1.0 = 100 %)",
-        "models": model_order(inputs.models),
+        "models": inputs.roles.order(inputs.models),
         "conditions": condition_order(inputs.conditions),
         "metrics": metrics_block(inputs),
         "resilience": resilience_block(inputs),

@@ -18,13 +18,11 @@ from reliocc.report.catalog import (
     METRICS,
     MISSING_CELL,
     PROPOSED,
-    REFERENCE_MODELS,
     SECOND_VIEW_COLUMNS,
     SEMANTIC_CLASSES,
     TableSpec,
     condition_order,
     display_name,
-    model_order,
 )
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.resilience import resilience_table
@@ -91,7 +89,7 @@ def method_table(spec: TableSpec, inputs: ReportInputs, condition: str = CLEAN) 
     """The paper-shaped table ``spec`` for ``condition``; None when none of its rows has a file."""
     flags = dict(zip(spec.rows, spec.flag_values))
     rows = [m for m in spec.rows if (m, condition) in inputs.runs]
-    refs = [m for m in spec.references if (m, condition) in inputs.runs]
+    refs = [m for m in inputs.roles.references if (m, condition) in inputs.runs] if spec.show_references else []
     if not rows:
         return None
     grid = _value_grid(inputs, rows + refs, spec.metrics, condition)
@@ -110,17 +108,17 @@ def method_table(spec: TableSpec, inputs: ReportInputs, condition: str = CLEAN) 
 
 def second_view_table(inputs: ReportInputs, condition: str = CLEAN) -> MarkdownTable | None:
     """mIoU over the classes present in the GT, PRR/ECE over GT-occupied voxels only."""
-    models = [m for m in model_order(inputs.models) if (m, condition) in inputs.runs]
+    models = [m for m in inputs.roles.order(inputs.models) if (m, condition) in inputs.runs]
     if not models:
         return None
     grid = _value_grid(inputs, models, SECOND_VIEW_COLUMNS, condition)
     columns = _metric_columns(grid, SECOND_VIEW_COLUMNS)
     if not columns:
         return None
-    compared = [m for m in models if m not in REFERENCE_MODELS]
+    compared = [m for m in models if m not in inputs.roles.references]
     bold = {k: dict(zip(compared, best_flags([grid[m][k] for m in compared], METRICS[k].higher_is_better))) for k in columns}
     body = [
-        [model_cell(m, m in REFERENCE_MODELS), *(_cell(grid[m][k], bold[k].get(m, False)) for k in columns)]
+        [model_cell(m, m in inputs.roles.references), *(_cell(grid[m][k], bold[k].get(m, False)) for k in columns)]
         for m in models
     ]
     return MarkdownTable(
@@ -154,7 +152,7 @@ def per_class_table(
 
 def robustness_models(inputs: ReportInputs) -> list[str]:
     """Models evaluated under at least one corrupted condition, in catalog order."""
-    return [m for m in model_order(inputs.models) if any(c != CLEAN for mm, c in inputs.runs if mm == m)]
+    return [m for m in inputs.roles.order(inputs.models) if any(c != CLEAN for mm, c in inputs.runs if mm == m)]
 
 
 def robustness_tables(inputs: ReportInputs, metric: str) -> tuple[MarkdownTable, MarkdownTable] | None:

@@ -10,9 +10,10 @@ import torch
 from typer.testing import CliRunner
 
 from pipeline.cli import app
-from pipeline.params import load_params
-from reliocc.calibration import CALIBRATORS, load_calibrator
+from reliocc.calibration.config import METHOD_SECTIONS
+from reliocc.calibration.files import load_calibrator
 from reliocc.errors import CheckpointError
+from tests.params_sections import load_all
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = str(ROOT / "configs/tiny.yaml")
@@ -20,7 +21,7 @@ SMALL_DATA = [
     "--set", "data.synthetic.frames_per_sequence=5",
     "--set", "data.synthetic.sequences={train: 1, calib: 1, val: 1}",
 ]
-FAST = ["--set", "calibrate.steps=15", "--set", "calibrate.batch_size=256", "--set", "calibrate.log_every=5"]
+FAST = ["--set", "calibrate.fit.steps=15", "--set", "calibrate.fit.batch_size=256", "--set", "calibrate.fit.log_every=5"]
 
 
 def invoke(*args: str):
@@ -30,16 +31,19 @@ def invoke(*args: str):
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """A 3-frame synthetic dataset and a baseline checkpoint with its initial weights (no training)."""
-    from pipeline.train import online_settings, open_split
-    from reliocc.models import build_model, save_checkpoint
+    from reliocc.data.dataset import open_split
+    from reliocc.models.checkpoint import save_checkpoint
+    from reliocc.models.factory import build_model
 
     folder = tmp_path_factory.mktemp("calibrate")
     data = folder / "dataset"
     result = invoke("data", "prepare", "--params", TINY, *SMALL_DATA, "--out", str(data))
     assert result.exit_code == 0, result.output
-    p = load_params(TINY)
-    _, grid, fingerprint = open_split(p, data, "calib")
-    net = build_model("baseline", p.models.architecture.model_dump(), grid, method=online_settings(p, "baseline"), seed=3)
+    p = load_all(TINY)
+    dataset, fingerprint = open_split(data, "calib", window=p.data.window, image_size=p.data.image_size,
+                                      grid_downsample=p.data.grid_downsample)
+    net = build_model("baseline", dataset.model_grid, architecture=p.models.architecture,
+                      method=p.models.online["baseline"], seed=3)
     checkpoint = folder / "baseline.pt"
     save_checkpoint(checkpoint, net, data_manifest_sha256=fingerprint)
     other = folder / "other.pt"
@@ -57,13 +61,13 @@ def test_one_method(setup, tmp_path: Path) -> None:
     out = tmp_path / "temps.pt"
     result = calibrate(setup, "--method", "temps", "--out", str(out))
     assert result.exit_code == 0, result.output
-    assert "calib scans" in result.output and "temps: 15 steps x 256 voxels" in result.output
+    assert "calib scans" in result.output and "temps: 15 steps in" in result.output
     assert "NLL" in result.output and "ECE" in result.output and "argmax changed 0.00%" in result.output
     cal = load_calibrator(out)
     meta = cal.meta
     assert meta["split"] == "calib" and meta["method"] == "temps" and meta["fit"]["steps"] == 15
     assert meta["after"]["nll"] <= meta["before"]["nll"] + 1e-6  # NLL is what the fit lowers
-    from reliocc.models import file_sha256
+    from reliocc.models.checkpoint import file_sha256
 
     assert meta["base_checkpoint_sha256"] == file_sha256(setup["checkpoint"])
     assert load_calibrator(out, base_checkpoint_sha256=meta["base_checkpoint_sha256"]).name == "temps"
@@ -74,24 +78,20 @@ def test_one_method(setup, tmp_path: Path) -> None:
 @pytest.mark.slow  # builds a synthetic dataset once (~10 s) for the module
 def test_all_methods_from_one_pass_are_byte_identical_on_rerun(setup, tmp_path: Path) -> None:
     first, second = tmp_path / "a", tmp_path / "b"
-    summary = tmp_path / "summary.json"
     logs = tmp_path / "train"
-    result = calibrate(setup, "--all", "--out-dir", str(first), "--summary", str(summary), "--log-dir", str(logs))
+    result = calibrate(setup, "--all", "--out-dir", str(first), "--log-dir", str(logs))
     assert result.exit_code == 0, result.output
     assert result.output.count("frozen baseline") == 1  # one pass of the network for all methods
-    record = json.loads(summary.read_text())
-    assert set(record["methods"]) == set(CALIBRATORS)
-    for name in CALIBRATORS:
+    for name in METHOD_SECTIONS:
         cal = load_calibrator(first / f"{name}.pt")
         assert cal.name == name and cal.meta["preserves_argmax"] == cal.preserves_argmax
         if cal.preserves_argmax:
-            assert record["methods"][name]["after"]["argmax_changed"] == 0.0
+            assert cal.meta["after"]["argmax_changed"] == 0.0
         # The fitting curve, one row per 5 steps, in the reports/train CSV layout the report reads.
         lines = (logs / f"{name}.csv").read_text().splitlines()
         header = lines[0].split(",")
-        assert header[:2] == ["epoch", "loss"] and header[-2:] == ["lr", "wall_time_s"] and len(lines) == 1 + 3
+        assert header[:2] == ["epoch", "loss"] and header[-1] == "lr" and len(lines) == 1 + 3
         assert ("ru" in header) is (name in ("reliocc_cal", "reliocc_cal_rel"))
-        assert json.loads((logs / f"{name}.json").read_text())["meta"]["method"] == name
     # The same methods fitted one at a time draw the same streams: identical files.
     result = calibrate(setup, "--method", "reliocc_cal", "--method", "metac", "--out-dir", str(second))
     assert result.exit_code == 0, result.output
@@ -103,15 +103,15 @@ def test_all_methods_from_one_pass_are_byte_identical_on_rerun(setup, tmp_path: 
 def test_calibrator_runs_in_the_evaluation_engine(setup, tmp_path: Path) -> None:
     from torch.utils.data import DataLoader
 
-    from pipeline.train import open_split
-    from reliocc.data.dataset import collate_samples
-    from reliocc.engine import run_evaluation
-    from reliocc.models import load_checkpoint
+    from reliocc.data.dataset import collate_samples, open_split
+    from reliocc.engine.infer import run_evaluation
+    from reliocc.models.checkpoint import load_checkpoint
 
     result = calibrate(setup, "--method", "reliocc_cal", "--method", "depts", "--out-dir", str(tmp_path))
     assert result.exit_code == 0, result.output
-    p = load_params(TINY)
-    dataset, _, _ = open_split(p, setup["data"], "calib")
+    p = load_all(TINY)
+    dataset, _ = open_split(setup["data"], "calib", window=p.data.window, image_size=p.data.image_size,
+                            grid_downsample=p.data.grid_downsample)
     net, _ = load_checkpoint(setup["checkpoint"])
     heads = {"model": None, **{n: load_calibrator(tmp_path / f"{n}.pt") for n in ("reliocc_cal", "depts")}}
     loader = DataLoader(dataset, batch_size=1, collate_fn=collate_samples)

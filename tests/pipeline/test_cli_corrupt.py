@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 import corruptions
-from pipeline import corrupt_io
+from reliocc.data import corrupted as corrupt_io
 from pipeline.cli import app
 from reliocc.data import semantickitti as sk
 from reliocc.data.manifest import write_manifest

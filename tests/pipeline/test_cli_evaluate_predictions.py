@@ -16,7 +16,7 @@ from reliocc.data.downsample import downsample_labels
 from reliocc.data.grid import VoxelGrid
 from reliocc.data.manifest import grid_to_json, write_manifest
 from reliocc.data.semantickitti import write_voxels
-from reliocc.metrics import OccupancyMetrics
+from reliocc.metrics.accumulators import OccupancyMetrics
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS = ROOT / "configs" / "tiny.yaml"

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from pipeline.cli import app
 from pipeline.params.evaluation import ReportParams
-from reliocc.report.specimen import write_specimen_runs
+from tests.reliocc.report_specimen import write_specimen_runs
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS = ROOT / "configs" / "tiny.yaml"

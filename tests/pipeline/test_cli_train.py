@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 import os
 import subprocess
@@ -15,47 +14,33 @@ import pytest
 from typer.testing import CliRunner
 
 from pipeline.cli import app
-from pipeline.params import load_params
-from pipeline.params.models import ArchitectureParams, BaselineParams, DULParams, HAUParams, MCDParams, ReliOccParams
-from reliocc.models.config import Architecture, BaselineMethod, DULMethod, HAUMethod, MCDMethod, ReliOccMethod
+from reliocc.models.checkpoint import read_checkpoint
+from tests.params_sections import load_all
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ROOT / "configs" / "tiny.yaml"
-ONE_THREAD = ("--set", "train.threads=1")  # the test machine's cores are shared: no OpenMP spinning
+ONE_THREAD = {"train": ("--set", "train.threads=1"), "evaluate": ("--set", "evaluate.threads=1")}
+"""The test machine's cores are shared: no OpenMP spinning."""
 runner = CliRunner()
 
 
 def invoke(*args: str):
     args = tuple(str(a) for a in args)
-    if args and args[0] in ("train", "evaluate"):
-        args = (*args, *ONE_THREAD)
+    if args and args[0] in ONE_THREAD:
+        args = (*args, *ONE_THREAD[args[0]])
     return runner.invoke(app, list(args))
-
-
-@pytest.mark.parametrize(
-    "params_model, library",
-    [(ArchitectureParams, Architecture), (BaselineParams, BaselineMethod), (ReliOccParams, ReliOccMethod),
-     (HAUParams, HAUMethod), (DULParams, DULMethod), (MCDParams, MCDMethod)],
-)
-def test_params_mirror_the_library_configs(params_model, library) -> None:
-    library_fields = {f.name for f in dataclasses.fields(library)}
-    params_fields = set(params_model.model_fields) - {"method"}
-    assert params_fields == library_fields
 
 
 @pytest.mark.parametrize("path", ["params.yaml", "configs/tiny.yaml"])
 def test_every_online_model_builds_from_the_params(path: str) -> None:
-    from reliocc.models import ONLINE_MODELS, build_model
-    from reliocc.models.config import parse_method
-
-    p = load_params(ROOT / path)
-    assert set(ONLINE_MODELS) <= set(p.models.online)
-    for name, settings in p.models.online.items():
-        parse_method(name, settings.model_dump())
     from reliocc.data.grid import VoxelGrid
+    from reliocc.models.factory import build_model
 
+    p = load_all(ROOT / path)
     grid = VoxelGrid(shape=(16, 16, 2), voxel_size=3.2)
-    build_model("reliocc", p.models.architecture.model_dump(), grid, method=p.models.online["reliocc"].model_dump())
+    for name in p.evaluate.models:
+        model = build_model(name, grid, architecture=p.models.architecture, method=p.models.online[name])
+        assert model.method == p.models.online[name]
 
 
 @pytest.fixture(scope="module")
@@ -79,10 +64,11 @@ def trained(tiny_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.slow
 def test_train_writes_checkpoint_and_log(trained: Path) -> None:
     rows = list(csv.DictReader((trained / "reports/train/baseline.csv").open()))
-    assert list(rows[0]) == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "lr", "wall_time_s"]
-    assert len(rows) == load_params(TINY).train.epochs
-    meta = json.loads((trained / "reports/train/baseline.json").read_text())["meta"]
-    assert meta["model"] == "baseline" and len(meta["class_weights"]) == 20 and meta["checkpoint_sha256"]
+    assert list(rows[0])[:6] == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "lr"]
+    assert len(rows) == load_all(TINY).train.epochs
+    assert not any("wall" in column for column in rows[0])  # versioned: no timings
+    meta = read_checkpoint(trained / "models/baseline.pt")
+    assert meta["model"] == "baseline" and len(meta["extra"]["class_weights"]) == 20
     assert (trained / "models/prior.pt").is_file() and (trained / "models/empty.pt").is_file()
 
 
@@ -96,7 +82,7 @@ def test_train_is_byte_identical_when_repeated(tiny_data: Path, trained: Path, t
 
 @pytest.mark.slow
 def test_train_is_byte_identical_in_another_process(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
-    cmd = [sys.executable, "-m", "pipeline", "train", "--model", "baseline", "--params", str(TINY), *ONE_THREAD,
+    cmd = [sys.executable, "-m", "pipeline", "train", "--model", "baseline", "--params", str(TINY), *ONE_THREAD["train"],
            "--data", str(tiny_data), "--out", str(tmp_path / "other.pt"), "--log", str(tmp_path / "other.csv")]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
@@ -117,24 +103,19 @@ def test_evaluate_model_writes_the_contract(name: str, tiny_data: Path, trained:
     assert {"iou", "miou", "ece_sem", "prr_geo"} <= set(blob["metrics"])
     run = blob["run"]
     assert run["num_samples"] > 0 and run["calibrator"] is None and len(run["checkpoint_sha256"]) == 64
-    assert run["mc_samples"] == (load_params(TINY).models.online["mcd"].test_samples if name == "mcd" else 1)
+    assert run["mc_samples"] == (load_all(TINY).models.online["mcd"].test_samples if name == "mcd" else 1)
     with np.load(samples) as arrays:
         assert arrays["labels"].dtype == np.uint8 and arrays["confidence"].dtype == np.float16
-        assert arrays["labels"].shape[0] == min(load_params(TINY).evaluate.save_samples, run["num_samples"])
+        assert arrays["labels"].shape[0] == min(load_all(TINY).evaluate.save_samples, run["num_samples"])
     if name == "empty":
         assert blob["metrics"]["iou"] == 0.0
 
 
 @pytest.mark.slow
 def test_evaluate_with_a_calibrator(tiny_data: Path, trained: Path) -> None:
-    calibration = pytest.importorskip("reliocc.calibration")
-    if not hasattr(calibration, "load_calibrator"):
-        pytest.skip("reliocc.calibration.load_calibrator not available yet")
     cal = trained / "models/temps.pt"
     result = invoke("calibrate", "--method", "temps", "--checkpoint", trained / "models/baseline.pt",
                     "--params", TINY, "--data", tiny_data, "--out", cal)
-    if result.exit_code != 0 and "No such command" in result.output:
-        pytest.skip("reliocc calibrate not available yet")
     assert result.exit_code == 0, result.output
     out = trained / "reports/metrics/baseline/clean-cal.json"
     result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", trained / "models/baseline.pt",
@@ -185,6 +166,5 @@ def test_torchrun_two_ranks(tiny_data: Path, trained: Path, tmp_path: Path) -> N
     done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     assert (tmp_path / "models/reliocc.pt").is_file()
-    meta = json.loads((tmp_path / "reports/train/reliocc.json").read_text())["meta"]
-    assert meta["world_size"] == 2
+    assert read_checkpoint(tmp_path / "models/reliocc.pt")["extra"]["world_size"] == 2
     assert done.stdout.count("reliocc: ") == 1  # rank 0 alone reports and writes

@@ -28,6 +28,29 @@ SMALL_ARCH = {
     "location_prior": True,
     "history_grad": False,
 }
+METHODS = {
+    "baseline": {"method": "baseline"},
+    "reliocc": {"method": "reliocc", "alpha": 4.0, "beta": 6.0, "sigma_hidden": 8},
+    "reliocc_abs": {"method": "reliocc", "alpha": 4.0, "beta": 0.0, "sigma_hidden": 8},
+    "reliocc_rel": {"method": "reliocc", "alpha": 0.0, "beta": 6.0, "sigma_hidden": 8},
+    "hau": {"method": "hau", "weight": 1.0, "samples": 10},
+    "dul": {"method": "dul", "weight": 1.0, "kl_weight": 0.01},
+    "mcd": {"method": "mcd", "dropout": 0.2, "test_samples": 40},
+}
+"""Every online model with the paper's settings (params.yaml's values, smaller sigma heads)."""
+
+
+def small_model(name: str, *, seed: int = 0, arch: dict | None = None, method: dict | None = None,
+                grid: VoxelGrid = GRID) -> torch.nn.Module:
+    """``build_model`` with ``SMALL_ARCH`` and ``METHODS[name]`` unless given (trivial names take neither)."""
+    from reliocc.models.config import is_trivial
+    from reliocc.models.factory import build_model
+
+    if is_trivial(name):
+        return build_model(name, grid)
+    return build_model(name, grid, architecture=arch or SMALL_ARCH, method=method or METHODS[name], seed=seed)
+
+
 # KITTI velodyne -> camera (REFERENCES.md section 1), rows of Tr plus [0, 0, 0, 1].
 TR = torch.tensor(
     [

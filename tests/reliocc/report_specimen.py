@@ -15,8 +15,15 @@ import numpy as np
 
 from reliocc.atomic import write_json
 from reliocc.classes import CLASS_NAMES, IGNORE
-from reliocc.report.catalog import CLEAN, split_condition
+from reliocc.report.catalog import Roles
+from corruptions.registry import CLEAN, parse_condition
 
+SPECIMEN_ROLES = Roles(
+    online=("baseline", "hau", "dul", "mcd", "reliocc", "reliocc_abs", "reliocc_rel"),
+    offline=("temps", "diris", "metac", "depts", "reliocc_cal", "reliocc_cal_scale", "reliocc_cal_abs", "reliocc_cal_rel"),
+    references=("empty", "prior"),
+)
+"""Every name the paper's tables use, in params.yaml's roles (what ``ReportSettings.roles`` gives)."""
 ECE_BINS = 15
 REJECTION_POINTS = 101
 
@@ -80,8 +87,8 @@ def specimen_metrics(rng: np.random.Generator, *, strength: float = 1.0) -> dict
 
 
 def _strength(condition: str) -> float:
-    severity = split_condition(condition)[1]
-    return {None: 1.0, "weak": 0.9, "strong": 0.75}.get(severity, 0.8)
+    severity = parse_condition(condition)[1]
+    return {"none": 1.0, "weak": 0.9, "strong": 0.75}.get(severity, 0.8)
 
 
 def write_specimen_runs(
@@ -95,8 +102,8 @@ def write_specimen_runs(
                 "model": model,
                 "condition": condition,
                 "metrics": specimen_metrics(rng, strength=_strength(condition) if condition != CLEAN else 1.0),
-                "run": {"checkpoint_sha256": "0" * 64, "num_samples": 4, "wall_time_s": float(rng.uniform(1, 5)),
-                        "device": "cpu", "mc_samples": 1, "calibrator": None},
+                "run": {"checkpoint_sha256": "0" * 64, "num_samples": 4, "device": "cpu", "mc_samples": 1,
+                        "calibrator": None},
             }
             write_json(metrics_dir / model / f"{condition}.json", doc)
             written[(model, condition)] = doc
@@ -104,17 +111,15 @@ def write_specimen_runs(
 
 
 def write_specimen_train_log(path: Path, terms: Sequence[str], epochs: int, rng: np.random.Generator) -> None:
-    """A decreasing per-epoch loss CSV: ``epoch`` (from 1), ``loss``, ``terms``, ``lr``, ``wall_time_s`` (elapsed)."""
+    """A decreasing per-epoch loss CSV: ``epoch`` (from 1), ``loss``, ``terms``, ``lr``, ``val_iou`` (rising)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["epoch", "loss", *terms, "lr", "wall_time_s"])
+        writer.writerow(["epoch", "loss", *terms, "lr", "val_iou"])
         start = rng.uniform(1.0, 3.0, len(terms))
-        elapsed = 0.0
         for epoch in range(1, epochs + 1):
             values = start * np.exp(-0.3 * epoch) * rng.uniform(0.95, 1.05, len(terms))
-            elapsed += float(rng.uniform(2, 4))
-            writer.writerow([epoch, float(values.sum()), *map(float, values), 0.002, elapsed])
+            writer.writerow([epoch, float(values.sum()), *map(float, values), 0.002, 0.6 - 0.3 * np.exp(-0.5 * epoch)])
 
 
 def write_specimen_samples(

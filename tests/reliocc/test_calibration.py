@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import subprocess
@@ -14,14 +15,11 @@ import torch.nn.functional as F
 import yaml
 from torch import nn
 
-from pipeline.params.calibration import OfflineParams
-from reliocc.calibration import (
-    CALIBRATORS,
-    CONFIG_SECTIONS,
-    build_calibrator,
-    load_calibrator,
-    save_calibrator,
-)
+from reliocc.calibration.config import OfflineConfigs
+from reliocc.calibration.files import load_calibrator, save_calibrator
+from reliocc.calibration.fitting import fit_calibrator
+from reliocc.calibration.registry import CALIBRATORS, CONFIG_SECTIONS, build_calibrator
+from reliocc.schema import parse
 from reliocc.errors import CheckpointError, ConfigError
 from reliocc.models.outputs import VoxelOutputs
 
@@ -30,13 +28,13 @@ C, D = 20, 24
 METHODS = list(CALIBRATORS)
 
 
-def offline_sections(path: Path = ROOT / "params.yaml") -> OfflineParams:
-    """The ``models.offline`` sections of a params file (validated by its own pydantic model)."""
-    return OfflineParams.model_validate(yaml.safe_load(path.read_text())["models"]["offline"])
+def offline_sections(path: Path = ROOT / "params.yaml") -> OfflineConfigs:
+    """The ``models.offline`` sections of a params file (the library's own config dataclasses)."""
+    return parse(OfflineConfigs, yaml.safe_load(path.read_text())["models"]["offline"], "models.offline")
 
 
 def config(method: str, **changes: object) -> dict:
-    return {**getattr(offline_sections(), CONFIG_SECTIONS[method]).model_dump(), **changes}
+    return {**dataclasses.asdict(getattr(offline_sections(), CONFIG_SECTIONS[method])), **changes}
 
 
 def synthetic(n: int, t_true: float, seed: int = 0) -> tuple[VoxelOutputs, nn.Linear, torch.Tensor]:
@@ -63,7 +61,7 @@ def synthetic(n: int, t_true: float, seed: int = 0) -> tuple[VoxelOutputs, nn.Li
 def fit(method: str, outputs: VoxelOutputs, head: nn.Module, *, seed: int = 1, steps: int = 600,
         batch_size: int = 2000, **changes):
     cal = build_calibrator(method, config(method, **changes), C, D)
-    report = cal.fit(outputs, head=head, epochs=1000, max_steps=steps, lr=3e-3, batch_size=batch_size,
+    report = fit_calibrator(cal, outputs, head=head, epochs=1000, max_steps=steps, lr=3e-3, batch_size=batch_size,
                      generator=torch.Generator().manual_seed(seed))
     return cal, report
 
@@ -273,7 +271,7 @@ def test_fit_is_deterministic(method: str, data) -> None:
     assert _state_digest(first) == _state_digest(again)
     assert _state_digest(first) != _state_digest(other)
     # A second fit of the same module starts afresh and lands on the same parameters.
-    first.fit(outputs, head=head, epochs=1000, max_steps=30, lr=3e-3, batch_size=2000,
+    fit_calibrator(first, outputs, head=head, epochs=1000, max_steps=30, lr=3e-3, batch_size=2000,
               generator=torch.Generator().manual_seed(7))
     assert _state_digest(first) == _state_digest(again)
     assert report.steps == 30
@@ -318,23 +316,23 @@ def test_head_stays_frozen_and_flags_restored(data) -> None:
 def test_report_counts_steps_and_epochs(data) -> None:
     outputs, head, _ = data
     cal = build_calibrator("temps", config("temps"), C, D)
-    report = cal.fit(outputs, epochs=2, lr=1e-3, batch_size=7000, generator=torch.Generator().manual_seed(0))
+    report = fit_calibrator(cal, outputs, epochs=2, lr=1e-3, batch_size=7000, generator=torch.Generator().manual_seed(0))
     assert (report.steps, report.epochs, report.voxels) == (2 * math.ceil(20_000 / 7000), 2, 20_000)
     assert set(report.epoch_losses[0]) == {"nll", "total"}
-    report = cal.fit(outputs, epochs=5, max_steps=4, lr=1e-3, batch_size=7000, generator=torch.Generator().manual_seed(0))
+    report = fit_calibrator(cal, outputs, epochs=5, max_steps=4, lr=1e-3, batch_size=7000, generator=torch.Generator().manual_seed(0))
     assert (report.steps, report.epochs) == (4, 2)
 
 
 def test_config_errors() -> None:
     with pytest.raises(ConfigError, match="unknown calibration method 'tempS'.*temps"):
         build_calibrator("tempS", {}, C, D)
-    with pytest.raises(ConfigError, match="temps: unknown config key 'init_temp'"):
+    with pytest.raises(ConfigError, match=r"models.offline.temps.init_temp: unknown key \(and 1 more\)"):
         build_calibrator("temps", {"init_temp": 1.0}, C, D)
-    with pytest.raises(ConfigError, match="diris: missing config key 'odir_mu'"):
+    with pytest.raises(ConfigError, match="models.offline.diris.odir_mu: missing key"):
         build_calibrator("diris", {"odir_lambda": 0.1}, C, D)
-    with pytest.raises(ConfigError, match="'affine' must be a bool"):
-        build_calibrator("reliocc_cal", config("reliocc_cal", affine="yes"), C, D)
-    with pytest.raises(ConfigError, match="'hidden' must be a int"):
+    with pytest.raises(ConfigError, match="models.offline.reliocc_cal.affine: Input should be a valid boolean"):
+        build_calibrator("reliocc_cal", config("reliocc_cal", affine="maybe"), C, D)
+    with pytest.raises(ConfigError, match="reliocc_cal.hidden: Input should be a valid integer"):
         build_calibrator("reliocc_cal", config("reliocc_cal", hidden=2.5), C, D)
     with pytest.raises(ConfigError, match="init_t1 > init_t2"):
         build_calibrator("depts", config("depts", init_t1=0.5), C, D)
@@ -352,7 +350,7 @@ def test_input_errors(data) -> None:
     with pytest.raises(ConfigError, match=r"features must be \(20000, 24\)"):
         rel(outputs.logits, features=outputs.features[:, :3])
     with pytest.raises(ConfigError, match="completion head"):
-        rel.fit(outputs, head=None, **kwargs)
+        fit_calibrator(rel, outputs, head=None, **kwargs)
     depts = build_calibrator("depts", config("depts"), C, D)
     with pytest.raises(ConfigError, match="needs the voxel-centre depth"):
         depts(outputs.logits)
@@ -362,31 +360,24 @@ def test_input_errors(data) -> None:
     bad = VoxelOutputs(logits=outputs.logits, features=outputs.features,
                        labels=outputs.labels.clone().index_fill_(0, torch.tensor([0]), 255), depth=outputs.depth)
     with pytest.raises(ConfigError, match="labels must be int64 in 0..19"):
-        temps.fit(bad, **kwargs)
+        fit_calibrator(temps, bad, **kwargs)
     nan = VoxelOutputs(logits=outputs.logits.clone().index_fill_(0, torch.tensor([3]), float("nan")),
                        features=outputs.features, labels=outputs.labels, depth=outputs.depth)
     with pytest.raises(ConfigError, match="NaN or inf"):
-        temps.fit(nan, **kwargs)
+        fit_calibrator(temps, nan, **kwargs)
     with pytest.raises(ConfigError, match="batch_size >= 1"):
-        temps.fit(outputs, epochs=1, lr=1e-3, batch_size=0, generator=gen)
+        fit_calibrator(temps, outputs, epochs=1, lr=1e-3, batch_size=0, generator=gen)
     negative = VoxelOutputs(logits=outputs.logits, features=outputs.features, labels=outputs.labels,
                             depth=-outputs.depth)
     with pytest.raises(ConfigError, match="depth must be finite and >= 0"):
-        depts.fit(negative, **kwargs)
+        fit_calibrator(depts, negative, **kwargs)
 
 
 @pytest.mark.parametrize("path", ["params.yaml", "configs/tiny.yaml"])
 def test_params_sections_build_every_method(path: str) -> None:
     sections = offline_sections(ROOT / path)
     for method in METHODS:
-        cal = build_calibrator(method, getattr(sections, CONFIG_SECTIONS[method]).model_dump(), C, D)
-        assert cal.name == method
-
-
-def test_pydantic_params_mirror_library_configs() -> None:
-    from dataclasses import fields
-
-    sections = offline_sections()
-    for method, cls in CALIBRATORS.items():
-        section = type(getattr(sections, CONFIG_SECTIONS[method]))
-        assert set(section.model_fields) == {f.name for f in fields(cls.Config)}, method
+        config = getattr(sections, CONFIG_SECTIONS[method])
+        cal = build_calibrator(method, config, C, D)
+        assert cal.name == method and cal.cfg is config
+        assert build_calibrator(method, dataclasses.asdict(config), C, D).cfg == config  # as stored in a file

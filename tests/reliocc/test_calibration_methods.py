@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -11,17 +12,14 @@ import torch.nn.functional as F
 import yaml
 from torch import nn
 
-from pipeline.params.calibration import OfflineParams
-from reliocc.calibration import CONFIG_SECTIONS, build_calibrator, predictive_entropy, top1_ece
+from reliocc.calibration.config import MIN_DEPTH_SCALE, MIN_TEMPERATURE, OfflineConfigs
 from reliocc.calibration.diris import odir_penalty
-from reliocc.calibration.depts import MIN_DEPTH_SCALE
+from reliocc.calibration.fitting import fit_calibrator
 from reliocc.calibration.metac import entropy_threshold
-from reliocc.calibration.reliocc import (
-    MIN_TEMPERATURE,
-    absolute_uncertainty_loss,
-    mix_weight,
-    relative_uncertainty_loss,
-)
+from reliocc.calibration.registry import CONFIG_SECTIONS, build_calibrator
+from reliocc.calibration.scores import calibration_scores, predictive_entropy
+from reliocc.losses.uncertainty import absolute_uncertainty_loss, mix_pairs, relative_uncertainty_loss
+from reliocc.schema import parse
 from reliocc.classes import EMPTY
 from reliocc.models.outputs import VoxelOutputs
 
@@ -30,8 +28,8 @@ C, D = 20, 6
 
 
 def config(method: str, **changes: object) -> dict:
-    sections = OfflineParams.model_validate(yaml.safe_load((ROOT / "params.yaml").read_text())["models"]["offline"])
-    return {**getattr(sections, CONFIG_SECTIONS[method]).model_dump(), **changes}
+    sections = parse(OfflineConfigs, yaml.safe_load((ROOT / "params.yaml").read_text())["models"]["offline"])
+    return {**dataclasses.asdict(getattr(sections, CONFIG_SECTIONS[method])), **changes}
 
 
 # ---------------------------------------------------------------------- scores
@@ -50,7 +48,7 @@ def test_entropy_matches_naive_and_survives_underflow() -> None:
     assert float(predictive_entropy(torch.zeros(1, C))) == pytest.approx(math.log(C))
 
 
-def test_top1_ece_matches_naive_loop() -> None:
+def test_calibration_scores_ece_matches_naive_loop() -> None:
     g = torch.Generator().manual_seed(1)
     probs = torch.randn(3000, C, generator=g).mul(2).softmax(-1)
     labels = torch.randint(0, C, (3000,), generator=g)
@@ -61,7 +59,8 @@ def test_top1_ece_matches_naive_loop() -> None:
         inside = (conf > lo) & (conf <= hi)
         if inside.any():
             total += float(inside.sum()) / 3000 * abs(float(conf[inside].mean()) - float((pred[inside] == labels[inside]).float().mean()))
-    assert top1_ece(probs, labels) == pytest.approx(total, abs=1e-6)
+    outputs = VoxelOutputs(logits=probs.log(), features=torch.zeros(3000, D), labels=labels, depth=torch.ones(3000))
+    assert calibration_scores(outputs, None, chunk=1000)["ece"] == pytest.approx(total, abs=1e-6)
 
 
 # ---------------------------------------------------------------------- DiriS
@@ -82,7 +81,7 @@ def test_diris_formula() -> None:
         z = torch.tensor([[1.0, 2.0, -1.0, 0.5]])
         expected = torch.softmax(cal.weight @ torch.log_softmax(z, -1)[0] + cal.bias, -1)
         torch.testing.assert_close(cal(z)[0], expected)
-    terms = cal.loss_terms(cal._take(VoxelOutputs(logits=z, features=torch.zeros(1, 1), labels=torch.tensor([1]),
+    terms = cal.loss_terms(cal.take(VoxelOutputs(logits=z, features=torch.zeros(1, 1), labels=torch.tensor([1]),
                                                   depth=torch.zeros(1)), torch.tensor([0])), head=None, generator=None)
     assert set(terms) == {"nll", "odir"}
     assert float(terms["odir"].detach()) == pytest.approx(float(odir_penalty(cal.weight, cal.bias, 0.01, 0.01).detach()))
@@ -104,7 +103,7 @@ def _entropy_outputs() -> VoxelOutputs:
 def test_metac_threshold_is_the_quantile_of_held_out_correct_voxels() -> None:
     outputs = _entropy_outputs()
     cal = build_calibrator("metac", config("metac", miscoverage=0.1, threshold_samples=300), C, D)
-    report = cal.fit(outputs, epochs=2, lr=1e-2, batch_size=500, generator=torch.Generator().manual_seed(3))
+    report = fit_calibrator(cal, outputs, epochs=2, lr=1e-2, batch_size=500, generator=torch.Generator().manual_seed(3))
     entropy = predictive_entropy(outputs.logits)
     correct = (outputs.logits.argmax(-1) == outputs.labels).nonzero().squeeze(1)
     assert report.info["threshold_samples"] == 300 == min(correct.numel() // 10, 300)
@@ -122,7 +121,7 @@ def test_metac_threshold_is_the_quantile_of_held_out_correct_voxels() -> None:
 def test_metac_rejects_to_uniform_and_empty() -> None:
     outputs = _entropy_outputs()
     cal = build_calibrator("metac", config("metac"), C, D)
-    cal.fit(outputs, epochs=1, lr=1e-2, batch_size=500, generator=torch.Generator().manual_seed(3))
+    fit_calibrator(cal, outputs, epochs=1, lr=1e-2, batch_size=500, generator=torch.Generator().manual_seed(3))
     with torch.no_grad():
         probs = cal(outputs.logits)
     rejected = predictive_entropy(outputs.logits) >= cal.threshold
@@ -141,7 +140,7 @@ def test_metac_without_correct_voxels_is_an_error() -> None:
     labels = (logits.argmax(-1) + 1) % C
     cal = build_calibrator("metac", config("metac"), C, D)
     with pytest.raises(Exception, match="no correctly classified"):
-        cal.fit(VoxelOutputs(logits=logits, features=torch.zeros(100, D), labels=labels, depth=torch.ones(100)),
+        fit_calibrator(cal, VoxelOutputs(logits=logits, features=torch.zeros(100, D), labels=labels, depth=torch.ones(100)),
                 epochs=1, lr=1e-3, batch_size=10, generator=torch.Generator())
 
 
@@ -188,51 +187,30 @@ def test_depts_temperature_stays_positive_and_entropy_guarded() -> None:
 
 
 # ---------------------------------------------------------------------- ReliOcc uncertainty-aware calibration
-def test_mix_weight_gives_the_more_uncertain_voxel_the_larger_share() -> None:
-    sigma_i = torch.tensor([3.0, 1.0, 2.0])
-    sigma_j = torch.tensor([1.0, 3.0, 2.0])
-    lam = mix_weight(sigma_i, sigma_j)
+def test_mix_gives_the_more_uncertain_voxel_the_larger_share() -> None:
+    features = torch.eye(3)
+    _, lam = mix_pairs(features, torch.tensor([3.0, 1.0, 2.0]), torch.tensor([1, 0, 2]))
     torch.testing.assert_close(lam, torch.tensor([0.75, 0.25, 0.5]))
 
 
-def test_relative_uncertainty_loss_hand_built() -> None:
-    head = nn.Identity()  # features are the logits: the mixed feature is visible in the loss
-    features = torch.tensor([[4.0, 0.0, 0.0], [0.0, 4.0, 0.0]])
-    sigma = torch.tensor([3.0, 1.0])  # voxel 0 is the uncertain one
-    labels = torch.tensor([0, 1])
-    partner = torch.tensor([1, 0])
-    loss = relative_uncertainty_loss(head, features, sigma, labels, partner, 3)
-    mixed = torch.stack([0.75 * features[0] + 0.25 * features[1], 0.25 * features[1] + 0.75 * features[0]])
-    torch.testing.assert_close(mixed[0], torch.tensor([3.0, 1.0, 0.0]))  # voxel 0 dominates the mix
-    target = torch.tensor([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0]])  # onehot(y_i) + onehot(y_j), sums to 2
-    expected = -(target * mixed.log_softmax(-1)).sum(-1).mean()
-    torch.testing.assert_close(loss, expected)
-    # Same label twice: target 2 * onehot.
-    same = relative_uncertainty_loss(head, features, sigma, torch.tensor([2, 2]), partner, 3)
-    torch.testing.assert_close(same, -(2 * mixed.log_softmax(-1)[:, 2]).mean())
-
-
-def test_relative_loss_gradient_reaches_sigma_through_lambda() -> None:
-    head = nn.Linear(3, 3)
-    with torch.no_grad():
-        head.weight.copy_(torch.eye(3))
-        head.bias.zero_()
-    features = torch.tensor([[4.0, 0.0, 0.0], [0.0, 4.0, 0.0]])
-    sigma = torch.tensor([1.0, 1.0], requires_grad=True)
-    loss = relative_uncertainty_loss(head, features, sigma, torch.tensor([0, 0]), torch.tensor([1, 0]), 3)
-    loss.backward()
-    # Both targets are class 0 = voxel 0's class: more weight on voxel 0 lowers the loss, so the
-    # gradient asks for a larger sigma_0 (lambda of pair (0, 1) up) and a smaller sigma_1.
-    assert sigma.grad[0] < 0 < sigma.grad[1]
-
-
-def test_absolute_uncertainty_loss_hand_built() -> None:
-    logits = torch.tensor([[2.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
-    sigma = torch.tensor([0.5, 2.0])
-    noise = torch.tensor([[1.0, -1.0, 0.0], [0.0, 0.5, -2.0]])
-    labels = torch.tensor([0, 2])
-    expected = F.cross_entropy(torch.tensor([[2.5, -0.5, -1.0], [0.0, 2.0, -4.0]]), labels)
-    torch.testing.assert_close(absolute_uncertainty_loss(logits, sigma, labels, noise), expected)
+def test_offline_uncertainty_terms_are_the_online_losses_with_the_papers_target() -> None:
+    """L_au is the online loss without class weights; L_ru twice the online (halved-target) loss:
+    the paper's offline target onehot(y_i) + onehot(y_j) sums to 2."""
+    cal = build_calibrator("reliocc_cal", config("reliocc_cal"), C, D)
+    g = torch.Generator().manual_seed(5)
+    cal.reset_parameters(g)
+    outputs = VoxelOutputs(logits=torch.randn(64, C, generator=g), features=torch.randn(64, D, generator=g),
+                           labels=torch.randint(0, C, (64,), generator=g), depth=torch.ones(64))
+    head = nn.Linear(D, C)
+    batch = cal.take(outputs, torch.arange(64))
+    state = g.get_state()
+    got = cal.loss_terms(batch, head=head, generator=g)
+    g.set_state(state)
+    sigma = cal.sigma(batch.features)
+    au = absolute_uncertainty_loss(batch.logits, sigma, batch.labels, None, g)
+    ru = relative_uncertainty_loss(batch.features, sigma, batch.labels, head, None, g)
+    torch.testing.assert_close(got["au"], au)
+    torch.testing.assert_close(got["ru"], 2.0 * ru)
 
 
 @pytest.mark.parametrize(("method", "terms"), [
@@ -248,7 +226,7 @@ def test_reliocc_variants_use_their_terms_with_paper_weights(method: str, terms:
     outputs = VoxelOutputs(logits=torch.randn(64, C, generator=g), features=torch.randn(64, D, generator=g),
                            labels=torch.randint(0, C, (64,), generator=g), depth=torch.ones(64))
     head = nn.Linear(D, C)
-    batch = cal._take(outputs, torch.arange(64))
+    batch = cal.take(outputs, torch.arange(64))
     got = cal.loss_terms(batch, head=head, generator=g)
     assert set(got) == terms
     assert cal.loss_weights() == {"calib": 4.0, "au": 1.5, "ru": 1.0}

@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 import torch
 
-from reliocc.data.dataset import Batch, OccupancyDataset, collate_samples, dataset_for_split
+from reliocc.data.dataset import Batch, OccupancyDataset, collate_samples, open_split
 from reliocc.data.downsample import downsample_labels
 from reliocc.data.grid import VoxelGrid
 from reliocc.data.manifest import grid_from_manifest, prepare_real_manifest, resolve_tree, splits_for
 from reliocc.data.semantickitti import read_calib, read_image, read_voxels, write_image
-from reliocc.data.synthetic import SyntheticConfig, generate_dataset
+from reliocc.data.synthetic.config import SyntheticConfig
+from reliocc.data.synthetic.writer import generate_dataset
 from reliocc.errors import ConfigError, DataFormatError, GridMismatchError
 
 CONFIG = SyntheticConfig(seed=1, sequences={"train": 1, "calib": 0, "val": 1}, frames_per_sequence=7, label_every=5,
@@ -130,8 +131,8 @@ def test_splits_and_resolve_tree(tree: Path, tmp_path: Path) -> None:
     root, manifest = resolve_tree(tree)
     assert root == tree and splits_for(root, manifest, "val") == ["01"] and splits_for(root, manifest, "calib") == []
     assert grid_from_manifest(manifest).shape == (64, 64, 8)
-    ds = dataset_for_split(tree, "val", window=1, image_size=(80, 24), grid_downsample=2)
-    assert ds.items == [("01", 0), ("01", 5)]
+    ds, fingerprint = open_split(tree, "val", window=1, image_size=(80, 24), grid_downsample=2)
+    assert ds.items == [("01", 0), ("01", 5)] and fingerprint == manifest["content_hash"]
     with pytest.raises(DataFormatError, match="no split 'test'"):
         splits_for(root, manifest, "test")
     with pytest.raises(DataFormatError, match="no manifest"):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import csv
-import json
+import dataclasses
 import math
 from pathlib import Path
 
@@ -11,16 +11,18 @@ import pytest
 import torch
 
 from reliocc.classes import NUM_CLASSES
-from reliocc.engine import EpochBatches, TrainSettings, TrainingDiverged, train_model, write_training_log
-from reliocc.engine.train import cosine_lr, derive_seed
+from reliocc.engine.logs import write_training_log
+from reliocc.engine.settings import OccupancyLossWeights, TrainSettings
+from reliocc.engine.train import EpochBatches, TrainingDiverged, cosine_lr, train_model
 from reliocc.errors import ConfigError
-from reliocc.losses import Objective
-from reliocc.models import build_model, file_sha256, save_checkpoint
+from reliocc.losses.objective import Objective
+from reliocc.models.checkpoint import file_sha256, save_checkpoint
 
-from tests.reliocc.fake_camera_batch import GRID, SMALL_ARCH, FakeDataset, collate
+from tests.reliocc.fake_camera_batch import FakeDataset, collate, small_model
 
 SETTINGS = TrainSettings(
-    epochs=2, lr=2e-3, weight_decay=1e-4, batch_size=2, grad_clip=5.0, workers=0, threads=1, final_lr_ratio=0.1, cache_samples=False, seed=0
+    epochs=2, lr=2e-3, weight_decay=1e-4, batch_size=2, grad_clip=5.0, workers=0, threads=1, final_lr_ratio=0.1,
+    cache_samples=False, occupancy_loss=OccupancyLossWeights(ce=1.0, geo_scal=1.0, sem_scal=1.0),
 )
 
 
@@ -47,23 +49,17 @@ def test_cosine_schedule_endpoints() -> None:
     assert 0.1 < cosine_lr(5, 10, 0.1) < 1.0
 
 
-def test_derived_seeds_differ_per_stream() -> None:
-    assert derive_seed(0, 1, 0) != derive_seed(0, 1, 1) != derive_seed(0, 2, 0)
-    assert derive_seed(0, 1, 0) == derive_seed(0, 1, 0)
-
-
 @pytest.mark.parametrize("key, value", [("epochs", 0), ("lr", 0.0), ("grad_clip", -1.0), ("final_lr_ratio", 2.0)])
 def test_bad_settings_are_named(key: str, value: float) -> None:
-    values = {**SETTINGS.__dict__, key: value}
     with pytest.raises(ConfigError, match=f"train.{key}"):
-        TrainSettings(**values)
+        dataclasses.replace(SETTINGS, **{key: value})
 
 
 def _train(name: str, tmp: Path, workers: int = 0, cache: bool = False) -> tuple[Path, list]:
-    model = build_model(name, SMALL_ARCH, GRID, seed=0)
+    model = small_model(name, seed=0)
     objective = Objective(model, torch.rand(NUM_CLASSES, generator=torch.Generator().manual_seed(0)) + 0.5)
-    settings = TrainSettings(**{**SETTINGS.__dict__, "workers": workers, "cache_samples": cache})
-    records = train_model(objective, FakeDataset(4), settings, collate=collate)
+    settings = dataclasses.replace(SETTINGS, workers=workers, cache_samples=cache)
+    records = train_model(objective, FakeDataset(4), settings, seed=0, collate=collate)
     path = tmp / f"{name}-{workers}.pt"
     save_checkpoint(path, model, data_manifest_sha256="abc")
     return path, records
@@ -84,10 +80,10 @@ def test_same_seed_gives_byte_identical_checkpoint(name: str, tmp_path: Path) ->
 
 
 def test_training_lowers_the_loss_on_a_fixed_batch(tmp_path: Path) -> None:
-    model = build_model("baseline", SMALL_ARCH, GRID, seed=0)
+    model = small_model("baseline", seed=0)
     objective = Objective(model, None)
-    settings = TrainSettings(**{**SETTINGS.__dict__, "epochs": 8, "lr": 5e-3, "batch_size": 2})
-    records = train_model(objective, FakeDataset(2), settings, collate=collate)
+    settings = dataclasses.replace(SETTINGS, epochs=8, lr=5e-3, batch_size=2)
+    records = train_model(objective, FakeDataset(2), settings, seed=0, collate=collate)
     assert records[-1].loss < records[0].loss
 
 
@@ -95,24 +91,28 @@ def test_divergence_is_a_clear_error() -> None:
     class Exploding(torch.nn.Module):
         def __init__(self) -> None:
             super().__init__()
-            self.model = build_model("baseline", SMALL_ARCH, GRID)
+            self.model = small_model("baseline")
             self.terms = ()
 
         def forward(self, batch, generator):
             return self.model(batch).logits.sum() * float("nan"), {}
 
     with pytest.raises(TrainingDiverged, match="lower train.lr"):
-        train_model(Exploding(), FakeDataset(2), SETTINGS, collate=collate)
+        train_model(Exploding(), FakeDataset(2), SETTINGS, seed=0, collate=collate)
 
 
 def test_training_log_files(tmp_path: Path) -> None:
-    model = build_model("hau", SMALL_ARCH, GRID)
+    model = small_model("hau")
     objective = Objective(model, None)
-    settings = TrainSettings(**{**SETTINGS.__dict__, "epochs": 1})
-    records = train_model(objective, FakeDataset(2), settings, collate=collate)
-    json_path = write_training_log(tmp_path / "hau.csv", records, objective.terms, meta={"model": "hau"})
+    settings = dataclasses.replace(SETTINGS, epochs=1)
+    records = train_model(objective, FakeDataset(2), settings, seed=0, collate=collate)
+    records[0].val.update(iou=0.5)
+    write_training_log(tmp_path / "hau.csv", records, objective.terms, ["iou", "miou"])
     rows = list(csv.DictReader((tmp_path / "hau.csv").open()))
-    assert list(rows[0]) == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "hau", "lr", "wall_time_s"]
+    assert list(rows[0]) == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "hau", "lr", "val_iou", "val_miou"]
     assert len(rows) == 1 and float(rows[0]["loss"]) == pytest.approx(records[0].loss, rel=1e-5)
-    blob = json.loads(json_path.read_text())
-    assert blob["meta"]["model"] == "hau" and blob["epochs"][0]["epoch"] == 1
+    assert rows[0]["val_iou"] == "0.5" and rows[0]["val_miou"] == "nan"
+    first = (tmp_path / "hau.csv").read_bytes()
+    records[0].wall_time_s += 10.0  # timings never reach the versioned log
+    write_training_log(tmp_path / "hau.csv", records, objective.terms, ["iou", "miou"])
+    assert (tmp_path / "hau.csv").read_bytes() == first

@@ -9,12 +9,12 @@ import pytest
 import torch
 
 from reliocc.classes import IGNORE, NUM_CLASSES
-from reliocc.engine import collect_voxel_outputs, evaluate_loader, run_evaluation, save_samples_npz
+from reliocc.engine.infer import collect_voxel_outputs, run_evaluation, save_samples_npz
 from reliocc.errors import ConfigError
-from reliocc.metrics import OccupancyMetrics
-from reliocc.models import build_model
+from reliocc.metrics.accumulators import OccupancyMetrics
+from reliocc.models.factory import build_model
 
-from tests.reliocc.fake_camera_batch import GRID, SMALL_ARCH, make_batch
+from tests.reliocc.fake_camera_batch import small_model, GRID, SMALL_ARCH, make_batch
 
 LOADER = [make_batch(2, 2, seed=s) for s in range(2)]
 METRICS = {"ece_bins": 15, "prr_bins": 1000}
@@ -34,8 +34,8 @@ class Temperature(torch.nn.Module):
 
 
 def test_metrics_match_a_direct_accumulation() -> None:
-    model = build_model("baseline", SMALL_ARCH, GRID).eval()
-    got = evaluate_loader(model, LOADER, "cpu", metric_kwargs=METRICS)
+    model = small_model("baseline").eval()
+    got = run_evaluation(model, LOADER, "cpu", metric_kwargs=METRICS).metrics
     direct = OccupancyMetrics(NUM_CLASSES, **METRICS)
     with torch.no_grad():
         for batch in LOADER:
@@ -47,9 +47,9 @@ def test_metrics_match_a_direct_accumulation() -> None:
 
 
 def test_each_calibrator_gets_its_own_metrics() -> None:
-    model = build_model("baseline", SMALL_ARCH, GRID).eval()
+    model = small_model("baseline").eval()
     heads = {"baseline": None, "same": Softmax(), "hot": Temperature()}
-    got = evaluate_loader(model, LOADER, "cpu", calibrators=heads, metric_kwargs=METRICS)
+    got = run_evaluation(model, LOADER, "cpu", calibrators=heads, metric_kwargs=METRICS).metrics
     assert set(got) == set(heads)
     for key in ("iou", "miou", "ece_sem", "prr_sem"):
         assert got["same"][key] == pytest.approx(got["baseline"][key], nan_ok=True)
@@ -58,7 +58,7 @@ def test_each_calibrator_gets_its_own_metrics() -> None:
 
 
 def test_saved_samples_follow_the_contract(tmp_path: Path) -> None:
-    model = build_model("reliocc", SMALL_ARCH, GRID).eval()
+    model = small_model("reliocc").eval()
     result = run_evaluation(model, LOADER, "cpu", calibrators={"reliocc": None, "same": Softmax()}, save_samples=3, metric_kwargs=METRICS)
     assert result.num_samples == 4
     arrays = result.samples["reliocc"]
@@ -76,30 +76,30 @@ def test_saved_samples_follow_the_contract(tmp_path: Path) -> None:
 
 
 def test_uncertainty_ranking_adds_sigma_metrics() -> None:
-    model = build_model("reliocc", SMALL_ARCH, GRID).eval()
-    got = evaluate_loader(model, LOADER, "cpu", uncertainty=True, metric_kwargs=METRICS)["model"]
+    model = small_model("reliocc").eval()
+    got = run_evaluation(model, LOADER, "cpu", uncertainty=True, metric_kwargs=METRICS).metrics["model"]
     assert any(key.endswith("_sigma") for key in got)
 
 
 def test_mc_dropout_evaluation_is_seeded() -> None:
-    model = build_model("mcd", SMALL_ARCH, GRID).eval()
-    a = evaluate_loader(model, LOADER, "cpu", mc_samples=3, seed=1, metric_kwargs=METRICS)["model"]
-    b = evaluate_loader(model, LOADER, "cpu", mc_samples=3, seed=1, metric_kwargs=METRICS)["model"]
-    plain = evaluate_loader(model, LOADER, "cpu", metric_kwargs=METRICS)["model"]
+    model = small_model("mcd").eval()
+    a = run_evaluation(model, LOADER, "cpu", mc_samples=3, seed=1, metric_kwargs=METRICS).metrics["model"]
+    b = run_evaluation(model, LOADER, "cpu", mc_samples=3, seed=1, metric_kwargs=METRICS).metrics["model"]
+    plain = run_evaluation(model, LOADER, "cpu", metric_kwargs=METRICS).metrics["model"]
     assert a["ece_sem"] == b["ece_sem"] and a["ece_sem"] != plain["ece_sem"]
     with pytest.raises(ConfigError, match="calibrators need"):
-        evaluate_loader(model, LOADER, "cpu", mc_samples=3, calibrators={"x": Softmax()})
+        run_evaluation(model, LOADER, "cpu", mc_samples=3, calibrators={"x": Softmax()}).metrics
     with pytest.raises(ConfigError, match="no dropout"):
-        evaluate_loader(build_model("baseline", SMALL_ARCH, GRID), LOADER, "cpu", mc_samples=2)
+        run_evaluation(small_model("baseline"), LOADER, "cpu", mc_samples=2).metrics
 
 
 def test_trivial_predictors_evaluate() -> None:
-    got = evaluate_loader(build_model("empty", {}, GRID), LOADER, "cpu", metric_kwargs=METRICS)["model"]
+    got = run_evaluation(small_model("empty"), LOADER, "cpu", metric_kwargs=METRICS).metrics["model"]
     assert got["iou"] == 0.0
 
 
 def test_collect_voxel_outputs_keeps_valid_voxels_with_their_depth() -> None:
-    model = build_model("baseline", SMALL_ARCH, GRID).eval()
+    model = small_model("baseline").eval()
     outputs = collect_voxel_outputs(model, LOADER, "cpu")
     labels = torch.cat([b.labels.reshape(-1) for b in LOADER])
     valid = labels != IGNORE

@@ -9,26 +9,16 @@ import torch
 import torch.nn.functional as F
 
 from reliocc.classes import IGNORE, NUM_CLASSES
+from reliocc.engine.settings import OccupancyLossWeights
 from reliocc.errors import ConfigError
-from reliocc.losses import (
-    Objective,
-    absolute_uncertainty_loss,
-    class_weights,
-    gaussian_kl,
-    geo_scal_loss,
-    hau_loss,
-    loss_terms,
-    mix_pairs,
-    occupancy_loss,
-    relative_uncertainty_loss,
-    sem_scal_loss,
-    valid_voxels,
-    weighted_cross_entropy,
-)
-from reliocc.models import build_model
+from reliocc.schema import parse
+from reliocc.losses.objective import Objective, loss_terms
+from reliocc.losses.occupancy import class_weights, geo_scal_loss, occupancy_loss, sem_scal_loss, valid_voxels, weighted_cross_entropy
+from reliocc.losses.uncertainty import absolute_uncertainty_loss, gaussian_kl, hau_loss, mix_pairs, relative_uncertainty_loss
+from reliocc.models.factory import build_model
 from reliocc.models.config import parse_method
 
-from tests.reliocc.fake_camera_batch import GRID, SMALL_ARCH, make_batch
+from tests.reliocc.fake_camera_batch import METHODS, small_model, GRID, SMALL_ARCH, make_batch
 
 
 def _case(n: int = 50, c: int = 5, seed: int = 0) -> tuple[torch.Tensor, torch.Tensor]:
@@ -237,16 +227,16 @@ def test_gaussian_kl() -> None:
 
 
 def test_loss_terms_per_method() -> None:
-    assert loss_terms(parse_method("baseline")) == ("ce", "geo_scal", "sem_scal")
-    assert loss_terms(parse_method("reliocc"))[-2:] == ("au", "ru")
-    assert loss_terms(parse_method("reliocc_abs"))[-1] == "au"
-    assert loss_terms(parse_method("reliocc_rel"))[-1] == "ru"
-    assert loss_terms(parse_method("hau"))[-1] == "hau"
-    assert loss_terms(parse_method("dul"))[-2:] == ("dul_ce", "kl")
+    assert loss_terms(parse_method("baseline", METHODS["baseline"])) == ("ce", "geo_scal", "sem_scal")
+    assert loss_terms(parse_method("reliocc", METHODS["reliocc"]))[-2:] == ("au", "ru")
+    assert loss_terms(parse_method("reliocc_abs", METHODS["reliocc_abs"]))[-1] == "au"
+    assert loss_terms(parse_method("reliocc_rel", METHODS["reliocc_rel"]))[-1] == "ru"
+    assert loss_terms(parse_method("hau", METHODS["hau"]))[-1] == "hau"
+    assert loss_terms(parse_method("dul", METHODS["dul"]))[-2:] == ("dul_ce", "kl")
 
 
 def test_reliocc_objective_total_is_the_weighted_sum() -> None:
-    model = build_model("reliocc", SMALL_ARCH, GRID, method={"method": "reliocc", "alpha": 2.0, "beta": 3.0}).train()
+    model = small_model("reliocc", method={**METHODS["reliocc"], "alpha": 2.0, "beta": 3.0}).train()
     objective = Objective(model, torch.rand(NUM_CLASSES) + 0.5)
     total, terms = objective(make_batch(2, 2), torch.Generator().manual_seed(0))
     expected = terms["ce"] + terms["geo_scal"] + terms["sem_scal"] + 2.0 * terms["au"] + 3.0 * terms["ru"]
@@ -254,16 +244,16 @@ def test_reliocc_objective_total_is_the_weighted_sum() -> None:
 
 
 def test_occupancy_term_weights() -> None:
-    model = build_model("baseline", SMALL_ARCH, GRID).train()
-    weights = {"ce": 2.0, "geo_scal": 0.5, "sem_scal": 0.0}
+    model = small_model("baseline").train()
+    weights = OccupancyLossWeights(ce=2.0, geo_scal=0.5, sem_scal=0.0)
     total, terms = Objective(model, None, weights)(make_batch(2, 2), torch.Generator().manual_seed(0))
     assert math.isclose(float(total.detach()), float(2.0 * terms["ce"] + 0.5 * terms["geo_scal"]), rel_tol=1e-5)
 
 
 def test_objective_rejects_wrong_weights() -> None:
     with pytest.raises(ConfigError, match="class weights"):
-        Objective(build_model("baseline", SMALL_ARCH, GRID), torch.ones(3))
-    with pytest.raises(ConfigError, match="unknown term 'dice'"):
-        Objective(build_model("baseline", SMALL_ARCH, GRID), None, {"dice": 1.0})
-    with pytest.raises(ConfigError, match=">= 0"):
-        Objective(build_model("baseline", SMALL_ARCH, GRID), None, {"ce": -1.0})
+        Objective(small_model("baseline"), torch.ones(3))
+    with pytest.raises(ConfigError, match="train.occupancy_loss.dice: unknown key"):
+        parse(OccupancyLossWeights, {"ce": 1.0, "geo_scal": 1.0, "sem_scal": 1.0, "dice": 1.0}, "train.occupancy_loss")
+    with pytest.raises(ConfigError, match="train.occupancy_loss.ce must be >= 0"):
+        OccupancyLossWeights(ce=-1.0, geo_scal=1.0, sem_scal=1.0)

@@ -14,7 +14,8 @@ import torch
 
 from reliocc.atomic import write_json
 from reliocc.errors import ConfigError, MetricInputError
-from reliocc.metrics import DEFINITIONS_VERSION, OccupancyMetrics
+from reliocc.metrics.accumulators import OccupancyMetrics
+from reliocc.metrics.definitions import DEFINITIONS_VERSION
 
 try:
     from test_metrics_naive import random_inputs, to_tensors
@@ -174,7 +175,7 @@ _ALL_REDUCE_SCRIPT = r"""
 import sys, torch, torch.distributed as dist, numpy as np
 sys.path.insert(0, sys.argv[3])
 from test_metrics_accumulator import _scans
-from reliocc.metrics import OccupancyMetrics
+from reliocc.metrics.accumulators import OccupancyMetrics
 rank, world, init = int(sys.argv[1]), 2, sys.argv[2]
 dist.init_process_group("gloo", init_method=init, rank=rank, world_size=world)
 metrics = OccupancyMetrics(prr_bins=300)
@@ -210,7 +211,7 @@ _DETERMINISM_SCRIPT = r"""
 import sys, json
 sys.path.insert(0, sys.argv[1])
 from test_metrics_accumulator import _scans
-from reliocc.metrics import OccupancyMetrics
+from reliocc.metrics.accumulators import OccupancyMetrics
 metrics = OccupancyMetrics(prr_bins=300)
 for p, y, s in _scans(9, 3, sigma=True):
     metrics.update(p, y, s)

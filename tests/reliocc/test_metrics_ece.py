@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from reliocc.metrics import OccupancyMetrics
+from reliocc.metrics.accumulators import OccupancyMetrics
 from reliocc.metrics.binning import ece_bin_index
 
 try:

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from reliocc.classes import CLASS_NAMES
-from reliocc.metrics import OccupancyMetrics
+from reliocc.metrics.accumulators import OccupancyMetrics
 
 try:
     from test_metrics_naive import IGNORE, naive_confusion, naive_views, random_inputs, to_tensors

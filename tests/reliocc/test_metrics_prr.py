@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from reliocc.metrics import OccupancyMetrics
+from reliocc.metrics.accumulators import OccupancyMetrics
 from reliocc.metrics import functional as F
 
 try:

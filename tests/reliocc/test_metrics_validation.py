@@ -6,7 +6,9 @@ import pytest
 import torch
 
 from reliocc.errors import MetricInputError
-from reliocc.metrics import PROBABILITY_SUM_TOLERANCE, OccupancyMetrics, probabilities_from_logits
+from reliocc.metrics.accumulators import OccupancyMetrics
+from reliocc.metrics.definitions import PROBABILITY_SUM_TOLERANCE
+from reliocc.metrics.validation import probabilities_from_logits
 
 GRID = (4, 3, 2)
 

@@ -10,18 +10,18 @@ import torch
 
 from reliocc.classes import NUM_CLASSES
 from reliocc.errors import ConfigError
-from reliocc.losses import Objective
-from reliocc.models import ONLINE_MODELS, build_model, fit_prior, location_log_prior, voxel_class_counts
-from reliocc.models.config import Architecture, parse_method
+from reliocc.losses.objective import Objective
+from reliocc.models.config import parse_architecture, parse_method
+from reliocc.models.trivial import fit_prior, location_log_prior, voxel_class_counts
 from reliocc.models.lifting import fuse_frames, positional_encoding, project_points, sample_features
 from reliocc.models.uncertainty import generator_dropout
 
-from tests.reliocc.fake_camera_batch import GRID, IMAGE_H, IMAGE_W, SMALL_ARCH, TR, kitti_intrinsics, make_batch
+from tests.reliocc.fake_camera_batch import METHODS, small_model, GRID, IMAGE_H, IMAGE_W, SMALL_ARCH, TR, kitti_intrinsics, make_batch
 
 
-@pytest.mark.parametrize("name", ONLINE_MODELS)
+@pytest.mark.parametrize("name", METHODS)
 def test_output_shapes_and_finite_gradients(name: str) -> None:
-    model = build_model(name, SMALL_ARCH, GRID, seed=1).train()
+    model = small_model(name, seed=1).train()
     batch = make_batch(2, 3)
     out = model(batch, generator=torch.Generator().manual_seed(0))
     x, y, z = GRID.shape
@@ -43,7 +43,7 @@ def test_output_shapes_and_finite_gradients(name: str) -> None:
 
 
 def test_head_is_linear_on_features() -> None:
-    model = build_model("baseline", SMALL_ARCH, GRID).eval()
+    model = small_model("baseline").eval()
     out = model(make_batch(1, 2))
     flat_features = out.features.movedim(1, -1).reshape(-1, out.features.shape[1])
     flat_logits = out.logits.movedim(1, -1).reshape(-1, NUM_CLASSES)
@@ -52,13 +52,13 @@ def test_head_is_linear_on_features() -> None:
 
 def test_init_is_seeded_and_leaves_global_rng_alone() -> None:
     state = torch.get_rng_state()
-    a = build_model("reliocc", SMALL_ARCH, GRID, seed=3).state_dict()
-    b = build_model("reliocc", SMALL_ARCH, GRID, seed=3).state_dict()
-    c = build_model("reliocc", SMALL_ARCH, GRID, seed=4).state_dict()
+    a = small_model("reliocc", seed=3).state_dict()
+    b = small_model("reliocc", seed=3).state_dict()
+    c = small_model("reliocc", seed=4).state_dict()
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert any(not torch.equal(a[k], c[k]) for k in a)
     assert torch.equal(state, torch.get_rng_state())
-    model = build_model("mcd", SMALL_ARCH, GRID).train()
+    model = small_model("mcd").train()
     before = torch.get_rng_state()
     model(make_batch(1, 2), generator=torch.Generator().manual_seed(0))
     assert torch.equal(before, torch.get_rng_state())
@@ -66,7 +66,7 @@ def test_init_is_seeded_and_leaves_global_rng_alone() -> None:
 
 def test_history_frames_get_no_gradient_unless_asked() -> None:
     for history_grad in (False, True):
-        model = build_model("baseline", {**SMALL_ARCH, "history_grad": history_grad}, GRID).train()
+        model = small_model("baseline", arch={**SMALL_ARCH, "history_grad": history_grad}).train()
         batch = make_batch(1, 3)
         images = batch.images.clone().requires_grad_(True)
         out = model(type(batch)(images, batch.intrinsics, batch.velo_to_cam, batch.labels, batch.sequence, batch.frame))
@@ -134,7 +134,7 @@ def test_positional_encoding_spans_the_grid() -> None:
 
 
 def test_mc_dropout_running_mean_equals_naive_mean() -> None:
-    model = build_model("mcd", SMALL_ARCH, GRID).eval()
+    model = small_model("mcd").eval()
     batch = make_batch(1, 2)
     k = 5
     mean = model.mc_probabilities(batch, samples=k, generator=torch.Generator().manual_seed(7))
@@ -148,11 +148,11 @@ def test_mc_dropout_running_mean_equals_naive_mean() -> None:
     with torch.no_grad():  # in eval mode without `sample`, dropout is off: deterministic
         torch.testing.assert_close(model(batch).logits, model(batch).logits, rtol=0, atol=0)
     with pytest.raises(ConfigError, match="no dropout"):
-        build_model("baseline", SMALL_ARCH, GRID).mc_probabilities(batch, samples=2, generator=g)
+        small_model("baseline").mc_probabilities(batch, samples=2, generator=g)
 
 
 def test_mc_passes_restricted_to_some_voxels() -> None:
-    model = build_model("mcd", SMALL_ARCH, GRID).eval()
+    model = small_model("mcd").eval()
     batch = make_batch(1, 2)
     everywhere = torch.ones(1, *GRID.shape, dtype=torch.bool)
     a = model.mc_probabilities(batch, samples=3, generator=torch.Generator().manual_seed(1))
@@ -178,7 +178,7 @@ def test_generator_dropout_rate_and_scale() -> None:
 
 
 def test_dropout_model_needs_a_generator_in_training() -> None:
-    model = build_model("mcd", SMALL_ARCH, GRID).train()
+    model = small_model("mcd").train()
     with pytest.raises(ConfigError, match="generator"):
         model(make_batch(1, 2))
 
@@ -190,29 +190,30 @@ def test_dropout_model_needs_a_generator_in_training() -> None:
         ({"encoder_channels": [8]}, "encoder_channels"),
         ({"bev_channels": 6}, "norm_groups"),
         ({"feature_dim": 0}, "feature_dim"),
-        ({"typo_key": 1}, "unknown key 'typo_key'"),
+        ({"typo_key": 1}, "typo_key: unknown key"),
     ],
 )
 def test_bad_architecture_is_named(change: dict, match: str) -> None:
     with pytest.raises(ConfigError, match=match):
-        Architecture.from_dict({**SMALL_ARCH, **change})
+        parse_architecture({**SMALL_ARCH, **change})
 
 
 def test_missing_architecture_key_is_named() -> None:
     arch = dict(SMALL_ARCH)
     del arch["fusion"]
-    with pytest.raises(ConfigError, match="missing key 'fusion'"):
-        Architecture.from_dict(arch)
+    with pytest.raises(ConfigError, match="models.architecture.fusion: missing key"):
+        parse_architecture(arch)
 
 
 @pytest.mark.parametrize(
     "values, match",
     [
-        ({"method": "nope"}, "method must be one of"),
-        ({"method": "reliocc", "alpha": -1.0}, "alpha"),
-        ({"method": "mcd", "dropout": 1.5}, "dropout"),
-        ({"method": "hau", "samples": 0}, "samples"),
-        ({"method": "dul", "kl": 0.1}, "unknown key 'kl'"),
+        ({"method": "nope"}, "models.online.x.*'baseline', 'reliocc'"),
+        ({**METHODS["reliocc"], "alpha": -1.0}, "alpha must be >= 0"),
+        ({**METHODS["mcd"], "dropout": 1.5}, "dropout"),
+        ({**METHODS["hau"], "samples": 0}, "samples"),
+        ({**METHODS["dul"], "kl": 0.1}, "models.online.x.dul.kl: unknown key"),
+        ({"method": "reliocc", "alpha": 4.0, "beta": 6.0}, "sigma_hidden: missing key"),
     ],
 )
 def test_bad_method_settings_are_named(values: dict, match: str) -> None:
@@ -220,15 +221,10 @@ def test_bad_method_settings_are_named(values: dict, match: str) -> None:
         parse_method("x", values)
 
 
-def test_unknown_model_name() -> None:
-    with pytest.raises(ConfigError, match="unknown model 'resnet'"):
-        build_model("resnet", SMALL_ARCH, GRID)
-
-
 def test_location_prior_network_starts_as_the_prior() -> None:
     labels = [make_batch(1, 1, seed=0, ignore_fraction=0.0).labels[0]] * 6  # a peaked prior
     log_prior = location_log_prior(voxel_class_counts(labels, GRID, NUM_CLASSES))
-    model = build_model("reliocc", SMALL_ARCH, GRID).eval()
+    model = small_model("reliocc").eval()
     model.set_location_prior(log_prior)
     with torch.no_grad():
         out = model(make_batch(1, 2))
@@ -238,14 +234,14 @@ def test_location_prior_network_starts_as_the_prior() -> None:
     with pytest.raises(ConfigError, match="shape"):
         model.set_location_prior(log_prior[:3])
     with pytest.raises(ConfigError, match="no location prior"):
-        build_model("baseline", {**SMALL_ARCH, "location_prior": False}, GRID).set_location_prior(log_prior)
+        small_model("baseline", arch={**SMALL_ARCH, "location_prior": False}).set_location_prior(log_prior)
     state = model.state_dict()
     assert torch.equal(state["location_log_prior"].reshape(log_prior.shape), log_prior)  # saved with the weights
 
 
 def test_trivial_predictors() -> None:
     batch = make_batch(2, 2)
-    empty = build_model("empty", {}, GRID)(batch)
+    empty = small_model("empty")(batch)
     probs = torch.softmax(empty.logits, 1)
     assert bool((probs[:, 0] == 1).all())
     labels = [make_batch(1, 1, seed=s).labels[0] for s in range(6)]

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from reliocc.errors import DataFormatError
-from reliocc.report import ReportSettings, ReportSources, build_report
+from reliocc.report.build import ReportSettings, ReportSources, build_report
 from reliocc.report.provenance import data_manifest, git_state
-from reliocc.report.specimen import write_specimen_runs, write_specimen_samples, write_specimen_train_log
+from tests.reliocc.report_specimen import write_specimen_runs, write_specimen_samples, write_specimen_train_log
 
 PNG = b"\x89PNG\r\n\x1a\n"
 MODELS = ("baseline", "reliocc", "reliocc_cal")
@@ -22,7 +22,8 @@ CONDITIONS = ("clean", "fog-strong")
 def settings(**kwargs) -> ReportSettings:
     base = dict(
         figure_dpi=40, accuracy_tolerance=0.01, reliability_margin=0.001, map_samples=1, map_condition="clean",
-        expected_models=MODELS, expected_references=("empty",), expected_conditions=CONDITIONS,
+        online_models=("baseline", "reliocc"), offline_methods=("reliocc_cal",), references=("empty",),
+        conditions=CONDITIONS,
     )
     base.update(kwargs)
     return ReportSettings(**base)
@@ -37,6 +38,9 @@ def write_tree(root: Path) -> dict:
     write_specimen_samples(root / "samples" / "reliocc" / "clean.npz", rng, count=1, shape=(16, 16, 4), with_sigma=True)
     preview = root / "preview.png"
     preview.write_bytes(PNG + b"rest of a png")
+    for kind, name, seconds in (("train", "baseline", 12.5), ("train", "reliocc", 20.0), ("evaluate", "baseline-clean", 2.0)):
+        (root / "timings" / kind).mkdir(parents=True, exist_ok=True)
+        (root / "timings" / kind / f"{name}.json").write_text(json.dumps({"wall_time_s": seconds}))
     return {"root": root, "runs": runs, "preview": preview}
 
 
@@ -48,7 +52,8 @@ def tree(tmp_path: Path) -> dict:
 def build(tree: dict, out: Path, **kwargs):
     root = tree["root"]
     sources = ReportSources(metrics=root / "metrics", train=root / "train", samples=root / "samples",
-                            preview=kwargs.pop("preview", tree["preview"]), data=kwargs.pop("data", None))
+                            preview=kwargs.pop("preview", tree["preview"]), data=kwargs.pop("data", None),
+                            timings=root / "timings")
     return build_report(sources, settings(**kwargs), out, repo=root, params_hash="0123abcd", params_path="p.yaml")
 
 
@@ -79,9 +84,8 @@ def test_report_outputs_numbers_and_figures(built: dict) -> None:
             assert summary["resilience"][model]["mrr"]["iou"] == pytest.approx(rr)
     assert f"{100 * tree['runs'][('reliocc', 'clean')]['metrics']['prr_sem']:.2f}" in readme
     assert summary["provenance"]["params"]["hash"] == "0123abcd"
-    expected_wall = sum(d["run"]["wall_time_s"] for d in tree["runs"].values())
-    assert summary["provenance"]["wall_time"]["evaluation_s"] == pytest.approx(expected_wall)
-    assert summary["provenance"]["wall_time"]["training_s"] > 0
+    assert summary["provenance"]["wall_time"] == {"per_kind_s": {"evaluate": 2.0, "train": 32.5}, "total_s": 34.5}
+    assert "34 s of stage time in total: evaluate 2 s, train 32 s" in readme
     assert "## Honest reading" in readme and "## Provenance" in readme
 
 

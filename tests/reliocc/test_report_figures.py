@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from reliocc.report import figures as F
+from reliocc.report.figures import calibration, maps, robustness, training
 from reliocc.report.figures.maps import _paired_indices
 from reliocc.report.inputs import ReportInputs, SampleSet, gather_inputs
-from reliocc.report.specimen import write_specimen_runs, write_specimen_train_log
+from tests.reliocc.report_specimen import write_specimen_runs, write_specimen_train_log
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -22,19 +22,19 @@ def sample_set(names: list[str], rng: np.random.Generator) -> SampleSet:
 
 def test_no_inputs_no_figures(tmp_path: Path) -> None:
     empty = ReportInputs()
-    assert F.robustness_figure(empty, "sem", tmp_path / "a.png", dpi=30) is None
-    assert F.reliability_figure(empty, tmp_path / "b.png", dpi=30) is None
-    assert F.rejection_figure(empty, tmp_path / "c.png", dpi=30) is None
-    assert F.error_uncertainty_figure({}, tmp_path / "d.png", dpi=30, max_samples=2) is None
-    assert F.training_figure({}, tmp_path / "e.png", dpi=30, title="t") is None
+    assert robustness.robustness_figure(empty, "sem", tmp_path / "a.png", dpi=30) is None
+    assert calibration.reliability_figure(empty, tmp_path / "b.png", dpi=30) is None
+    assert calibration.rejection_figure(empty, tmp_path / "c.png", dpi=30) is None
+    assert maps.error_uncertainty_figure({}, tmp_path / "d.png", dpi=30, max_samples=2) is None
+    assert training.training_figure({}, tmp_path / "e.png", dpi=30, title="t") is None
     assert list(tmp_path.iterdir()) == []
 
 
 def test_clean_only_has_no_robustness_figure(tmp_path: Path) -> None:
     write_specimen_runs(tmp_path / "m", ["baseline"], ["clean"], np.random.default_rng(0))
     inputs = gather_inputs(tmp_path / "m", None, None)
-    assert F.robustness_figure(inputs, "geo", tmp_path / "a.png", dpi=30) is None
-    assert F.reliability_figure(inputs, tmp_path / "b.png", dpi=30).read_bytes()[:8] == PNG
+    assert robustness.robustness_figure(inputs, "geo", tmp_path / "a.png", dpi=30) is None
+    assert calibration.reliability_figure(inputs, tmp_path / "b.png", dpi=30).read_bytes()[:8] == PNG
 
 
 def test_training_figure_with_different_terms(tmp_path: Path) -> None:
@@ -42,7 +42,7 @@ def test_training_figure_with_different_terms(tmp_path: Path) -> None:
     write_specimen_train_log(tmp_path / "t" / "baseline.csv", ["ce"], 3, rng)
     write_specimen_train_log(tmp_path / "t" / "dul.csv", ["ce", "kl"], 3, rng)
     inputs = gather_inputs(None, tmp_path / "t", None)
-    path = F.training_figure(inputs.train_logs, tmp_path / "train.png", dpi=30, title="curves")
+    path = training.training_figure(inputs.train_logs, tmp_path / "train.png", dpi=30, title="curves")
     assert path.read_bytes()[:8] == PNG
 
 

@@ -11,7 +11,7 @@ import pytest
 
 from reliocc.errors import DataFormatError
 from reliocc.report.inputs import gather_inputs, read_run, read_samples, read_train_log
-from reliocc.report.specimen import (
+from tests.reliocc.report_specimen import (
     write_specimen_runs,
     write_specimen_samples,
     write_specimen_train_log,
@@ -32,7 +32,7 @@ def test_round_trip_of_specimen_runs(tmp_path: Path) -> None:
     assert set(inputs.runs) == set(written)
     for key, doc in written.items():
         assert inputs.runs[key].value("miou") == doc["metrics"]["miou"]
-        assert inputs.runs[key].run["wall_time_s"] == doc["run"]["wall_time_s"]
+        assert inputs.runs[key].run == doc["run"]
     assert inputs.train_logs == {} and inputs.sample_paths == {}
 
 
@@ -58,8 +58,6 @@ def test_null_is_nan_and_missing_key_is_nan(tmp_path: Path) -> None:
         (json.dumps({"model": "reliocc", "condition": "clean", "metrics": {}}), "path says"),
         (json.dumps({"model": "baseline", "condition": "clean", "metrics": {"miou": "high"}}), "metrics.miou"),
         (json.dumps({"model": "baseline", "condition": "clean", "metrics": {}, "run": 3}), "'run'"),
-        (json.dumps({"model": "baseline", "condition": "clean", "metrics": {}, "run": {"wall_time_s": "1 h"}}),
-         "run.wall_time_s"),
     ],
 )
 def test_malformed_metrics_file_names_itself(tmp_path: Path, text: str, expected: str) -> None:
@@ -76,7 +74,7 @@ def test_train_log_columns_and_terms(tmp_path: Path) -> None:
     log = read_train_log(path)
     assert log.loss_terms == ["loss", "ce", "l_au", "l_ru"]
     assert log.columns["epoch"].tolist() == [1, 2, 3, 4]
-    assert log.wall_time_s == log.columns["wall_time_s"][-1]  # elapsed at the end of the last epoch
+    assert log.val_metrics == ["iou"] and log.columns["val_iou"][-1] > log.columns["val_iou"][0]
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,7 @@ from reliocc.report.catalog import (
     PAPER_COLUMNS,
 )
 from reliocc.report.inputs import ReportInputs, RunRecord
-from reliocc.report.specimen import specimen_metrics
+from tests.reliocc.report_specimen import SPECIMEN_ROLES, specimen_metrics
 from reliocc.report.tables import (
     best_flags,
     format_percent,
@@ -34,7 +34,7 @@ CONDITIONS = ("clean", "fog-weak", "fog-strong", "rain-strong")
 
 def make_inputs(models, conditions=("clean",), seed=0) -> ReportInputs:
     rng = np.random.default_rng(seed)
-    inputs = ReportInputs()
+    inputs = ReportInputs(roles=SPECIMEN_ROLES)
     for model in models:
         for condition in conditions:
             metrics = specimen_metrics(rng, strength=1.0 if condition == "clean" else 0.8)

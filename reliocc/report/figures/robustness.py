@@ -13,7 +13,8 @@ from pathlib import Path
 
 from matplotlib import transforms
 
-from reliocc.report.catalog import BASELINE, CLEAN, METRICS, PROPOSED, condition_order, display_name, model_colour, split_condition
+from corruptions.registry import parse_condition
+from reliocc.report.catalog import BASELINE, CLEAN, METRICS, PROPOSED, condition_order, display_name, model_colour
 from reliocc.report.figures.style import figure_header, new_figure, save_png, styled
 from reliocc.report.inputs import ReportInputs
 
@@ -27,7 +28,7 @@ def _positions(conditions: Sequence[str]) -> tuple[list[float], list[tuple[str, 
     groups: list[tuple[str, list[float]]] = []
     x = 0.0
     for condition in conditions:
-        group = split_condition(condition)[0]
+        group = parse_condition(condition)[0]
         if groups and groups[-1][0] != group:
             x += 0.6
         if not groups or groups[-1][0] != group:
@@ -39,8 +40,8 @@ def _positions(conditions: Sequence[str]) -> tuple[list[float], list[tuple[str, 
 
 
 def _severity_tick(condition: str) -> str:
-    severity = split_condition(condition)[1]
-    return {"weak": "w", "strong": "s", None: ""}.get(severity, severity or "")
+    severity = parse_condition(condition)[1]
+    return {"weak": "w", "strong": "s", "none": ""}.get(severity, severity)
 
 
 @styled

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.ticker import FormatStrFormatter, MaxNLocator, NullFormatter
 
-from reliocc.report.catalog import display_name, model_colour, model_order
+from reliocc.report.catalog import display_name, model_colour
 from reliocc.report.figures.style import figure_header, new_figure, save_png, styled
 from reliocc.report.inputs import TOTAL_LOSS_COLUMNS, TrainLog
 
@@ -23,7 +23,7 @@ MAX_COLUMNS = 4
 @styled
 def training_figure(logs: dict[str, TrainLog], path: Path, *, dpi: int, title: str) -> Path | None:
     """Write the curves of ``logs``; None when no log has a row."""
-    logs = {m: logs[m] for m in model_order(list(logs)) if logs[m].columns["epoch"].size}
+    logs = {m: logs[m] for m in logs if logs[m].columns["epoch"].size}
     if not logs:
         return None
     terms: list[str] = []

@@ -1,0 +1,16 @@
+"""``calibrate`` section: how the offline calibrators are fitted (library ``FitSettings``) and run."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from pipeline.params.base import StrictModel
+from reliocc.calibration.config import FitSettings
+
+
+class CalibrateParams(StrictModel):
+    fit: FitSettings
+    scans_per_batch: int = Field(ge=1)  # scans per forward of the frozen network over the calib split
+    workers: int = Field(ge=0)          # DataLoader workers of that pass (results do not depend on it)
+    threads: int = Field(ge=1)          # torch threads of that pass
+    fit_threads: int = Field(ge=1)      # torch threads while fitting

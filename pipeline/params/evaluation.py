@@ -1,0 +1,127 @@
+"""``evaluate`` and ``report`` sections: which models and conditions run, metric settings, figures.
+
+Names in them are checked against the rest of the file (the raw tree, so no other section needs
+to be imported): models against ``models.online``, references and calibrators against the
+library's names, conditions against the ``corruptions`` levels, ``report.map_condition`` against
+``evaluate.conditions``. An unknown name is one line with the closest known one.
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import Any
+
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+
+from corruptions.errors import CorruptionError
+from corruptions.registry import CLEAN, parse_condition
+from pipeline.params.base import StrictModel
+from reliocc.calibration.config import METHOD_SECTIONS
+from reliocc.models.config import TRIVIAL_MODELS
+
+CLEAN_PARAMS_KEY = "corruptions.seed"
+NON_LEVEL_KEYS = ("seed", "backend")
+"""Keys of the ``corruptions`` section that are not a corruption's severity mapping."""
+
+
+def condition_params_key(condition: str) -> str:
+    """``fog-strong`` -> ``corruptions.fog.strong``; ``clean`` -> ``corruptions.seed``: the params key
+    DVC tracks for a condition, so changing one severity re-runs only that condition."""
+    corruption, severity = parse_condition(condition)
+    return CLEAN_PARAMS_KEY if corruption == CLEAN else f"corruptions.{corruption}.{severity}"
+
+
+def available_conditions(tree: dict[str, Any]) -> list[str]:
+    """``clean`` and every ``<corruption>-<severity>`` the file's ``corruptions`` section defines."""
+    section = tree.get("corruptions") or {}
+    levels = [(c, s) for c, table in section.items() if c not in NON_LEVEL_KEYS and isinstance(table, dict) for s in table]
+    return [CLEAN, *(f"{c}-{s}" for c, s in levels)]
+
+
+def _unknown(name: str, known: list[str] | tuple[str, ...]) -> ValueError:
+    close = difflib.get_close_matches(name, list(known), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return ValueError(f"unknown {name!r}{hint}; expected one of {', '.join(known)}")
+
+
+def _check_names(names: list[str], known: list[str] | tuple[str, ...]) -> list[str]:
+    for name in names:
+        if name not in known:
+            raise _unknown(name, known)
+    if len(set(names)) != len(names):
+        raise ValueError(f"a name is listed twice in {names}")
+    return names
+
+
+class MetricSettings(StrictModel):
+    ece_bins: int = Field(ge=1)
+    prr_bins: int = Field(ge=2)
+
+
+class EvaluateParams(StrictModel):
+    models: list[str]
+    references: list[str]
+    calibration_base: str
+    calibrators: list[str]
+    conditions: dict[str, str]
+    batch_size: int = Field(ge=1)
+    workers: int = Field(ge=0)
+    threads: int = Field(ge=1)
+    metrics: MetricSettings
+    save_samples: int = Field(ge=0)
+
+    @field_validator("models")
+    @classmethod
+    def _models(cls, names: list[str], info: ValidationInfo) -> list[str]:
+        online = list(((info.context or {}).get("tree", {}).get("models") or {}).get("online") or {})
+        return _check_names(names, online)
+
+    @field_validator("references")
+    @classmethod
+    def _references(cls, names: list[str]) -> list[str]:
+        return _check_names(names, TRIVIAL_MODELS)
+
+    @field_validator("calibrators")
+    @classmethod
+    def _calibrators(cls, names: list[str]) -> list[str]:
+        return _check_names(names, tuple(METHOD_SECTIONS))
+
+    @field_validator("conditions")
+    @classmethod
+    def _conditions(cls, conditions: dict[str, str], info: ValidationInfo) -> dict[str, str]:
+        available = available_conditions((info.context or {}).get("tree", {}))
+        for name, key in conditions.items():
+            if name not in available:
+                raise _unknown(name, available)
+            if key != condition_params_key(name):
+                raise ValueError(f"condition {name!r} must map to {condition_params_key(name)!r}, got {key!r}")
+        return conditions
+
+    @model_validator(mode="after")
+    def _calibration_base(self) -> EvaluateParams:
+        if self.calibrators and self.calibration_base not in self.models:
+            raise ValueError(f"calibration_base {self.calibration_base!r} (the frozen network the calibrators are fitted on) "
+                             f"must be one of evaluate.models ({', '.join(self.models)})")
+        return self
+
+
+class ReportParams(StrictModel):
+    """How ``reliocc report`` draws its figures and judges the paper's claim."""
+
+    figure_dpi: int = Field(ge=30, le=600)
+    accuracy_tolerance_pp: float = Field(ge=0)
+    reliability_margin_pp: float = Field(ge=0)
+    map_samples: int = Field(ge=0)
+    map_condition: str
+
+    @field_validator("map_condition")
+    @classmethod
+    def _map_condition(cls, condition: str, info: ValidationInfo) -> str:
+        try:
+            parse_condition(condition)
+        except CorruptionError as exc:  # UnknownCorruption is a KeyError, which pydantic would not report
+            raise ValueError(str(exc).strip("\"'")) from None
+        conditions = list(((info.context or {}).get("tree", {}).get("evaluate") or {}).get("conditions") or {})
+        if conditions and condition not in conditions:
+            raise _unknown(condition, conditions)
+        return condition

@@ -1,0 +1,62 @@
+"""Training settings (``params.train``): frozen dataclasses with their range checks, torch-free."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from reliocc.errors import ConfigError
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OccupancyLossWeights:
+    """Weights of L_occ's terms: a_ce CE_w + a_geo L_scal^geo + a_sem L_scal^sem (MonoScene: 1, 1, 1)."""
+
+    ce: float
+    geo_scal: float
+    sem_scal: float
+
+    def __post_init__(self) -> None:
+        for key in ("ce", "geo_scal", "sem_scal"):
+            if not getattr(self, key) >= 0:
+                raise ConfigError(f"train.occupancy_loss.{key} must be >= 0, got {getattr(self, key)!r}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TrainSettings:
+    """Optimisation of an online model (the seed is passed beside it).
+
+    Attributes:
+        epochs: passes over the train split.
+        lr: AdamW peak learning rate; cosine decay to ``lr * final_lr_ratio`` over all steps.
+        final_lr_ratio: see ``lr``.
+        weight_decay: AdamW decoupled weight decay.
+        batch_size: samples per step and per rank.
+        grad_clip: max global gradient norm (0 = off).
+        workers: DataLoader worker processes (results do not depend on it).
+        threads: torch CPU threads.
+        cache_samples: keep decoded samples in memory after their first load.
+        occupancy_loss: weights of L_occ's terms.
+    """
+
+    epochs: int
+    lr: float
+    final_lr_ratio: float
+    weight_decay: float
+    batch_size: int
+    grad_clip: float
+    workers: int
+    threads: int
+    cache_samples: bool
+    occupancy_loss: OccupancyLossWeights
+
+    def __post_init__(self) -> None:
+        for key in ("epochs", "batch_size", "threads"):
+            if getattr(self, key) < 1:
+                raise ConfigError(f"train.{key} must be >= 1, got {getattr(self, key)!r}")
+        if not self.lr > 0:
+            raise ConfigError(f"train.lr must be > 0, got {self.lr!r}")
+        for key in ("weight_decay", "grad_clip", "workers"):
+            if getattr(self, key) < 0:
+                raise ConfigError(f"train.{key} must be >= 0, got {getattr(self, key)!r}")
+        if not 0 <= self.final_lr_ratio <= 1:
+            raise ConfigError(f"train.final_lr_ratio must be in [0, 1], got {self.final_lr_ratio!r}")

@@ -1,0 +1,55 @@
+"""Named random streams of a master seed: the one way the library derives seeds (no global RNG).
+
+A stream is a master seed plus a path of names, e.g. ``(seed, "train", "order", epoch)``; its
+``numpy.random.SeedSequence`` holds the seed and a stable 64-bit BLAKE2b hash of each name
+(integers are used as they are), never Python's salted ``hash()``, so a stream depends on its
+name only: not on call order, worker or thread count, or which other streams were drawn.
+
+Streams in use (the second argument onward): ``("train", "init")`` initial weights,
+``("train", "order", epoch)`` sample order, ``("train", "noise", rank)`` eps / pairings / dropout
+masks, ``("train", "loader")`` DataLoader worker seeds, ``("evaluate", "mc_dropout")`` MC-dropout
+test masks, ``("calibrate", method)`` one offline method's fit. The corruptions package keeps its
+own keyed generators (``corruptions.keys``): it is standalone, and its keys are part of the
+records it replays.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import torch
+
+MAX_SEED = 2**63 - 1
+
+
+def _word(name: str | int) -> int:
+    if isinstance(name, bool):
+        raise TypeError(f"stream names are strings or integers, got {name!r}")
+    if isinstance(name, (int, np.integer)):
+        if name < 0:
+            raise ValueError(f"integer stream names must be >= 0, got {name}")
+        return int(name)
+    return int.from_bytes(hashlib.blake2b(str(name).encode("utf-8"), digest_size=8).digest(), "little")
+
+
+def seed_sequence(seed: int, *names: str | int) -> np.random.SeedSequence:
+    """The SeedSequence of stream ``names`` of master ``seed`` (0 <= seed < 2**63)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) <= MAX_SEED:
+        raise ValueError(f"seed must be an integer in [0, 2**63 - 1]; got {seed!r}")
+    return np.random.SeedSequence([int(seed), *[_word(n) for n in names]])
+
+
+def stream_seed(seed: int, *names: str | int) -> int:
+    """A 63-bit integer seed of stream ``names`` (for ``torch.Generator.manual_seed``)."""
+    return int(seed_sequence(seed, *names).generate_state(1, np.uint64)[0]) & MAX_SEED
+
+
+def numpy_rng(seed: int, *names: str | int) -> np.random.Generator:
+    """A fresh PCG64 generator of stream ``names``."""
+    return np.random.Generator(np.random.PCG64(seed_sequence(seed, *names)))
+
+
+def torch_generator(seed: int, *names: str | int, device: str | torch.device = "cpu") -> torch.Generator:
+    """A ``torch.Generator`` on ``device`` seeded from stream ``names``."""
+    return torch.Generator(device=device).manual_seed(stream_seed(seed, *names))
