@@ -8,7 +8,8 @@ name only: not on call order, worker or thread count, or which other streams wer
 Streams in use (the second argument onward): ``("train", "init")`` initial weights,
 ``("train", "order", epoch)`` sample order, ``("train", "noise", rank)`` eps / pairings / dropout
 masks, ``("train", "loader")`` DataLoader worker seeds, ``("evaluate", "mc_dropout")`` MC-dropout
-test masks, ``("calibrate", method)`` one offline method's fit. The corruptions package keeps its
+test masks, ``("calibrate", method)`` one offline method's fit, ``("synthetic", split, index,
+stream, ...)`` the synthetic world (its layout, each camera's sensor noise of a frame). The corruptions package keeps its
 own keyed generators (``corruptions.keys``): it is standalone, and its keys are part of the
 records it replays.
 """
@@ -17,8 +18,12 @@ from __future__ import annotations
 
 import hashlib
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
+
+if TYPE_CHECKING:
+    import torch
 
 MAX_SEED = 2**63 - 1
 
@@ -51,5 +56,8 @@ def numpy_rng(seed: int, *names: str | int) -> np.random.Generator:
 
 
 def torch_generator(seed: int, *names: str | int, device: str | torch.device = "cpu") -> torch.Generator:
-    """A ``torch.Generator`` on ``device`` seeded from stream ``names``."""
+    """A ``torch.Generator`` on ``device`` seeded from stream ``names`` (torch is imported here only,
+    so that the numpy streams, e.g. the synthetic world's, do not load it)."""
+    import torch
+
     return torch.Generator(device=device).manual_seed(stream_seed(seed, *names))

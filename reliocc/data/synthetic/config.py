@@ -8,19 +8,19 @@ import numpy as np
 
 from reliocc.data.grid import SEMANTICKITTI_ORIGIN_M, SEMANTICKITTI_SHAPE, SEMANTICKITTI_VOXEL_M, VoxelGrid
 from reliocc.errors import ConfigError
+from reliocc.seeds import numpy_rng
 
-__all__ = ["SPLITS", "SPLIT_CODE", "SyntheticConfig", "GENERATOR_VERSION", "sequence_rng", "STREAM_WORLD",
+__all__ = ["SPLITS", "SyntheticConfig", "GENERATOR_VERSION", "sequence_rng", "STREAM_WORLD",
            "STREAM_SENSOR", "STREAM_SENSOR_RIGHT", "SENSOR_STREAMS"]
 
 SPLITS = ("train", "calib", "val")
-SPLIT_CODE = {"train": 0, "calib": 1, "val": 2}
 GENERATOR_VERSION = "synthetic-street-2"
 """2: adds the right camera (image_3/, depth_3/); camera 2's files are those of version 1."""
-STREAM_WORLD = 0
+STREAM_WORLD = "world"
 """The world of a sequence: ``sequence_rng(seed, split, index, STREAM_WORLD)``."""
-STREAM_SENSOR = 1
+STREAM_SENSOR = "sensor_2"
 """Camera 2's sensor noise of frame t: ``sequence_rng(seed, split, index, STREAM_SENSOR, t)``."""
-STREAM_SENSOR_RIGHT = 2
+STREAM_SENSOR_RIGHT = "sensor_3"
 """Camera 3's sensor noise of frame t: ``sequence_rng(seed, split, index, STREAM_SENSOR_RIGHT, t)``."""
 SENSOR_STREAMS = {2: STREAM_SENSOR, 3: STREAM_SENSOR_RIGHT}
 """Sensor-noise stream of each camera (KITTI camera id)."""
@@ -32,7 +32,7 @@ class SyntheticConfig:
     """What the generator makes; the output depends on these values only (not on the worker count).
 
     Attributes:
-        seed: data seed; sequence i of split s draws from SeedSequence(seed, spawn_key=(s, i, stream)).
+        seed: data seed; sequence i of split s draws from the stream ("synthetic", s, i, ...) of it (``reliocc.seeds``).
         sequences: number of sequences per split (train, calib, val).
         frames_per_sequence: frames of each sequence (about 1 m apart).
         label_every: a labelled frame every this many frames (frame 0 first), 5 as in SemanticKITTI.
@@ -99,6 +99,6 @@ class SyntheticConfig:
         return d
 
 
-def sequence_rng(seed: int, split: str, index: int, stream: int, *extra: int) -> np.random.Generator:
+def sequence_rng(seed: int, split: str, index: int, stream: str, *extra: int) -> np.random.Generator:
     """The generator of one stream (world, sensor noise of a frame, ...) of one sequence."""
-    return np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(SPLIT_CODE[split], index, stream, *extra)))
+    return numpy_rng(seed, "synthetic", split, index, stream, *extra)
