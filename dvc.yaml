@@ -1,9 +1,9 @@
-# The benchmark: dataset -> online training -> offline calibration -> corrupted val frames ->
-# evaluation of every (model, condition) -> report. Which models and conditions run is set in
-# params.yaml (`evaluate:`). Every stage runs a thin `reliocc` command (pipeline/) that calls the
-# library (reliocc/, corruptions/); its deps are every file that command can import
-# (tests/test_dvc_deps.py walks the imports and fails when one is missing) and the data it reads,
-# and its params exactly the keys whose values reach its outputs.
+# The benchmark: dataset -> stereo depth -> online training -> offline calibration -> each condition's
+# val frames (corrupted cameras + their stereo depth) -> evaluation of every model under each condition
+# -> report. Which models and conditions run is set in params.yaml (`evaluate:`). Every stage runs a
+# thin `reliocc` command (pipeline/) that calls the library (reliocc/, corruptions/); its deps are
+# every file that command can import (tests/test_dvc_deps.py walks the imports and fails when one is
+# missing) and the data it reads, and its params the keys whose values reach its outputs.
 stages:
   data:
     cmd: reliocc data prepare --params params.yaml --out data/dataset
@@ -18,6 +18,7 @@ stages:
       - reliocc/classes.py
       - reliocc/errors.py
       - reliocc/schema.py
+      - reliocc/seeds.py
       - reliocc/data
     params:
       - data.root
@@ -26,12 +27,119 @@ stages:
     outs:
       - data/dataset
 
+  # Stereo depth of every train and calib frame (what training and calibration read); each
+  # condition's val frames get theirs in condition@ (from the corrupted pairs).
+  stereo:
+    cmd: >-
+      reliocc stereo dataset --params params.yaml --data data/dataset --split train --split calib
+      --out data/stereo --diagnostics reports/stereo/train+calib.json
+    deps:
+      - data/dataset
+      - pipeline/__init__.py
+      - pipeline/cli.py
+      - pipeline/options.py
+      - pipeline/stereo.py
+      - pipeline/params
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/classes.py
+      - reliocc/errors.py
+      - reliocc/schema.py
+      - reliocc/data
+      - reliocc/stereo
+    params:
+      - stereo
+    outs:
+      - data/stereo
+    metrics:
+      - reports/stereo/train+calib.json:
+          cache: false
+
+  # One condition's val frames: both cameras corrupted (clean: copied), then their stereo depth.
+  # A changed corruption level re-runs its condition only; a changed matcher setting re-runs every
+  # condition (the corruption is redone too, ~1-2 s a condition) and the stereo stage.
+  condition:
+    foreach: ${evaluate.conditions}
+    do:
+      cmd: >-
+        reliocc corrupt dataset --params params.yaml --condition ${key} --data data/dataset
+        --out data/conditions/${key} --diagnostics reports/stereo/${key}.json
+      deps:
+        - data/dataset
+        - corruptions
+        - pipeline/__init__.py
+        - pipeline/cli.py
+        - pipeline/options.py
+        - pipeline/corrupt.py
+        - pipeline/params
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/errors.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
+        - reliocc/data
+        - reliocc/stereo
+      params:
+        - corruptions.seed
+        - corruptions.backend
+        - ${item}
+        - data.window
+        - stereo
+      outs:
+        - data/conditions/${key}
+      metrics:
+        - reports/stereo/${key}.json:
+            cache: false
+
   train:
     foreach: ${evaluate.models}
     do:
       cmd: >-
-        reliocc train --params params.yaml --model ${item} --data data/dataset
+        reliocc train --params params.yaml --model ${item} --data data/dataset --stereo data/stereo
+        --val-images data/conditions/clean --val-stereo data/conditions/clean
         --out models/${item}.pt --log reports/train/${item}.csv
+      deps:
+        - data/dataset
+        - data/stereo
+        - data/conditions/clean
+        - pipeline/__init__.py
+        - pipeline/cli.py
+        - pipeline/options.py
+        - pipeline/train.py
+        - pipeline/params
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/errors.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
+        - reliocc/calibration/__init__.py
+        - reliocc/calibration/config.py
+        - reliocc/data
+        - reliocc/engine
+        - reliocc/losses
+        - reliocc/metrics
+        - reliocc/models
+      params:
+        - seed
+        - device
+        - data.window
+        - data.image_size
+        - data.grid_downsample
+        - models.architecture
+        - models.online.${item}
+        - train
+      outs:
+        - models/${item}.pt
+        - reports/train/${item}.csv:
+            cache: false
+
+  # The trivial predictors (all empty; the per-voxel training prior): fitted, not trained.
+  reference:
+    foreach: ${evaluate.references}
+    do:
+      cmd: reliocc train --params params.yaml --model ${item} --data data/dataset --out models/reference/${item}.pt
       deps:
         - data/dataset
         - pipeline/__init__.py
@@ -50,154 +158,31 @@ stages:
         - reliocc/data
         - reliocc/engine
         - reliocc/losses
-        - reliocc/models
-      params:
-        - seed
-        - device
-        - data.window
-        - data.image_size
-        - data.grid_downsample
-        - models.architecture
-        - models.online.${item}
-        - train
-      outs:
-        - models/${item}.pt
-        - reports/train/${item}.csv:
-            cache: false
-
-  reference:
-    foreach: ${evaluate.references}
-    do:
-      cmd: >-
-        reliocc train --params params.yaml --model ${item} --data data/dataset --out models/${item}.pt
-        && reliocc evaluate model --params params.yaml --model ${item} --checkpoint models/${item}.pt
-        --data data/dataset --condition clean --out reports/metrics/${item}/clean.json
-      deps:
-        - data/dataset
-        - corruptions
-        - pipeline/__init__.py
-        - pipeline/cli.py
-        - pipeline/options.py
-        - pipeline/display.py
-        - pipeline/train.py
-        - pipeline/evaluate.py
-        - pipeline/evaluate_model.py
-        - pipeline/params
-        - reliocc/__init__.py
-        - reliocc/atomic.py
-        - reliocc/classes.py
-        - reliocc/errors.py
-        - reliocc/schema.py
-        - reliocc/seeds.py
-        - reliocc/calibration
-        - reliocc/data
-        - reliocc/engine
-        - reliocc/losses
         - reliocc/metrics
         - reliocc/models
       params:
         - data.window
         - data.image_size
         - data.grid_downsample
-        - evaluate.metrics
       outs:
-        - models/${item}.pt
-      metrics:
-        - reports/metrics/${item}/clean.json:
-            cache: false
+        - models/reference/${item}.pt
 
+  # Every offline calibrator of evaluate.calibrators from one frozen pass of the calibration base
+  # over the calib split (the ReliOcc ablations share the reliocc_cal section, so models.offline is
+  # tracked whole anyway).
   calibrate:
-    foreach: ${evaluate.calibrators}
-    do:
-      cmd: >-
-        reliocc calibrate --params params.yaml --method ${item}
-        --checkpoint models/${evaluate.calibration_base}.pt --data data/dataset
-        --out models/offline/${item}.pt --log reports/train/${item}.csv
-      deps:
-        - data/dataset
-        - models/${evaluate.calibration_base}.pt
-        - corruptions
-        - pipeline/__init__.py
-        - pipeline/cli.py
-        - pipeline/options.py
-        - pipeline/calibrate.py
-        - pipeline/params
-        - reliocc/__init__.py
-        - reliocc/atomic.py
-        - reliocc/classes.py
-        - reliocc/errors.py
-        - reliocc/schema.py
-        - reliocc/seeds.py
-        - reliocc/calibration
-        - reliocc/data
-        - reliocc/engine
-        - reliocc/losses
-        - reliocc/metrics
-        - reliocc/models
-      params:
-        - device
-        - data.window
-        - data.image_size
-        - data.grid_downsample
-        - models.architecture
-        - models.online.${evaluate.calibration_base}
-        # the three reliocc_cal ablations read the reliocc_cal section: the whole section is tracked
-        - models.offline
-        - calibrate
-        - evaluate.calibration_base
-        - evaluate.metrics.ece_bins
-      outs:
-        - models/offline/${item}.pt
-        - reports/train/${item}.csv:
-            cache: false
-
-  corrupt:
-    foreach: ${evaluate.conditions}
-    do:
-      cmd: >-
-        reliocc corrupt dataset --params params.yaml --condition ${key} --data data/dataset
-        --out data/corrupted/${key}
-      deps:
-        - data/dataset
-        - corruptions
-        - pipeline/__init__.py
-        - pipeline/cli.py
-        - pipeline/options.py
-        - pipeline/corrupt.py
-        - pipeline/params
-        - reliocc/__init__.py
-        - reliocc/atomic.py
-        - reliocc/classes.py
-        - reliocc/errors.py
-        - reliocc/schema.py
-        - reliocc/data
-      params:
-        - corruptions.seed
-        - ${item}
-        - data.window
-      outs:
-        - data/corrupted/${key}
-
-  evaluate:
-    matrix:
-      model: ${evaluate.models}
-      condition: ${evaluate.conditions}
     cmd: >-
-      reliocc evaluate model --params params.yaml --model ${item.model} --checkpoint models/${item.model}.pt
-      --data data/dataset --images data/corrupted/${item.condition} --condition ${item.condition}
-      --out reports/metrics/${item.model}/${item.condition}.json
-      --samples-out artifacts/samples/${item.model}/${item.condition}.npz
+      reliocc calibrate --params params.yaml --checkpoint models/${evaluate.calibration_base}.pt
+      --data data/dataset --stereo data/stereo --out-dir models/offline --log-dir reports/calibration
     deps:
       - data/dataset
-      - data/corrupted/${item.condition}
-      - models/${item.model}.pt
+      - data/stereo
+      - models/${evaluate.calibration_base}.pt
       - corruptions
       - pipeline/__init__.py
       - pipeline/cli.py
       - pipeline/options.py
-      - pipeline/display.py
-      - pipeline/evaluate.py
-      - pipeline/evaluate_model.py
+      - pipeline/calibrate.py
       - pipeline/params
       - reliocc/__init__.py
       - reliocc/atomic.py
@@ -212,42 +197,43 @@ stages:
       - reliocc/metrics
       - reliocc/models
     params:
-      - seed
       - device
       - data.window
       - data.image_size
       - data.grid_downsample
       - models.architecture
-      - models.online.${item.model}
-      - evaluate.metrics
-      - evaluate.save_samples
-    metrics:
-      - reports/metrics/${item.model}/${item.condition}.json:
-          cache: false
+      - models.online.${evaluate.calibration_base}
+      - models.offline
+      - calibrate
+      - evaluate.calibration_base
+      - evaluate.calibrators
+      - evaluate.metrics.ece_bins
     outs:
-      - artifacts/samples/${item.model}/${item.condition}.npz
+      - models/offline
+      - reports/calibration:
+          cache: false
 
-  # The offline calibrators share one forward pass of the frozen network per condition; each
-  # calibrator still gets its own metrics file reports/metrics/offline/<condition>/<method>.json.
-  evaluate_calibrated:
+  # Every model, calibrator and (clean) reference under one condition, the frames decoded once. A
+  # result whose inputs did not change is kept (reliocc/engine/condition.py: fingerprints): when one
+  # model is retrained, the others are not evaluated again.
+  evaluate:
     foreach: ${evaluate.conditions}
     do:
       cmd: >-
-        reliocc evaluate calibrated --params params.yaml --checkpoint models/${evaluate.calibration_base}.pt
-        --calibrators-dir models/offline --data data/dataset --images data/corrupted/${key} --condition ${key}
-        --out-dir reports/metrics/offline/${key} --samples-dir artifacts/samples/offline/${key}
+        reliocc evaluate condition --params params.yaml --condition ${key} --data data/dataset
+        --images data/conditions/${key} --stereo data/conditions/${key} --models-dir models
+        --out-dir reports/metrics/${key} --samples-dir artifacts/samples/${key}
       deps:
         - data/dataset
-        - data/corrupted/${key}
-        - models/${evaluate.calibration_base}.pt
-        - models/offline
+        - data/conditions/${key}
+        - models
         - corruptions
         - pipeline/__init__.py
         - pipeline/cli.py
         - pipeline/options.py
         - pipeline/display.py
         - pipeline/evaluate.py
-        - pipeline/evaluate_calibrated.py
+        - pipeline/evaluate_condition.py
         - pipeline/params
         - reliocc/__init__.py
         - reliocc/atomic.py
@@ -268,28 +254,28 @@ stages:
         - data.image_size
         - data.grid_downsample
         - models.architecture
-        - models.online.${evaluate.calibration_base}
-        - evaluate.calibration_base
-        - evaluate.calibrators
-        - evaluate.metrics
-        - evaluate.save_samples
-      metrics:
-        - reports/metrics/offline/${key}:
-            cache: false
+        - models.online
+        - evaluate
       outs:
-        - artifacts/samples/offline/${key}
+        - reports/metrics/${key}:
+            cache: false
+            persist: true
+        - artifacts/samples/${key}:
+            persist: true
 
   report:
     cmd: >-
       reliocc corrupt preview data/dataset reports/figures/corruption_preview.png --params params.yaml
       --panel-width 400
       && reliocc report --params params.yaml --metrics reports/metrics --train-logs reports/train
-      --samples artifacts/samples --data data/dataset --preview reports/figures/corruption_preview.png
-      --notes docs/reading.md --out reports
+      --calibration-logs reports/calibration --stereo reports/stereo --samples artifacts/samples
+      --data data/dataset --preview reports/figures/corruption_preview.png --notes docs/reading.md --out reports
     deps:
       - docs/reading.md
       - reports/metrics
       - reports/train
+      - reports/calibration
+      - reports/stereo
       - artifacts/samples
       - data/dataset
       - corruptions
@@ -304,12 +290,14 @@ stages:
       - reliocc/classes.py
       - reliocc/errors.py
       - reliocc/schema.py
+      - reliocc/seeds.py
       - reliocc/calibration/__init__.py
       - reliocc/calibration/config.py
       - reliocc/data
       - reliocc/models/__init__.py
       - reliocc/models/config.py
       - reliocc/report
+      - reliocc/stereo
     params:
       - report
       - evaluate
@@ -324,8 +312,7 @@ stages:
           cache: false
 
 # `dvc plots show` / `dvc plots diff`: the report's PNGs, so the page needs no network (DVC's vega
-# plots load their scripts from a CDN). The training curves are in training_*.png; the per-epoch
-# numbers stay in reports/train/*.csv.
+# plots load their scripts from a CDN). The per-epoch numbers stay in reports/train/*.csv.
 plots:
   - reports/figures/training_online.png
   - reports/figures/training_offline.png

@@ -1,8 +1,9 @@
 """Speed and accuracy of the stereo depth stage (``reliocc.stereo``) on pairs of the default synthetic world.
 
-Pairs: the left (P2) and right (P3) cameras of ``--frames`` frames (5, 15, 25, ...) of train and val
-sequences 0 and 1 of params.yaml's synthetic world, rendered at ``data.synthetic`` size (610 x 185)
-and at the models' input size ``data.image_size`` (320 x 96), each camera with its own sensor noise.
+Pairs: cameras 2 (left, P2) and 3 (right, P3) of ``--frames`` frames (5, 15, 25, ...) of train and
+val sequences 0 and 1 of params.yaml's synthetic world, rendered as ``reliocc data generate`` writes
+them (each camera its own sensor-noise stream) at ``data.synthetic`` size (610 x 185) and at the
+models' input size ``data.image_size`` (320 x 96).
 Reference: the rendered depth along camera 2's rays, pixels nearer than 51.2 m (the grid's depth).
 
 1. Speed: milliseconds of one ``stereo_depth`` call (grey conversion, StereoSGBM, depth along the
@@ -41,11 +42,13 @@ sys.path.insert(0, str(ROOT))
 
 import yaml  # noqa: E402
 
-from reliocc.data.synthetic.config import SyntheticConfig  # noqa: E402
+from reliocc.data.synthetic.config import SENSOR_STREAMS, SyntheticConfig, sequence_rng  # noqa: E402
 from reliocc.data.synthetic.render import Renderer  # noqa: E402
 from reliocc.data.synthetic.rig import kitti_calib  # noqa: E402
 from reliocc.data.synthetic.writer import build_sequence_world  # noqa: E402
-from reliocc.stereo import StereoSettings, depth_errors, stereo_depth, summary  # noqa: E402
+from reliocc.stereo.depth import stereo_depth  # noqa: E402
+from reliocc.stereo.diagnostics import depth_errors, summary  # noqa: E402
+from reliocc.stereo.settings import StereoSettings  # noqa: E402
 
 MAX_RANGE_M = 51.2
 Pair = tuple[np.ndarray, np.ndarray, np.ndarray]  # left, right, reference depth
@@ -65,21 +68,17 @@ def world_config(params_path: str) -> tuple[SyntheticConfig, tuple[int, int]]:
 
 def render_pairs(config: SyntheticConfig, size: tuple[int, int], split: str, frames: int
                  ) -> tuple[list[Pair], np.ndarray, float]:
-    """Stereo pairs of sequences 0 and 1 of ``split`` at ``size`` (W, H); with K and the baseline."""
+    """Stereo pairs of sequences 0 and 1 of ``split`` at ``size`` (W, H), rendered as the generator
+    writes ``image_2`` / ``image_3`` (each camera's own sensor-noise stream); with K and the baseline."""
     calib = kitti_calib(*size)
-    # camera 3 rendered as a camera at P3: the renderer's camera-2 path with P2 := P3
-    right_calib = dataclasses.replace(calib, P2=calib.P3)
     pairs = []
     for sequence in (0, 1):
-        world = build_sequence_world(config, split, sequence)
-        left_cam = Renderer.for_world(world, calib, *size)
-        right_cam = Renderer.for_world(world, right_calib, *size)
+        renderer = Renderer.for_world(build_sequence_world(config, split, sequence), calib, *size, cameras=(2, 3))
         for frame in range(5, 5 + 10 * frames, 10):
-            left, depth = left_cam.render(frame, np.random.default_rng([sequence, frame, 2]))
-            right, _ = right_cam.render(frame, np.random.default_rng([sequence, frame, 3]))
-            pairs.append((left, right, depth))
-    K = calib.P2[:, :3].copy()
-    return pairs, K, float((calib.P2[0, 3] - calib.P3[0, 3]) / K[0, 0])
+            rngs = {c: sequence_rng(config.seed, split, sequence, SENSOR_STREAMS[c], frame) for c in (2, 3)}
+            views = renderer.render_cameras(frame, rngs)
+            pairs.append((views[2][0], views[3][0], views[2][1]))
+    return pairs, calib.K2, calib.stereo_baseline_m
 
 
 def accuracy(pairs: list[Pair], K: np.ndarray, baseline: float, settings: StereoSettings) -> dict[str, float]:

@@ -30,17 +30,21 @@ corruptions:               # the same levels as params.yaml: corrupting costs li
   # severity name -> level; add levels freely (names: lowercase, digits, '_'). Conditions are
   # `clean` and `<corruption>-<severity>`. Rule for the defaults: weak = level 2 and strong =
   # level 5 of the 5-level anchor tables (RoboBEV's easy / hard); docs/corruptions.md has the reasons.
-  seed: 0                   # corruption draws are keyed by (seed, corruption, severity, sequence, frame)
+  seed: 0                   # corruption draws are keyed by (seed, corruption, severity, sequence, frame[, camera])
+  backend: opencv           # opencv (numpy reference) or kornia (torch; on CUDA when device resolves to it): equal within 2/255
   frame_drop:               # sensor failure: each stored frame lost independently
     weak:
       probability: 0.3333333333333333  # RoboBEV FrameLost level 2 (easy): s/6 = 1/3; inside MultiCorrupt's 0.2..0.6
       mode: black           # lost frame -> zeros, as RoboBEV and MultiCorrupt (`stale` repeats the last kept frame)
+      per_camera: false     # false: a lost rig frame (both cameras drop together); true: each camera drops on its own (RoboBEV FrameLost)
     strong:
       probability: 0.8333333333333334  # RoboBEV FrameLost level 5 (hard): 5/6
       mode: black
+      per_camera: false     # false: a lost rig frame (both cameras drop together); true: each camera drops on its own (RoboBEV FrameLost)
   sunlight:                 # low sun in the frame: white core + glare halo + veiling glare + ghost flares
     weak:
       centre_u: [0.25, 0.75]  # sun x / W, per sequence: 3D_Corruptions_AD draws U(0.25, 0.75) W
+      sensor_noise: true    # re-add the frame's own noise level after the optics (docs/corruptions.md, sensor noise)
       centre_v: [0.30, 0.45]  # sun y / H, per sequence: 3D_Corruptions_AD draws U(0.30, 0.45) H (above the horizon)
       sun_sigma: 0.025      # Gaussian sigma / W: 3D_Corruptions_AD level 2, 40 px at 1600 px width
       core_gain: 1.5        # peak before clipping: 3D_Corruptions_AD's 1.5, a white core inside ~0.9 sigma
@@ -53,6 +57,7 @@ corruptions:               # the same levels as params.yaml: corrupting costs li
       colour: [1.0, 0.96, 0.88]   # warm white of a low sun (~4500 K) for halo and veil
     strong:
       centre_u: [0.25, 0.75]
+      sensor_noise: true    # re-add the frame's own noise level after the optics (docs/corruptions.md, sensor noise)
       centre_v: [0.30, 0.45]
       sun_sigma: 0.04375    # 3D_Corruptions_AD level 5, 70 px at 1600 px width
       core_gain: 1.5
@@ -66,17 +71,20 @@ corruptions:               # the same levels as params.yaml: corrupting costs li
   fog:                      # Koschmieder: I = J t + A (1 - t), t = exp(-beta l), l = distance along the ray
     weak:
       beta_per_m: 0.01      # Foggy Cityscapes / Hahner level 2: visibility 3/beta = 300 m (t = 0.61 at 50 m)
+      sensor_noise: true    # re-add the frame's own noise level after the optics (docs/corruptions.md, sensor noise)
       airlight: [0.75, 0.85]  # airlight grey (0..1), per sequence; Foggy Cityscapes estimates A from the bright sky
       fallback_camera_height_m: 1.65   # no depth: flat road seen from KITTI's camera height (1.73 m velodyne - 0.08 m)
       fallback_max_distance_m: 80.0    # no depth: horizon and above put at 80 m (KITTI's useful camera range)
     strong:
       beta_per_m: 0.06      # Hahner level 5: visibility 50 m, the depth of our scenes (t = 0.05 at 50 m)
+      sensor_noise: true    # re-add the frame's own noise level after the optics (docs/corruptions.md, sensor noise)
       airlight: [0.80, 0.90]  # denser fog scatters more: a brighter veil
       fallback_camera_height_m: 1.65
       fallback_max_distance_m: 80.0
   rain:                     # rain veil (extinction, overcast light, lens haze) + streaks at several depths
     weak:
       rain_rate_mm_h: 10.0  # heavy rain (> 7.6 mm/h); veil extinction 0.312 R^0.67 /km (rain-rendering) = 1.5e-3 /m
+      sensor_noise: true    # re-add the frame's own noise level after the optics (docs/corruptions.md, sensor noise)
       illumination: 0.85    # overcast gain; 3D_Corruptions_AD darkens to 0.7 at every level, we keep 0.7 for strong
       airlight: [0.50, 0.60]  # veil / overcast sky grey (0..1), per sequence: darker than a clear sky
       lens_haze: 0.10       # blend towards the veil grey by water on the lens (3D_Corruptions_AD blends 30 %)
@@ -91,6 +99,7 @@ corruptions:               # the same levels as params.yaml: corrupting costs li
       fallback_max_distance_m: 80.0
     strong:
       rain_rate_mm_h: 50.0  # violent rain (>= 50 mm/h); extinction 4.3e-3 /m (t = 0.81 at 50 m)
+      sensor_noise: true    # re-add the frame's own noise level after the optics (docs/corruptions.md, sensor noise)
       illumination: 0.70    # 3D_Corruptions_AD: V rescaled to 0.7; albumentations brightness_coefficient 0.7
       airlight: [0.42, 0.52]
       lens_haze: 0.30       # 3D_Corruptions_AD's 30 % blend towards grey
@@ -104,6 +113,23 @@ corruptions:               # the same levels as params.yaml: corrupting costs li
       fallback_camera_height_m: 1.65
       fallback_max_distance_m: 80.0
 
+
+# ---------------------------------------------------------------- stereo depth (issue: stereo rig)
+stereo:                     # OpenCV StereoSGBM on image_2 / image_3 (reliocc.stereo.settings; reasons: docs/stereo.md)
+  mode: sgbm_3way           # 3 paths: ~15 ms per 610x185 pair on one thread; hh4 is 3 % more accurate at 1.7x the time
+  min_disparity: 0          # rectified parallel cameras see every point at a disparity >= 0
+  num_disparities: 64       # 0..63 px reach f*B/63 = 3.0 m at 610x185 (f*B = 190 px m); nearer surfaces are < 1 % of hits
+  block_size: 5             # 3 has more outliers (0.15 vs 0.09), 7 fewer pixels within 5 %
+  p1: 300                   # 12 * block^2: penalty of a 1 px disparity change between neighbours
+  p2: 1200                  # 48 * block^2, larger changes: 1.5x OpenCV's usual rule (200/800 gets fewer pixels within 5 %)
+  disp12_max_diff: 1        # left-right check at 1 px, the tightest (off: +2.3 points of outliers)
+  pre_filter_cap: 31        # clip of the x-derivative prefilter; 15..63 within 0.7 points
+  uniqueness_ratio: 10      # percent the best cost must beat the others by; 5 adds outliers, 15 loses 3.6 points of coverage
+  speckle_window_size: 100  # regions smaller than this (px) are invalid, never guessed
+  speckle_range: 2          # px disparity step that separates two speckle regions
+  min_depth_m: 3.1          # nearest depth reported (the search range reaches 3.0 m)
+  max_depth_m: 60.0         # farthest depth reported: the grid's far corner is 57.2 m from camera 2
+
 # ---------------------------------------------------------------- models (issue: models)
 models:
   # The camera occupancy network (docs/models.md): 2D encoder shared over frames -> voxel
@@ -113,7 +139,7 @@ models:
   architecture:
     encoder_channels: [8, 8, 16]   # 2D stages at strides 2, 4, 8, (16); a few channels suffice for rendered images
     image_features: 8       # channels of the stride-4 map sampled per voxel (sampling cost grows with it)
-    fusion: mean_max          # pool over frames: masked mean and max (mean alone loses the strongest view)
+    fusion: surface           # pool over frames: mean weighted by closeness to each frame's stereo surface, and max
     min_depth_m: 0.5          # metres: a voxel centre closer than this to a camera is not seen by it
     voxel_channels: 4        # per-voxel channels after the lifting MLP (x Z heights = BEV input)
     bev_channels: 8          # channels of the 2D bird's-eye-view network (full, 1/2, 1/4 resolution)
@@ -123,6 +149,7 @@ models:
     norm_groups: 4            # GroupNorm groups: independent of batch size and of the DDP split
     location_prior: true      # v also holds the train split's per-voxel class log-frequencies; the net starts from the prior
     history_grad: false       # false: previous frames are encoded without gradient (5x cheaper lifting backward)
+    geometry: true            # lift the stereo depth of all frames (signed distances, free/surface/hidden, point density)
   # Online models: name -> method and its settings (reliocc/models/config.py). Loss weights are the
   # paper's; the rest are documented choices (docs/models.md).
   online:
@@ -170,6 +197,7 @@ train:
   threads: 2                # torch.set_num_threads: the 2 cores of the reference machine
   cache_samples: true       # keep decoded samples in memory after their first load (default split: ~130 MB)
   occupancy_loss: {ce: 1.0, geo_scal: 0.5, sem_scal: 0.1}  # L_occ term weights (MonoScene: 1, 1, 1; see docs/models.md)
+  val_every: 1              # val IoU / mIoU / ECE_sem after every epoch, for the training curves (0 = never; never used to select)
 
 calibrate:                  # fitting of every offline calibrator (network frozen, calib split only, never val)
   fit:                      # how each method is fitted (reliocc.calibration.config.FitSettings)

@@ -2,11 +2,11 @@
 
     reliocc calibrate --method temps --checkpoint models/baseline.pt --data data/dataset \\
         --out models/offline/temps.pt [--log reports/train/temps.csv] [--params P --set k=v ...]
-    reliocc calibrate --all --checkpoint models/baseline.pt --data data/dataset --out-dir models/offline \\
+    reliocc calibrate [--all] --checkpoint models/baseline.pt --data data/dataset --out-dir models/offline \\
         [--log-dir reports/train]
 
 The network (``evaluate.calibration_base``) runs once over the calib split (never val); every
-method asked for is fitted on that one pass and written atomically. Each line printed gives the
+method asked for (default: ``evaluate.calibrators``) is fitted on that one pass and written atomically. Each line printed gives the
 calib-split NLL and top-1 ECE before and after, and how many voxels changed their argmax.
 """
 
@@ -17,7 +17,7 @@ from typing import Annotated
 
 import typer
 
-from pipeline.options import DataDir, ParamsPath, SetOverrides, load, record_timing, reports_errors, resolve_device
+from pipeline.options import DataDir, ParamsPath, StereoDir, SetOverrides, load, record_timing, reports_errors, resolve_device
 from pipeline.params import ParamsError
 from pipeline.params.calibration import CalibrateParams
 from pipeline.params.data import DataParams
@@ -28,15 +28,17 @@ from reliocc.calibration.config import METHOD_SECTIONS
 app = typer.Typer()
 
 
-def chosen_methods(methods: list[str] | None, fit_all: bool) -> list[str]:
-    """The methods to fit, in registry order for ``--all`` (ParamsError on none, unknown or repeated)."""
+def chosen_methods(methods: list[str] | None, fit_all: bool, listed: list[str]) -> list[str]:
+    """The methods to fit: ``--method``s, every method for ``--all`` (registry order), else ``listed``
+    (``evaluate.calibrators``); ParamsError on both options, none at all, unknown or repeated names."""
     methods = list(methods or [])
     if fit_all and methods:
         raise ParamsError("give either --all or --method, not both")
     if fit_all:
         return list(METHOD_SECTIONS)
+    methods = methods or list(listed)
     if not methods:
-        raise ParamsError(f"--method NAME is required (one of {', '.join(METHOD_SECTIONS)}) or --all")
+        raise ParamsError(f"evaluate.calibrators is empty: give --method NAME (one of {', '.join(METHOD_SECTIONS)}) or --all")
     for name in methods:
         if name not in METHOD_SECTIONS:
             raise ParamsError(f"--method {name!r}: unknown calibration method (expected one of {', '.join(METHOD_SECTIONS)})")
@@ -71,6 +73,7 @@ def calibrate(
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
     data: DataDir = Path("data/dataset"),
+    stereo: StereoDir = None,
     out: Annotated[Path | None, typer.Option("--out", help="Calibrator file (one method).")] = None,
     out_dir: Annotated[Path | None, typer.Option("--out-dir", help="Folder of NAME.pt files (default models/offline/).")] = None,
     log: Annotated[Path | None, typer.Option("--log", help="Fitting-curve CSV (one method), e.g. reports/train/temps.csv.")] = None,
@@ -83,13 +86,13 @@ def calibrate(
     from reliocc.data.dataset import open_split
 
     p = load(params, sets, device=str, data=DataParams, models=ModelsParams, calibrate=CalibrateParams, evaluate=EvaluateParams)
-    names = chosen_methods(method, fit_all)
+    names = chosen_methods(method, fit_all, p.evaluate.calibrators)
     paths = file_paths(names, out, out_dir, "out", ".pt") or {n: Path("models/offline") / f"{n}.pt" for n in names}
     logs = file_paths(names, log, log_dir, "log", ".csv")
     base = p.evaluate.calibration_base
     torch.set_num_threads(p.calibrate.threads)
     dataset, fingerprint = open_split(data, CALIB_SPLIT, window=p.data.window, image_size=p.data.image_size,
-                                      grid_downsample=p.data.grid_downsample)
+                                      grid_downsample=p.data.grid_downsample, stereo_root=stereo)
     result = calibrate_to_files(
         checkpoint, dataset, base_name=base, architecture=p.models.architecture, method=p.models.online[base],
         fingerprint=fingerprint, methods=paths, configs=p.models.offline, fit=p.calibrate.fit,

@@ -16,6 +16,7 @@ from typer.core import TyperGroup
 COMMANDS: dict[str, str] = {
     "data": "pipeline.data",
     "corrupt": "pipeline.corrupt",
+    "stereo": "pipeline.stereo",
     "train": "pipeline.train",
     "calibrate": "pipeline.calibrate",
     "evaluate": "pipeline.evaluate",
@@ -39,6 +40,18 @@ class LazyCommands(TyperGroup):
         command = typer.main.get_command(importlib.import_module(self.modules[name]).app)
         command.name = name
         return command
+
+
+class DefaultApplyGroup(TyperGroup):
+    """A group whose first argument, when it is no subcommand, starts the default ``apply`` command
+    (``reliocc corrupt INPUT OUTPUT`` = ``reliocc corrupt apply INPUT OUTPUT``)."""
+
+    default_command = "apply"
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        if args and args[0] not in self.commands and args[0] not in ctx.help_option_names:
+            args = [self.default_command, *args]
+        return super().parse_args(ctx, args)
 
 
 class RootCommands(LazyCommands):

@@ -19,27 +19,17 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from typer.core import TyperGroup
 
 import corruptions
 from corruptions.base import to_jsonable
 from corruptions.preview import contact_sheet
-from pipeline.options import DataDir, ParamsPath, SetOverrides, fail, load, record_timing, reports_errors
+from pipeline.cli import DefaultApplyGroup
+from pipeline.options import DataDir, ParamsPath, SetOverrides, fail, load, record_timing, reports_errors, resolve_device
 from pipeline.params.corruptions import CorruptionsParams
 from pipeline.params.data import DataParams
+from reliocc.stereo.settings import StereoSettings
 from reliocc.atomic import atomic_dir, write_json
 from reliocc.data import corrupted as io
-
-
-class DefaultApplyGroup(TyperGroup):
-    """A group whose first argument, when it is no subcommand, starts the default ``apply`` command."""
-
-    default_command = "apply"
-
-    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
-        if args and args[0] not in self.commands and args[0] not in ctx.help_option_names:
-            args = [self.default_command, *args]
-        return super().parse_args(ctx, args)
 
 
 app = typer.Typer(
@@ -70,26 +60,33 @@ def apply_command(
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
 ) -> None:
-    """Corrupt INPUT into OUTPUT and write the parameter record beside it."""
-    p = load(params, sets, corruptions=CorruptionsParams)
+    """Corrupt INPUT into OUTPUT and write the parameter record beside it (a sequence: every camera)."""
+    p = load(params, sets, device=str, corruptions=CorruptionsParams)
     severity_name, table = p.corruptions.severity(corruption, severity)
     source = io.discover(input_path, depth=depth, sequence=sequence)
     seed = p.corruptions.seed if seed is None else seed
+    backend, device = p.corruptions.backend, corruption_device(p.corruptions.backend, p.device)
     frames = sorted(source.images)
     if source.kind == "image":
-        out, record = io.corrupt_window(source, frames, corruption, severity_name, table, seed)
+        out, record = io.corrupt_window(source, frames, corruption, severity_name, table, seed, backend=backend, device=device)
         doc = corruptions.records_document(corruption, severity_name, table, seed, {source.sequence: record})
         io.write_single(output, out[0], doc)
-    else:
-        if output.exists() and not output.is_dir():
-            raise fail(f"{output}: exists and is not a folder; a folder INPUT needs a folder OUTPUT")
-        with atomic_dir(output) as tmp:
-            record = io.corrupt_frames(
-                source, frames, corruption, severity_name, table, seed,
-                write=lambda f, image: io.write_image(tmp / source.names[f], image),
+        typer.echo(f"{corruptions.condition_name(corruption, severity_name)}: wrote 1 frame to {output}")
+        return
+    if output.exists() and not output.is_dir():
+        raise fail(f"{output}: exists and is not a folder; a folder INPUT needs a folder OUTPUT")
+    sources = io.rig_sources(source.path, sequence=source.sequence) if source.kind == "sequence" else {source.camera: source}
+    with atomic_dir(output) as tmp:
+        records = {
+            camera: io.corrupt_frames(
+                camera_source, sorted(camera_source.images), corruption, severity_name, table, seed, backend=backend,
+                device=device, write=lambda f, image, s=camera_source: io.write_image(tmp / s.names[f], image),
             )
-            write_json(tmp / "records.json", corruptions.records_document(corruption, severity_name, table, seed, {source.sequence: record}))
-    typer.echo(f"{corruptions.condition_name(corruption, severity_name)}: wrote {len(frames)} frame(s) to {output}")
+            for camera, camera_source in sources.items()
+        }
+        write_json(tmp / "records.json", corruptions.records_document(corruption, severity_name, table, seed, {source.sequence: records}))
+    typer.echo(f"{corruptions.condition_name(corruption, severity_name)}: wrote {len(frames)} frame(s) x "
+               f"{len(sources)} camera(s) to {output}")
 
 
 @app.command("preview")
@@ -153,17 +150,33 @@ def list_command(
 def dataset_command(
     condition: Annotated[str, typer.Option("--condition", help="clean or <corruption>-<severity>, e.g. fog-strong.")],
     data: DataDir,
-    out: Annotated[Path, typer.Option("--out", help="Output folder (replaced): OUT/sequences/SS/image_2/FFFFFF.png + records.json.")],
+    out: Annotated[Path, typer.Option("--out", help="Output tree (replaced): sequences/SS/image_2|image_3|stereo_2/, records.json.")],
+    diagnostics: Annotated[Path | None, typer.Option("--diagnostics", help="Stereo diagnostics JSON of the corrupted pairs.")] = None,
     seed: Seed = None,
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
 ) -> None:
-    """Corrupt every image the val split's samples read (labelled frames and their window)."""
-    p = load(params, sets, data=DataParams, corruptions=CorruptionsParams)
+    """Corrupt both cameras of every frame the val split's samples read, then their stereo depth."""
+    p = load(params, sets, device=str, data=DataParams, corruptions=CorruptionsParams, stereo=StereoSettings)
     corruption, severity_name, table = p.corruptions.condition(condition)
     start = time.perf_counter()
-    count = io.corrupt_dataset(data, out, corruption=corruption, severity_name=severity_name, severity=table,
-                               seed=p.corruptions.seed if seed is None else seed, window=p.data.window)
+    frames, stereo = io.write_condition(
+        data, out, corruption=corruption, severity_name=severity_name, severity=table,
+        seed=p.corruptions.seed if seed is None else seed, window=p.data.window, stereo=p.stereo,
+        backend=p.corruptions.backend, device=corruption_device(p.corruptions.backend, p.device),
+    )
     wall = time.perf_counter() - start
+    document = stereo.document(condition, p.stereo)
+    if diagnostics is not None:
+        write_json(diagnostics, document)
+    count = sum(len(f) for f in frames.values())
     record_timing("corrupt", condition, wall, frames=count)
-    typer.echo(f"{condition}: wrote {count} frames to {out} in {wall:.1f} s")
+    total = document["total"]
+    typer.echo(f"{condition}: {count} frames x 2 cameras corrupted ({p.corruptions.backend}) with their stereo depth in "
+               f"{wall:.1f} s -> {out}; stereo within 5 %: {100 * total['within_5pct']:.1f} %, "
+               f"coverage {100 * total['coverage']:.1f} %")
+
+
+def corruption_device(backend: str, device: str) -> str | None:
+    """The torch device of the kornia backend (``device`` of the params, ``auto`` resolved); None for opencv."""
+    return resolve_device(device) if backend == "kornia" else None

@@ -11,7 +11,7 @@ class EvaluateCommands(LazyCommands):
     modules = {
         "predictions": "pipeline.evaluate_predictions",
         "model": "pipeline.evaluate_model",
-        "calibrated": "pipeline.evaluate_calibrated",
+        "condition": "pipeline.evaluate_condition",
     }
 
 

@@ -18,7 +18,7 @@ from typing import Annotated
 import typer
 
 from pipeline.display import print_metrics_table
-from pipeline.options import DataDir, ParamsPath, SetOverrides, load, record_timing, reports_errors, resolve_device
+from pipeline.options import DataDir, ParamsPath, StereoDir, SetOverrides, load, record_timing, reports_errors, resolve_device
 from pipeline.params import ParamsError
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
@@ -54,6 +54,7 @@ def model_command(
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
     data: DataDir = Path("data/dataset"),
+    stereo: StereoDir = None,
     images: Annotated[Path | None, typer.Option("--images", help="Corrupted copy of the val images (default: clean).")] = None,
     condition: Annotated[str, typer.Option("--condition", help="Condition name recorded in the JSON.")] = "clean",
     samples_out: Annotated[Path | None, typer.Option("--samples-out", help="npz of a few val samples for figures.")] = None,
@@ -77,7 +78,7 @@ def model_command(
     calibrators = parse_calibrators(calibrator)
     torch.set_num_threads(p.evaluate.threads)
     dataset, fingerprint = open_split(data, split, window=p.data.window, image_size=p.data.image_size,
-                                      grid_downsample=p.data.grid_downsample, image_root=images)
+                                      grid_downsample=p.data.grid_downsample, stereo_root=stereo, image_root=images)
     e = p.evaluate
     settings = EvaluationSettings(batch_size=e.batch_size, workers=e.workers, ece_bins=e.metrics.ece_bins,
                                   prr_bins=e.metrics.prr_bins, save_samples=e.save_samples, seed=p.seed)

@@ -27,6 +27,11 @@ SetOverrides = Annotated[
     typer.Option("--set", help="Override one value, e.g. --set train.epochs=2 (repeatable)."),
 ]
 DataDir = Annotated[Path, typer.Option("--data", help="Dataset folder (holds manifest.json).")]
+StereoDir = Annotated[
+    Path | None,
+    typer.Option("--stereo", help="Stereo depth tree (sequences/SS/stereo_2/) of the frames read: `reliocc stereo dataset` "
+                 "writes the clean one, `reliocc corrupt dataset` each condition's; needed by geometry models."),
+]
 
 EXPECTED_ERRORS = (ReliOccError, ParamsError)
 """Errors a command turns into one line; plus ``corruptions.errors.CorruptionError`` once a command has

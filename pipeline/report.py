@@ -13,9 +13,11 @@ from pipeline.params.evaluation import EvaluateParams, ReportParams
 
 app = typer.Typer()
 
-MetricsDir = Annotated[Path, typer.Option("--metrics", help="Per-run metrics: METRICS/<model>/<condition>.json.")]
+MetricsDir = Annotated[Path, typer.Option("--metrics", help="Per-run metrics: METRICS/<condition>/<model>.json.")]
 TrainLogsDir = Annotated[Path, typer.Option("--train-logs", help="Training logs: TRAIN_LOGS/<model>.csv.")]
-SamplesDir = Annotated[Path, typer.Option("--samples", help="Saved val samples: SAMPLES/<model>/<condition>.npz.")]
+CalibrationLogsDir = Annotated[Path, typer.Option("--calibration-logs", help="Fitting curves: DIR/<method>.csv.")]
+StereoDiagnostics = Annotated[Path, typer.Option("--stereo", help="Stereo diagnostics: DIR/<condition>.json.")]
+SamplesDir = Annotated[Path, typer.Option("--samples", help="Saved val samples: SAMPLES/<condition>/<model>.npz.")]
 PreviewPng = Annotated[Path | None, typer.Option("--preview", help="Corruption preview PNG to copy into the report.")]
 DataDirOption = Annotated[Path | None, typer.Option("--data", help="Dataset folder (or its manifest.json), for its hash.")]
 NotesFile = Annotated[Path | None, typer.Option("--notes", help="Markdown with a human-written reading, included verbatim.")]
@@ -30,6 +32,8 @@ def report(
     sets: SetOverrides = None,
     metrics: MetricsDir = Path("reports/metrics"),
     train_logs: TrainLogsDir = Path("reports/train"),
+    calibration_logs: CalibrationLogsDir = Path("reports/calibration"),
+    stereo: StereoDiagnostics = Path("reports/stereo"),
     samples: SamplesDir = Path("artifacts/samples"),
     preview: PreviewPng = None,
     data: DataDirOption = None,
@@ -53,7 +57,7 @@ def report(
         conditions=tuple(cfg.evaluate.conditions),
     )
     sources = ReportSources(metrics=metrics, train=train_logs, samples=samples, preview=preview, data=data, notes=notes,
-                            timings=timings)
+                            timings=timings, calibration=calibration_logs, stereo=stereo)
     result = build_report(sources, settings, out, repo=Path.cwd(), params_hash=params_hash(cfg), params_path=str(params))
     typer.echo(f"report: {result.num_runs} metrics files -> {result.readme}, {result.summary}, {len(result.figures)} figures")
     if result.missing:

@@ -5,9 +5,9 @@
     reliocc run --list
 
 It reads what ``dvc repro`` wrote (``data/dataset``, ``models/<name>.pt``, ``models/offline/<name>.pt``,
-``data/corrupted/<condition>``). A missing dataset or checkpoint is an error that names the
-command producing it; corrupted frames that are missing, or were made with other corruption
-parameters than the params now hold, are made on the fly in a temporary folder.
+``data/conditions/<condition>``). A missing dataset or checkpoint is an error that names the
+command producing it; a condition's frames that are missing, or were made with other corruption or
+stereo parameters than the params now hold, are made on the fly in a temporary folder.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from pipeline.params.corruptions import CorruptionsParams
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
 from pipeline.params.models import ModelsParams
+from reliocc.stereo.settings import StereoSettings
 
 app = typer.Typer()
 
@@ -39,14 +40,19 @@ def known_models(p: Any) -> dict[str, str]:
 
 
 def _stale(images: Path, p: Any, condition: str) -> bool:
-    """True when ``images`` (a corrupted copy) is missing or was made with other parameters than ``p`` holds."""
+    """True when ``images`` (a corrupted copy with its stereo depth) is missing or was made with other
+    corruption or stereo parameters than ``p`` holds."""
+    from dataclasses import asdict
+
     from corruptions.base import to_jsonable
+    from reliocc.data.corrupted import STEREO_SETTINGS_FILE
 
     try:
         document = json.loads((images / "records.json").read_text())
+        stereo = json.loads((images / STEREO_SETTINGS_FILE).read_text())
     except (OSError, json.JSONDecodeError):
         return True
-    if document.get("condition") != condition or document.get("seed") != p.corruptions.seed:
+    if document.get("condition") != condition or document.get("seed") != p.corruptions.seed or stereo != asdict(p.stereo):
         return True
     return document.get("severity_table") != to_jsonable(p.corruptions.condition(condition)[2])
 
@@ -60,7 +66,8 @@ def _print_list(p: Any, models_dir: Path) -> None:
     for column in ("model", "kind", "artifact"):
         table.add_column(column)
     for name, kind in known_models(p).items():
-        path = models_dir / "offline" / f"{name}.pt" if kind == "offline" else models_dir / f"{name}.pt"
+        folder = {"offline": models_dir / "offline", "reference": models_dir / "reference"}.get(kind, models_dir)
+        path = folder / f"{name}.pt"
         table.add_row(name, kind, f"{path} ({'present' if path.is_file() else 'missing'})")
     console.print(table)
     conditions = Table(title="conditions")
@@ -82,18 +89,19 @@ def run(
     sets: SetOverrides = None,
     data: DataDir = Path("data/dataset"),
     models_dir: Annotated[Path, typer.Option("--models-dir", help="Checkpoints written by the pipeline.")] = Path("models"),
-    corrupted_dir: Annotated[Path, typer.Option("--corrupted-dir", help="Corrupted val copies.")] = Path("data/corrupted"),
+    conditions_dir: Annotated[Path, typer.Option("--conditions-dir", help="Each condition's val frames and stereo depth.")] = Path(
+        "data/conditions"),
     out: Annotated[Path | None, typer.Option("--out", help="Metrics JSON (default runs/<model>/<condition>.json).")] = None,
 ) -> None:
     """Evaluate one model under one condition and print its metric table."""
     import corruptions
     from reliocc.atomic import write_json
-    from reliocc.data.corrupted import corrupt_dataset
+    from reliocc.data.corrupted import write_condition
     from reliocc.data.dataset import open_split
     from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
 
     p = load(params, sets, seed=int, device=str, data=DataParams, corruptions=CorruptionsParams, models=ModelsParams,
-             evaluate=EvaluateParams)
+             evaluate=EvaluateParams, stereo=StereoSettings)
     if list_:
         _print_list(p, models_dir)
         return
@@ -111,7 +119,7 @@ def run(
         raise ParamsError(f"{data}: no dataset; run `dvc repro data` (or `reliocc data prepare --out {data}`)")
     kind = kinds[model]
     base = p.evaluate.calibration_base if kind == "offline" else model
-    checkpoint = models_dir / f"{base}.pt"
+    checkpoint = models_dir / ("reference" if kind == "reference" else "") / f"{base}.pt"
     if not checkpoint.is_file():
         stage = "reference" if kind == "reference" else "train"
         raise ParamsError(f"{checkpoint}: missing; run `dvc repro {stage}@{base}` (or `reliocc train --model {base}`)")
@@ -123,15 +131,15 @@ def run(
     settings = EvaluationSettings(batch_size=e.batch_size, workers=e.workers, ece_bins=e.metrics.ece_bins,
                                   prr_bins=e.metrics.prr_bins, save_samples=0, seed=p.seed)
     with tempfile.TemporaryDirectory(prefix="reliocc-run-") as scratch:
-        images = corrupted_dir / condition
+        images = stereo = conditions_dir / condition
         if _stale(images, p, condition):
-            images = Path(scratch) / condition
-            typer.echo(f"corrupting the val frames for {condition} into a temporary folder ...")
+            images = stereo = Path(scratch) / condition
+            typer.echo(f"making the val frames of {condition} (and their stereo depth) in a temporary folder ...")
             name, severity_name, table = p.corruptions.condition(condition)
-            corrupt_dataset(data, images, corruption=name, severity_name=severity_name, severity=table,
-                            seed=p.corruptions.seed, window=p.data.window)
+            write_condition(data, images, corruption=name, severity_name=severity_name, severity=table,
+                            seed=p.corruptions.seed, window=p.data.window, stereo=p.stereo, backend=p.corruptions.backend)
         dataset, fingerprint = open_split(data, "val", window=p.data.window, image_size=p.data.image_size,
-                                          grid_downsample=p.data.grid_downsample, image_root=images)
+                                          grid_downsample=p.data.grid_downsample, image_root=images, stereo_root=stereo)
         result = evaluate_checkpoint(
             checkpoint, dataset, name=base, architecture=None if kind == "reference" else p.models.architecture,
             method=None if kind == "reference" else p.models.online[base], fingerprint=fingerprint, condition=condition,

@@ -17,7 +17,7 @@ from typing import Annotated
 
 import typer
 
-from pipeline.options import DataDir, ParamsPath, SetOverrides, load, progress_enabled, record_timing, reports_errors, resolve_device
+from pipeline.options import DataDir, ParamsPath, StereoDir, SetOverrides, load, progress_enabled, record_timing, reports_errors, resolve_device
 from pipeline.params import ParamsError
 from pipeline.params.data import DataParams
 from pipeline.params.models import ModelsParams
@@ -33,6 +33,9 @@ def train(
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
     data: DataDir = Path("data/dataset"),
+    stereo: StereoDir = None,
+    val_images: Annotated[Path | None, typer.Option("--val-images", help="Val frames for the per-epoch val metrics (default: the dataset's).")] = None,
+    val_stereo: Annotated[Path | None, typer.Option("--val-stereo", help="Stereo depth of those val frames (default: --stereo).")] = None,
     out: Annotated[Path | None, typer.Option("--out", help="Checkpoint (default models/NAME.pt).")] = None,
     log: Annotated[Path | None, typer.Option("--log", help="Per-epoch CSV (default reports/train/NAME.csv).")] = None,
 ) -> None:
@@ -40,7 +43,7 @@ def train(
     import torch
 
     from reliocc.data.dataset import open_split
-    from reliocc.engine.training import join_process_group, leave_process_group, train_to_files
+    from reliocc.engine.training import epoch_validation, join_process_group, leave_process_group, train_to_files
     from reliocc.models.config import TRIVIAL_MODELS, is_trivial
 
     p = load(params, sets, seed=int, device=str, data=DataParams, models=ModelsParams, train=TrainSettings)
@@ -50,13 +53,19 @@ def train(
     device = join_process_group(resolve_device(p.device), world, local_rank)
     torch.set_num_threads(p.train.threads)
     dataset, fingerprint = open_split(data, "train", window=p.data.window, image_size=p.data.image_size,
-                                      grid_downsample=p.data.grid_downsample)
+                                      grid_downsample=p.data.grid_downsample, stereo_root=stereo)
+    after_epoch = None
+    if not is_trivial(model) and p.train.val_every:
+        val, _ = open_split(data, "val", window=p.data.window, image_size=p.data.image_size,
+                            grid_downsample=p.data.grid_downsample, image_root=val_images,
+                            stereo_root=val_stereo or stereo)
+        after_epoch = epoch_validation(val, every=p.train.val_every, batch_size=p.train.batch_size, device=device)
     result = train_to_files(
         model, dataset, architecture=None if is_trivial(model) else p.models.architecture,
         method=None if is_trivial(model) else p.models.online[model], settings=p.train, seed=p.seed,
         fingerprint=fingerprint, checkpoint=out or Path("models") / f"{model}.pt",
         log=None if is_trivial(model) else log or Path("reports/train") / f"{model}.csv",
-        device=device, progress=progress_enabled(),
+        device=device, progress=progress_enabled(), after_epoch=after_epoch,
     )
     leave_process_group()
     if result.checkpoint_sha256 is None:  # not rank 0

@@ -6,7 +6,7 @@ validated by its own checks; see the comments in ``params.yaml`` and ``docs/corr
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, StringConstraints
 
@@ -19,6 +19,7 @@ SeverityName = Annotated[str, StringConstraints(pattern=r"^[a-z0-9_]+$")]
 
 class CorruptionsParams(StrictModel):
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)]
+    backend: Literal["opencv", "kornia"]
     frame_drop: dict[SeverityName, corruptions.FrameDropSeverity]
     sunlight: dict[SeverityName, corruptions.SunlightSeverity]
     fog: dict[SeverityName, corruptions.FogSeverity]

@@ -1,8 +1,9 @@
 """Corrupted copies of camera frames: find an input's frames, corrupt them in chunks, write a tree.
 
-``corrupt_dataset`` writes the corrupted copy of every frame the val split's samples read
-(``OUT/sequences/SS/image_2/FFFFFF.png`` + ``records.json``); ``discover`` / ``corrupt_frames``
-serve ``reliocc corrupt`` on an image, a folder or a sequence. Frames are read and corrupted
+``write_corrupted_val`` writes the corrupted copy of both cameras of every frame the val split's
+samples read (``OUT/sequences/SS/image_2|image_3/FFFFFF.png`` + ``records.json``, one record per
+sequence and camera, sharing the draws the rig shares: ``docs/corruptions.md``); ``discover`` /
+``rig_sources`` / ``corrupt_frames`` serve ``reliocc corrupt`` on an image, a folder or a sequence. Frames are read and corrupted
 ``CHUNK_FRAMES`` at a time, so a long sequence never sits in memory whole; a stale frame-drop frame
 whose source lies before its chunk has the source read too, so every frame's output is what a
 whole-sequence call would give.
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 import shutil
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -22,11 +23,13 @@ import corruptions
 from corruptions.errors import BadImage
 from reliocc.atomic import atomic_dir, write_json
 from reliocc.data import semantickitti as sk
-from reliocc.data.manifest import resolve_tree, splits_for
+from reliocc.data.manifest import grid_from_manifest, resolve_tree, splits_for
+from reliocc.stereo.settings import StereoSettings
+from reliocc.stereo.tree import StereoTree, write_stereo_tree
 
 __all__ = [
-    "FrameSource", "discover", "read_frames", "corrupt_window", "corrupt_frames", "corrupt_dataset", "write_single",
-    "val_frames", "write_image",
+    "FrameSource", "discover", "rig_sources", "read_frames", "corrupt_window", "corrupt_frames", "write_corrupted_val",
+    "write_condition", "write_single", "val_frames", "write_image",
 ]
 
 CHUNK_FRAMES = 32
@@ -36,8 +39,8 @@ DEPTH_SUFFIXES = (".png", ".npy")
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class FrameSource:
-    """The frames of one input: ``kind`` image | folder | sequence; ``names`` are output paths
-    relative to the output folder; ``depth`` maps frames to depth files (may be empty)."""
+    """The frames of one input (one camera): ``kind`` image | folder | sequence; ``names`` are output
+    paths relative to the output folder; ``depth`` maps frames to depth files (may be empty)."""
 
     kind: str
     path: Path
@@ -46,6 +49,7 @@ class FrameSource:
     names: dict[int, str]
     depth: dict[int, Path] = field(default_factory=dict)
     intrinsics: np.ndarray | None = None
+    camera: str = sk.CAMERAS[0]
 
 
 def write_image(path: Path, image: np.ndarray) -> None:
@@ -142,6 +146,28 @@ def discover(path: Path, *, depth: Path | None, sequence: str | None) -> FrameSo
     )
 
 
+def rig_sources(sequence_folder: Path, *, sequence: str | None = None) -> dict[str, FrameSource]:
+    """Every camera of a sequence folder (``image_2``, and ``image_3`` when it holds the same frames):
+    each with its own depth (``depth_2`` / ``depth_3``, when present) and intrinsics (K2 / K3)."""
+    root, name = sequence_folder.parent.parent, sequence_folder.name
+    calib = sk.read_calib(sequence_folder / "calib.txt") if (sequence_folder / "calib.txt").is_file() else None
+    sources = {}
+    for camera in sk.sequence_cameras(root, name) or [sk.CAMERAS[0]]:
+        frames = sk.list_frames(root, name, camera)
+        if not frames:
+            raise BadImage(f"{sequence_folder / camera}: no PNG frames")
+        images = {f: sk.image_path(root, name, f, camera) for f in frames}
+        depth_dir = sk.depth_path(root, name, frames[0], camera).parent
+        sources[camera] = FrameSource(
+            kind="sequence", path=sequence_folder, sequence=sequence or sequence_folder.resolve().name, images=images,
+            names={f: f"{camera}/{p.name}" for f, p in images.items()},
+            depth=_depth_files(depth_dir, images) if depth_dir.is_dir() else {},
+            intrinsics=None if calib is None else (calib.K2 if camera == sk.CAMERAS[0] else calib.K3),
+            camera=camera,
+        )
+    return sources
+
+
 def _read_depth(path: Path) -> np.ndarray:
     if path.suffix == ".npy":
         try:
@@ -178,11 +204,13 @@ def read_frames(source: FrameSource, frames: Sequence[int]) -> tuple[np.ndarray,
 
 
 def corrupt_window(
-    source: FrameSource, frames: Sequence[int], corruption: str, severity_name: str, table: Any, seed: int
+    source: FrameSource, frames: Sequence[int], corruption: str, severity_name: str, table: Any, seed: int,
+    *, backend: str = "opencv", device: str | None = None,
 ) -> tuple[np.ndarray, corruptions.Record]:
-    """Corrupt some frames of a source: (T, H, W, 3) uint8 outputs and their record."""
+    """Corrupt some frames of a source (its camera's record): (T, H, W, 3) uint8 outputs and the record."""
     frames = list(frames)
-    record = corruptions.sample(corruption, severity_name, table, seed=seed, sequence=source.sequence, frames=frames)
+    record = corruptions.sample(corruption, severity_name, table, seed=seed, sequence=source.sequence, frames=frames,
+                                camera=source.camera)
     sources = {getattr(p, "source", None) for p in record.frame_params} - {None} - set(frames)
     missing = sorted(sources - set(source.images))  # type: ignore[operator]
     if missing:
@@ -190,10 +218,10 @@ def corrupt_window(
                        "lacks; give the earlier frames too")
     window = sorted(set(frames) | sources)  # type: ignore[arg-type]
     full = record if not sources else corruptions.sample(
-        corruption, severity_name, table, seed=seed, sequence=source.sequence, frames=window
+        corruption, severity_name, table, seed=seed, sequence=source.sequence, frames=window, camera=source.camera
     )
     images, depth = read_frames(source, window)
-    out = corruptions.apply(images, full, depth=depth, intrinsics=source.intrinsics)
+    out = corruptions.apply(images, full, depth=depth, intrinsics=source.intrinsics, backend=backend, device=device)
     position = {f: i for i, f in enumerate(window)}
     return out[[position[f] for f in frames]], record
 
@@ -207,13 +235,15 @@ def corrupt_frames(
     seed: int,
     *,
     write: Callable[[int, np.ndarray], None],
+    backend: str = "opencv",
+    device: str | None = None,
 ) -> corruptions.Record:
     """Corrupt frames chunk by chunk, handing each output to ``write(frame, image)``; the merged record."""
     record = None
     frames = list(frames)
     for start in range(0, len(frames), CHUNK_FRAMES):
         chunk = frames[start : start + CHUNK_FRAMES]
-        out, part = corrupt_window(source, chunk, corruption, severity_name, table, seed)
+        out, part = corrupt_window(source, chunk, corruption, severity_name, table, seed, backend=backend, device=device)
         for f, image in zip(chunk, out):
             write(f, image)
         record = part if record is None else record.merged(part)
@@ -247,43 +277,70 @@ def val_frames(data: Path, window: int) -> tuple[Path, dict[str, list[int]]]:
     return root, wanted
 
 
-def corrupt_dataset(data: Path, out: Path, *, corruption: str, severity_name: str, severity: Any, seed: int,
-                    window: int) -> int:
-    """Corrupt every image the val split's samples read into ``out`` (replaced whole, atomically).
+def write_corrupted_val(data: Path, folder: Path, *, corruption: str, severity_name: str, severity: Any, seed: int,
+                        window: int, backend: str = "opencv", device: str | None = None) -> dict[str, list[int]]:
+    """Corrupt both cameras of every frame the val split's samples read into ``folder`` (not atomic:
+    the caller writes into a temporary folder it renames when complete).
 
     Args:
-        data: a dataset folder (``manifest.json``).
-        out: the output tree: ``out/sequences/SS/image_2/FFFFFF.png`` and ``out/records.json``.
-        corruption, severity_name, severity: the condition and its level's table (the
-            corruption's severity dataclass; ``clean`` copies the frames byte for byte).
+        data: a dataset folder (``manifest.json``); every val sequence must have ``image_3``.
+        folder: gets ``sequences/SS/image_2|image_3/FFFFFF.png``, ``sequences/SS/calib.txt`` (so the
+            copy is a stereo tree of its own) and ``records.json``.
+        corruption, severity_name, severity: the condition and its level's table (the corruption's
+            severity dataclass; ``clean`` copies the frames byte for byte).
         seed: the corruptions seed; ``window``: previous frames per sample.
+        backend, device: ``opencv`` (numpy) or ``kornia`` (torch, on ``device``); same bytes within
+            the parity tolerance.
 
     Returns:
-        The number of images written.
+        {sequence: frames written} (each frame in both cameras).
+
+    Raises:
+        DataFormatError: a val sequence without ``image_3``, a missing or mis-sized frame, or a calib
+            without a rectified P3 (one line naming the file).
     """
     root, wanted_frames = val_frames(data, window)
-    if out.exists() and not out.is_dir():
-        raise BadImage(f"{out}: exists and is not a folder")
-    records: dict[str, corruptions.Record] = {}
-    count = 0
-    with atomic_dir(out) as tmp:
-        for sequence, wanted in wanted_frames.items():
-            source = discover(sk.sequence_dir(root, sequence), depth=None, sequence=sequence)
-            missing = sorted(set(wanted) - set(source.images))
-            if missing:
-                raise BadImage(f"{source.path / 'image_2'}: frames {missing[:5]} are read by val samples but missing")
-            target = tmp / "sequences" / sequence
+    records: dict[str, dict[str, corruptions.Record]] = {}
+    for sequence, wanted in wanted_frames.items():
+        sk.check_stereo_sequence(root, sequence, wanted)
+        records[sequence] = {}
+        target = folder / "sequences" / sequence
+        target.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(sk.sequence_dir(root, sequence) / "calib.txt", target / "calib.txt")  # a stereo tree of its own
+        for camera, source in rig_sources(sk.sequence_dir(root, sequence), sequence=sequence).items():
             if corruption == corruptions.CLEAN:  # byte-identical copies
                 for f in wanted:
                     (target / source.names[f]).parent.mkdir(parents=True, exist_ok=True)
                     shutil.copyfile(source.images[f], target / source.names[f])
-                records[sequence] = corruptions.sample(corruption, severity_name, severity, seed=seed, sequence=sequence,
-                                                       frames=wanted)
+                records[sequence][camera] = corruptions.sample(corruption, severity_name, severity, seed=seed,
+                                                               sequence=sequence, frames=wanted, camera=camera)
             else:
-                records[sequence] = corrupt_frames(
-                    source, wanted, corruption, severity_name, severity, seed,
-                    write=lambda f, image, target=target, source=source: write_image(target / source.names[f], image),
+                records[sequence][camera] = corrupt_frames(
+                    source, wanted, corruption, severity_name, severity, seed, backend=backend, device=device,
+                    write=lambda f, image, source=source: write_image(target / source.names[f], image),
                 )
-            count += len(wanted)
-        write_json(tmp / "records.json", corruptions.records_document(corruption, severity_name, severity, seed, records))
-    return count
+    write_json(folder / "records.json", corruptions.records_document(corruption, severity_name, severity, seed, records))
+    return wanted_frames
+
+
+STEREO_SETTINGS_FILE = "stereo.json"
+"""The stereo settings a condition's ``stereo_2/`` was computed with, inside its tree."""
+
+
+def write_condition(data: Path, out: Path, *, corruption: str, severity_name: str, severity: Any, seed: int, window: int,
+                    stereo: StereoSettings, backend: str = "opencv", device: str | None = None) -> tuple[dict[str, list[int]], StereoTree]:
+    """A condition's tree, atomically: both cameras of the val frames corrupted (``write_corrupted_val``),
+    then their stereo depth (``stereo_2/``) and the stereo settings used (``stereo.json``).
+
+    Returns:
+        ({sequence: frames}, the stereo depth's tallies against the reference depth).
+    """
+    root, manifest = resolve_tree(data)
+    if out.exists() and not out.is_dir():
+        raise BadImage(f"{out}: exists and is not a folder")
+    with atomic_dir(out) as tmp:
+        frames = write_corrupted_val(data, tmp, corruption=corruption, severity_name=severity_name, severity=severity,
+                                     seed=seed, window=window, backend=backend, device=device)
+        tree = write_stereo_tree(tmp, root, frames, tmp, stereo, grid=grid_from_manifest(manifest))
+        write_json(tmp / STEREO_SETTINGS_FILE, asdict(stereo))
+    return frames, tree

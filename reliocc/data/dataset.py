@@ -4,10 +4,11 @@
 ``images`` (T, 3, H, W) float32 in [0, 1], oldest first and the current frame last (T = window + 1;
 frames before the sequence's first repeat it), ``intrinsics`` (3, 3) of the resized image,
 ``velo_to_cam`` (T, 4, 4) mapping a point of the current velodyne frame to camera 2 of frame t,
-``labels`` (X, Y, Z) int64 on the model grid (255 = ignore) and, with ``with_depth``, ``depth``
-(T, H, W) metres along the ray (inf = sky). Images are resized with ``cv2.INTER_AREA`` and the
-intrinsics scaled with pixel centres at integers; depth is resized by nearest neighbour (so inf
-stays inf).
+``labels`` (X, Y, Z) int64 on the model grid (255 = ignore), with ``with_depth`` ``depth``
+(T, H, W) metres along the ray (inf = sky; the rendered depth, an oracle for experiments) and with
+``stereo_root`` ``stereo`` (T, H, W) metres along the ray from the stereo pair (inf = no depth;
+``reliocc stereo``). Images are resized with ``cv2.INTER_AREA`` and the intrinsics scaled with pixel
+centres at integers; depth maps are resized by nearest neighbour (so inf stays inf).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from reliocc.data.grid import VoxelGrid
 from reliocc.data.manifest import MANIFEST_NAME, data_fingerprint, grid_from_manifest, read_manifest, resolve_tree, splits_for
 from reliocc.data.semantickitti import (
     Calib, frame_name, list_frames, list_labelled_frames, read_calib, read_depth, read_image, read_poses,
-    read_voxels, sequence_dir,
+    read_voxels, sequence_dir, stereo_path,
 )
 from reliocc.errors import ConfigError, DataFormatError
 
@@ -46,6 +47,7 @@ class Sample:
     depth: torch.Tensor | None
     sequence: str
     frame: int
+    stereo: torch.Tensor | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -59,6 +61,7 @@ class Batch:
     depth: torch.Tensor | None
     sequence: tuple[str, ...]
     frame: torch.Tensor
+    stereo: torch.Tensor | None = None
 
     def to(self, device: torch.device | str, non_blocking: bool = False) -> Batch:
         """The batch with every tensor on ``device``."""
@@ -76,9 +79,11 @@ def collate_samples(samples: list[Sample]) -> Batch:
     """Stack samples into a ``Batch`` (usable as a DataLoader ``collate_fn``)."""
     if not samples:
         raise ConfigError("collate_samples needs at least one sample")
-    with_depth = samples[0].depth is not None
-    if any((s.depth is not None) != with_depth for s in samples):
-        raise ConfigError("collate_samples: either every sample has depth or none has")
+    for key in ("depth", "stereo"):
+        given = getattr(samples[0], key) is not None
+        if any((getattr(s, key) is not None) != given for s in samples):
+            raise ConfigError(f"collate_samples: either every sample has {key} or none has")
+    with_depth, with_stereo = samples[0].depth is not None, samples[0].stereo is not None
     return Batch(
         images=torch.stack([s.images for s in samples]),
         intrinsics=torch.stack([s.intrinsics for s in samples]),
@@ -87,6 +92,7 @@ def collate_samples(samples: list[Sample]) -> Batch:
         depth=torch.stack([s.depth for s in samples]) if with_depth else None,  # type: ignore[misc]
         sequence=tuple(s.sequence for s in samples),
         frame=torch.tensor([s.frame for s in samples], dtype=torch.int64),
+        stereo=torch.stack([s.stereo for s in samples]) if with_stereo else None,  # type: ignore[misc]
     )
 
 
@@ -108,6 +114,7 @@ class OccupancyDataset(Dataset):
         grid_downsample: model grid = stored grid / this (labels by the SemanticKITTI 1:N rule).
         image_root: read images from ``image_root/sequences/SS/image_2`` instead (a corrupted copy).
         with_depth: also load ``depth_2`` per-pixel depth.
+        stereo_root: also load the stereo depth ``stereo_root/sequences/SS/stereo_2`` of every frame.
         grid: the stored voxel grid; ``None`` reads it from ``root/manifest.json`` when there is
             one, else SemanticKITTI's 256 x 256 x 32 at 0.2 m.
         cache_labels: keep each frame's model-grid labels in memory after the first read.
@@ -115,7 +122,8 @@ class OccupancyDataset(Dataset):
 
     def __init__(self, root: str | os.PathLike[str], sequences: list[str] | tuple[str, ...], *, window: int,
                  image_size: tuple[int, int], grid_downsample: int, image_root: str | os.PathLike[str] | None = None,
-                 with_depth: bool = False, grid: VoxelGrid | None = None, cache_labels: bool = True) -> None:
+                 with_depth: bool = False, stereo_root: str | os.PathLike[str] | None = None,
+                 grid: VoxelGrid | None = None, cache_labels: bool = True) -> None:
         self.root = Path(root)
         if window < 0:
             raise ConfigError(f"window must be >= 0, got {window}")
@@ -125,6 +133,7 @@ class OccupancyDataset(Dataset):
         self.image_size = (int(image_size[0]), int(image_size[1]))
         self.image_root = Path(image_root) if image_root is not None else None
         self.with_depth = with_depth
+        self.stereo_root = Path(stereo_root) if stereo_root is not None else None
         if grid is None:
             grid = grid_from_manifest(read_manifest(self.root)) if (self.root / MANIFEST_NAME).is_file() else VoxelGrid()
         self.grid = grid
@@ -173,7 +182,7 @@ class OccupancyDataset(Dataset):
         sequence, frame = self.items[index]
         info = self._info[sequence]
         frames = self.frame_window(frame, info.first_frame)
-        images, depths = [], []
+        images, depths, stereo = [], [], []
         source_size = None
         for t in frames:
             rgb = read_image(self.image_path(sequence, t))
@@ -182,10 +191,9 @@ class OccupancyDataset(Dataset):
                 rgb = cv2.resize(rgb, self.image_size, interpolation=cv2.INTER_AREA)
             images.append(rgb)
             if self.with_depth:
-                depth = read_depth(sequence_dir(self.root, sequence) / "depth_2" / f"{frame_name(t)}.png")
-                if (depth.shape[1], depth.shape[0]) != self.image_size:
-                    depth = cv2.resize(depth, self.image_size, interpolation=cv2.INTER_NEAREST)
-                depths.append(depth)
+                depths.append(self._resized_depth(read_depth(sequence_dir(self.root, sequence) / "depth_2" / f"{frame_name(t)}.png")))
+            if self.stereo_root is not None:
+                stereo.append(self._resized_depth(read_depth(stereo_path(self.stereo_root, sequence, t))))
         image_array = np.stack(images).astype(np.float32) / 255.0
         K = scale_intrinsics(info.calib.K2, source_size, self.image_size)  # type: ignore[arg-type]
         cam0_to_cam2 = info.calib.cam0_to_cam2
@@ -200,16 +208,23 @@ class OccupancyDataset(Dataset):
             depth=torch.from_numpy(np.stack(depths).astype(np.float32)) if self.with_depth else None,
             sequence=sequence,
             frame=int(frame),
+            stereo=torch.from_numpy(np.stack(stereo).astype(np.float32)) if self.stereo_root is not None else None,
         )
+
+    def _resized_depth(self, depth: np.ndarray) -> np.ndarray:
+        """A depth map at the model's image size, nearest neighbour (inf stays inf)."""
+        if (depth.shape[1], depth.shape[0]) != self.image_size:
+            depth = cv2.resize(depth, self.image_size, interpolation=cv2.INTER_NEAREST)
+        return depth
 
 
 def open_split(dataset_dir: str | os.PathLike[str], split: str, *, window: int, image_size: tuple[int, int],
                grid_downsample: int, image_root: str | os.PathLike[str] | None = None,
-               with_depth: bool = False) -> tuple[OccupancyDataset, str]:
+               with_depth: bool = False, stereo_root: str | os.PathLike[str] | None = None) -> tuple[OccupancyDataset, str]:
     """The ``OccupancyDataset`` of one split of a dataset folder (synthetic tree or prepared manifest),
     and the data's fingerprint (``manifest.data_fingerprint``) that checkpoints are checked against."""
     root, manifest = resolve_tree(dataset_dir)
     dataset = OccupancyDataset(root, splits_for(root, manifest, split), window=window, image_size=image_size,
                                grid_downsample=grid_downsample, image_root=image_root, with_depth=with_depth,
-                               grid=grid_from_manifest(manifest))
+                               stereo_root=stereo_root, grid=grid_from_manifest(manifest))
     return dataset, data_fingerprint(manifest)

@@ -41,9 +41,11 @@ __all__ = [
     "read_depth", "write_depth", "read_bits", "write_bits", "read_raw_labels", "write_raw_labels",
     "read_voxels", "write_voxels", "remap_labels", "list_labelled_frames", "list_frames",
     "sequence_dir", "frame_name", "DEPTH_MAX_M", "CAMERAS", "image_path", "depth_path", "read_image_size",
-    "sequence_cameras", "check_stereo_sequence",
+    "sequence_cameras", "check_stereo_sequence", "stereo_path", "STEREO_FOLDER",
 ]
 
+STEREO_FOLDER = "stereo_2"
+"""Folder of a sequence holding camera 2's stereo depth (beside ``image_2/`` and ``depth_2/``)."""
 DEPTH_MAX_M = 65.535
 """Largest depth a uint16 millimetre PNG can hold; farther hits are saturated to it."""
 
@@ -370,6 +372,12 @@ def image_path(root: str | os.PathLike[str], sequence: str, frame: int, camera: 
 def depth_path(root: str | os.PathLike[str], sequence: str, frame: int, camera: str = "image_2") -> Path:
     """``root/sequences/SS/depth_2/FFFFFF.png`` for ``image_2``, ``depth_3/`` for ``image_3`` (this project)."""
     return sequence_dir(root, sequence) / _DEPTH_FOLDER[_camera(camera)] / f"{frame_name(frame)}.png"
+
+
+def stereo_path(root: str | os.PathLike[str], sequence: str, frame: int) -> Path:
+    """``root/sequences/SS/stereo_2/FFFFFF.png`` (this project): camera 2's depth from the stereo pair,
+    in the ``depth_2`` format (``read_depth`` / ``write_depth``), written by ``reliocc stereo``."""
+    return sequence_dir(root, sequence) / STEREO_FOLDER / f"{frame_name(frame)}.png"
 
 
 def list_frames(root: str | os.PathLike[str], sequence: str, camera: str = "image_2") -> list[int]:

@@ -36,6 +36,8 @@ class TrainSettings:
         threads: torch CPU threads.
         cache_samples: keep decoded samples in memory after their first load.
         occupancy_loss: weights of L_occ's terms.
+        val_every: evaluate the val split after every this many epochs for the training log's
+            ``val_*`` columns (0 = never); it never feeds back into training.
     """
 
     epochs: int
@@ -48,6 +50,7 @@ class TrainSettings:
     threads: int
     cache_samples: bool
     occupancy_loss: OccupancyLossWeights
+    val_every: int
 
     def __post_init__(self) -> None:
         for key in ("epochs", "batch_size", "threads"):
@@ -55,7 +58,7 @@ class TrainSettings:
                 raise ConfigError(f"train.{key} must be >= 1, got {getattr(self, key)!r}")
         if not self.lr > 0:
             raise ConfigError(f"train.lr must be > 0, got {self.lr!r}")
-        for key in ("weight_decay", "grad_clip", "workers"):
+        for key in ("weight_decay", "grad_clip", "workers", "val_every"):
             if getattr(self, key) < 0:
                 raise ConfigError(f"train.{key} must be >= 0, got {getattr(self, key)!r}")
         if not 0 <= self.final_lr_ratio <= 1:

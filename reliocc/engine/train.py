@@ -69,6 +69,11 @@ class CachedSamples(Dataset):
             self.cache[index] = self.dataset[index]
         return self.cache[index]
 
+    def __getattr__(self, name: str) -> Any:  # the wrapped dataset's attributes (model_grid, items, ...)
+        if name in ("dataset", "cache"):
+            raise AttributeError(name)
+        return getattr(self.dataset, name)
+
 
 class EpochBatches:
     """Batches of dataset indices for one rank: a fresh permutation per epoch from the seed.

@@ -110,6 +110,28 @@ def train_to_files(
     return TrainingResult(checkpoint_sha256=digest, records=records, wall_time_s=time.perf_counter() - start)
 
 
+VAL_METRICS = ("iou", "miou", "ece_sem")
+"""The val metrics logged per epoch (``val_iou``, ...)."""
+
+
+def epoch_validation(dataset: OccupancyDataset, *, every: int, batch_size: int, device: str) -> Callable[[nn.Module, EpochRecord], None]:
+    """An ``after_epoch`` callback: the val split's IoU, mIoU and ECE_sem after every ``every``-th epoch
+    into ``record.val`` (samples decoded once and kept; the raw network, MC dropout off)."""
+    from torch.utils.data import DataLoader
+
+    from reliocc.engine.infer import run_evaluation
+    from reliocc.engine.train import CachedSamples
+
+    loader = DataLoader(CachedSamples(dataset), batch_size=batch_size, shuffle=False, collate_fn=collate_samples)
+
+    def validate(model: nn.Module, record: EpochRecord) -> None:
+        if every and record.epoch % every == 0:
+            metrics = run_evaluation(model, loader, device, metric_kwargs={"prr_bins": 1000}).metrics
+            record.val.update({k: float(next(iter(metrics.values()))[k]) for k in VAL_METRICS})
+
+    return validate
+
+
 def join_process_group(device: str, world: int, local_rank: int) -> str:
     """Join the torchrun process group (gloo on the CPU, nccl on CUDA); returns this rank's device."""
     if world <= 1:

@@ -15,8 +15,8 @@ import pydantic
 from reliocc.errors import ConfigError
 from reliocc.schema import parse
 
-FUSIONS = ("mean", "mean_max", "mean_max_var")
-"""How the features sampled from the T frames are pooled per voxel."""
+FUSIONS = ("mean", "mean_max", "mean_max_var", "surface")
+"""How the features sampled from the T frames are pooled per voxel (``surface`` needs ``geometry``)."""
 TRIVIAL_MODELS = ("empty", "prior")
 """The reference predictors (``reliocc.models.trivial``): every voxel empty, the per-voxel training prior."""
 
@@ -45,8 +45,13 @@ class Architecture:
     Attributes:
         encoder_channels: channels of the 2D encoder stages, strides 2, 4, 8, ... (at least 2 stages).
         image_features: channels of the stride-4 feature map the lifting samples.
-        fusion: ``mean`` (masked mean over frames), ``mean_max`` (and max) or ``mean_max_var``
-            (and the variance over frames: low where the views agree).
+        fusion: ``mean`` (masked mean over frames), ``mean_max`` (and max), ``mean_max_var``
+            (and the variance over frames: low where the views agree) or ``surface`` (the mean
+            weighted by how close each frame's stereo surface is to the voxel, and the max: a voxel
+            takes its appearance from the frames in which it is the visible surface).
+        geometry: lift the stereo depth of every frame too (``reliocc.models.geometry``: signed
+            distances along the rays, free / surface / hidden fractions, point densities); the
+            batches must then carry ``stereo`` depth maps.
         min_depth_m: a voxel centre counts as in front of a camera beyond this depth (metres).
         voxel_channels: per-voxel channels after the lifting MLP (times Z = BEV input channels).
         bev_channels: channels of the bird's-eye-view 2D network.
@@ -76,6 +81,7 @@ class Architecture:
     norm_groups: int
     location_prior: bool
     history_grad: bool
+    geometry: bool
 
     def __post_init__(self) -> None:
         where = "models.architecture"
@@ -89,6 +95,8 @@ class Architecture:
                   column_channels=self.column_channels, feature_dim=self.feature_dim,
                   norm_groups=self.norm_groups)
         _non_negative(where, bev_blocks=self.bev_blocks)
+        if self.fusion == "surface" and not self.geometry:
+            raise ConfigError(f"{where}.fusion 'surface' weights frames by the stereo surface: it needs geometry: true")
         for key, size in [("bev_channels", self.bev_channels)] + [("encoder_channels", c) for c in self.encoder_channels]:
             if size % self.norm_groups:
                 raise ConfigError(f"{where}.{key} ({size}) must be a multiple of norm_groups ({self.norm_groups})")

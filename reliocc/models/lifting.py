@@ -19,6 +19,8 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+SURFACE_WEIGHT_FLOOR = 1e-3
+"""A voxel whose frames' surface weights sum to less than this gets a surface-weighted mean near 0."""
 OUTSIDE = 3.0
 """Normalised coordinate of points a frame does not see: all four bilinear taps fall in the padding."""
 
@@ -86,21 +88,24 @@ def combine_pooled(
 
     Args:
         total, peak, squares: (B, F, N) sum, max and sum of squares over frames of non-negative
-            samples (0 where unseen).
+            samples (0 where unseen); for ``surface``, ``total`` is the sum of the samples weighted
+            by the frames' surface weights and ``squares`` (B, 1, N) the sum of those weights.
         count: (B, N) number of frames that see each voxel.
         frames: T.
         mode: ``mean`` -> [mean, seen]; ``mean_max`` -> [mean, max, seen]; ``mean_max_var`` ->
             [mean, max, var, seen], with ``var`` the variance over the frames that see the voxel
-            (low where the views agree: the multi-view consistency cue of stereo cost volumes)
-            and ``seen`` = count / T.
+            (low where the views agree: the multi-view consistency cue of stereo cost volumes);
+            ``surface`` -> [surface-weighted mean, max, seen]; ``seen`` = count / T.
 
     Returns:
         (B, F + 1, N), (B, 2F + 1, N) or (B, 3F + 1, N); a voxel no frame sees gets zeros.
     """
     count = count.to(total.dtype)[:, None]
     norm = count.clamp(min=1.0)
-    mean = total / norm
     seen = count / frames
+    if mode == "surface":
+        return torch.cat([total / squares.clamp(min=SURFACE_WEIGHT_FLOOR), peak, seen], dim=1)
+    mean = total / norm
     if mode == "mean":
         return torch.cat([mean, seen], dim=1)
     if mode == "mean_max":
@@ -109,6 +114,13 @@ def combine_pooled(
         var = (squares / norm - mean.square()).clamp(min=0.0)
         return torch.cat([mean, peak, var, seen], dim=1)
     raise ValueError(f"unknown fusion {mode!r}")
+
+
+def pool_weighted(samples: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Weighted sum, max and sum of weights over frames: samples (B, T, F, N), weights (B, T, N) ->
+    (B, F, N), (B, F, N), (B, 1, N) (``combine_pooled``'s ``surface`` inputs)."""
+    w = weights[:, :, None]
+    return (samples * w).sum(dim=1), samples.amax(dim=1), w.sum(dim=1)
 
 
 def fuse_frames(samples: torch.Tensor, visible: torch.Tensor, mode: str) -> torch.Tensor:
@@ -120,7 +132,7 @@ def fuse_frames(samples: torch.Tensor, visible: torch.Tensor, mode: str) -> torc
 
 def fused_channels(image_features: int, mode: str) -> int:
     """Channels :func:`fuse_frames` returns for ``image_features`` input channels."""
-    return {"mean": 1, "mean_max": 2, "mean_max_var": 3}[mode] * image_features + 1
+    return {"mean": 1, "mean_max": 2, "mean_max_var": 3, "surface": 2}[mode] * image_features + 1
 
 
 def positional_encoding(centres: torch.Tensor, origin: tuple[float, float, float], extent: tuple[float, float, float]) -> torch.Tensor:

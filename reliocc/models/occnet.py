@@ -27,10 +27,12 @@ from reliocc.errors import ConfigError
 from reliocc.models.config import Architecture, DULMethod, HAUMethod, MCDMethod, Method, ReliOccMethod
 from reliocc.models.encoder import ImageEncoder, conv_block
 from reliocc.models.initialisation import init_parameters
+from reliocc.models.geometry import GEOMETRY_CHANNELS, point_density, ray_evidence, signed_distances, surface_weights
 from reliocc.models.lifting import (
     combine_pooled,
     fused_channels,
     pool_frames,
+    pool_weighted,
     positional_encoding,
     project_points,
     sample_features,
@@ -50,6 +52,7 @@ class CameraInputs(Protocol):
     images: torch.Tensor  # (B, T, 3, H, W) float32 in [0, 1], current frame last
     intrinsics: torch.Tensor  # (B, 3, 3) pixels of the resized image
     velo_to_cam: torch.Tensor  # (B, T, 4, 4) current velodyne -> camera of frame t
+    stereo: torch.Tensor | None  # (B, T, H, W) metres along the ray, inf = no depth (``geometry`` models)
 
 
 def channel_matmul(weight: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
@@ -134,7 +137,8 @@ class OccupancyNet(nn.Module):
         self.register_buffer("centres", centres, persistent=False)
         self.register_buffer("position", positional_encoding(centres, grid.origin, grid.extent), persistent=False)
         self.encoder = ImageEncoder(a.encoder_channels, a.image_features, groups=a.norm_groups)
-        self.lift1 = nn.Linear(fused_channels(a.image_features, a.fusion) + POSITION_CHANNELS, a.voxel_channels)
+        geometry = GEOMETRY_CHANNELS if a.geometry else 0
+        self.lift1 = nn.Linear(fused_channels(a.image_features, a.fusion) + geometry + POSITION_CHANNELS, a.voxel_channels)
         self.lift2 = nn.Linear(a.voxel_channels, a.voxel_channels)
         self.bev = BevNet(z * a.voxel_channels, a.bev_channels, a.bev_blocks, z * a.column_channels, groups=a.norm_groups)
         self.fuse = nn.Linear(a.voxel_channels + a.column_channels, a.feature_dim)
@@ -183,9 +187,18 @@ class OccupancyNet(nn.Module):
                 f"expected intrinsics (B, 3, 3) and velo_to_cam (B, T, 4, 4) for images {tuple(images.shape)}, "
                 f"got {tuple(inputs.intrinsics.shape)} and {tuple(inputs.velo_to_cam.shape)}"
             )
+        if self.architecture.geometry:
+            stereo = getattr(inputs, "stereo", None)
+            if stereo is None or tuple(stereo.shape) != (b, t, *images.shape[-2:]):
+                raise ConfigError(
+                    f"model {self.name!r} lifts stereo geometry: batches need stereo depth (B, T, H, W) = "
+                    f"{(b, t, *images.shape[-2:])}, got {None if stereo is None else tuple(stereo.shape)} "
+                    "(give the dataset its stereo_root: `reliocc stereo dataset` writes it)"
+                )
 
     def lift(self, inputs: CameraInputs) -> torch.Tensor:
-        """Image features pooled over frames at every voxel, plus its position: (B, Cl, N)."""
+        """Image features pooled over frames at every voxel, the stereo geometry evidence (with
+        ``geometry``) and the voxel's position: (B, Cl, N)."""
         self._check(inputs)
         images = inputs.images
         b, t, _, h, w = images.shape
@@ -193,11 +206,21 @@ class OccupancyNet(nn.Module):
         grid, visible, _ = project_points(self.centres, inputs.intrinsics, inputs.velo_to_cam, (w, h), a.min_depth_m)
         split = 0 if a.history_grad else t - 1
         n = grid.shape[2]
+        parts = []
+        weights = None
+        if a.geometry:
+            with torch.no_grad():  # measured evidence: nothing to learn before the MLP
+                s, observed = signed_distances(self.centres, inputs.velo_to_cam, grid, visible, inputs.stereo,
+                                               self.grid.voxel_size)
+                parts = [ray_evidence(s, observed),
+                         point_density(inputs.stereo, inputs.intrinsics, inputs.velo_to_cam, self.grid)]
+                if a.fusion == "surface":
+                    weights = surface_weights(s, observed)
 
         def pooled(frames: slice, count: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
             fmap = self.encoder(images[:, frames].reshape(b * count, 3, h, w))
-            samples = sample_features(fmap, grid[:, frames].reshape(b * count, n, 2))
-            return pool_frames(samples.reshape(b, count, -1, n))
+            samples = sample_features(fmap, grid[:, frames].reshape(b * count, n, 2)).reshape(b, count, -1, n)
+            return pool_frames(samples) if weights is None else pool_weighted(samples, weights[:, frames])
 
         total, peak, squares = pooled(slice(split, t), t - split)
         if split > 0:  # previous frames: the same encoder, without gradient
@@ -206,7 +229,7 @@ class OccupancyNet(nn.Module):
             total, squares = total + past_total, squares + past_squares
             peak = torch.maximum(peak, past_peak)
         fused = combine_pooled(total, peak, squares, visible.sum(dim=1), t, a.fusion)
-        return torch.cat([fused, self.position.expand(b, -1, -1)], dim=1)
+        return torch.cat([fused, *parts, self.position.expand(b, -1, -1)], dim=1)
 
     def encode(self, inputs: CameraInputs) -> VoxelContext:
         """Encoder, lifting and BEV network: everything before the MC-dropout layers."""

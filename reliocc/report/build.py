@@ -58,6 +58,8 @@ class ReportSources:
     data: Path | None = None
     notes: Path | None = None
     timings: Path | None = None  # untracked stage timings (logs/timings), shown in the provenance when present
+    calibration: Path | None = None  # the offline calibrators' fitting curves (reports/calibration/<method>.csv)
+    stereo: Path | None = None  # stereo diagnostics per condition (reports/stereo/<condition>.json)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -82,12 +84,12 @@ def find_missing(inputs: ReportInputs, sources: ReportSources, settings: ReportS
     for model, conditions in expected:
         for condition in conditions:
             if (model, condition) not in inputs.runs:
-                missing.append(f"`{sources.metrics / model / (condition + '.json')}`")
+                missing.append(f"`{sources.metrics / condition / (model + '.json')}`")
         if model in settings.online_models and model not in inputs.train_logs:
             missing.append(f"`{sources.train / (model + '.csv')}`")
     for model in MAP_MODELS:
         if model in settings.online_models and (model, settings.map_condition) not in inputs.sample_paths:
-            missing.append(f"`{sources.samples / model / (settings.map_condition + '.npz')}`")
+            missing.append(f"`{sources.samples / settings.map_condition / (model + '.npz')}`")
     if sources.preview is None:
         missing.append("corruption preview (no `--preview` given)")
     elif not sources.preview.is_file():
@@ -147,11 +149,13 @@ def build_report(
     params_path: str,
 ) -> ReportResult:
     """Read every input, then write ``out/figures/``, ``out/summary.json`` and ``out/README.md``."""
-    inputs = gather_inputs(sources.metrics, sources.train, sources.samples, settings.roles)
+    train_dirs = [d for d in (sources.train, sources.calibration) if d is not None]
+    inputs = gather_inputs(sources.metrics, train_dirs, sources.samples, settings.roles, sources.stereo)
     _check_preview(sources.preview)
     missing = find_missing(inputs, sources, settings)
     notes = sources.notes.read_text() if sources.notes is not None and sources.notes.is_file() else None
-    exclude = sorted({str(p) for p in (out, sources.metrics, sources.train, sources.samples)} | {"dvc.lock"})
+    written = (out, sources.metrics, sources.samples, *train_dirs, *([sources.stereo] if sources.stereo else []))
+    exclude = sorted({str(p) for p in written} | {"dvc.lock"})
     provenance = collect_provenance(
         inputs, repo=repo, params_hash=params_hash, params_path=params_path, data=sources.data, timings=sources.timings,
         exclude=[r for r in (_relative(p, repo) for p in exclude) if r is not None],

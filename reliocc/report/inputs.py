@@ -1,9 +1,9 @@
 """Read the per-run files the report is built from, checking each against the contract.
 
-- ``<metrics>/<model>/<condition>.json``: ``{"model", "condition", "metrics", "run"}``
+- ``<metrics>/<condition>/<model>.json``: ``{"model", "condition", "metrics", "run"}``
   (``docs/architecture.md``, "Per-run files the report reads").
 - ``<train>/<model>.csv``: one row per epoch, ``epoch, loss, <terms>, lr`` and optional ``val_<metric>`` columns.
-- ``<samples>/<model>/<condition>.npz``: ``labels``, ``pred``, ``confidence`` (S, X, Y, Z), optional ``sigma``.
+- ``<samples>/<condition>/<model>.npz``: ``labels``, ``pred``, ``confidence`` (S, X, Y, Z), optional ``sigma``.
 
 A folder or file that is absent is not an error (the report leaves its cells out and lists it);
 a file that is present but does not parse raises ``DataFormatError`` naming it.
@@ -86,6 +86,8 @@ class ReportInputs:
     runs: dict[tuple[str, str], RunRecord] = field(default_factory=dict)
     train_logs: dict[str, TrainLog] = field(default_factory=dict)
     sample_paths: dict[tuple[str, str], Path] = field(default_factory=dict)
+    stereo: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Stereo diagnostics per condition (and per training split group, e.g. ``train+calib``)."""
 
     @property
     def models(self) -> set[str]:
@@ -107,21 +109,15 @@ def _nan_for_null(value: Any) -> Any:
     return math.nan if value is None else value
 
 
-OFFLINE_FOLDER = "offline"
-"""Offline calibrators' files live at ``<root>/offline/<condition>/<method>.<ext>`` (one folder per
-condition, written by ``reliocc evaluate calibrated``); every other run at ``<root>/<model>/<condition>.<ext>``."""
-
-
 def layout_key(path: Path) -> tuple[str, str]:
-    """(model, condition) that a metrics or samples file's place in the tree says."""
-    if path.parent.parent.name == OFFLINE_FOLDER:
-        return path.stem, path.parent.name
-    return path.parent.name, path.stem
+    """(model, condition) that a metrics or samples file's place in the tree says:
+    ``<root>/<condition>/<model>.<ext>`` (one folder per condition, written by ``reliocc evaluate condition``)."""
+    return path.stem, path.parent.name
 
 
 def _tree_files(root: Path, suffix: str) -> list[Path]:
-    """``<root>/<model>/<condition><suffix>`` and ``<root>/offline/<condition>/<method><suffix>``, sorted."""
-    return sorted(root.glob(f"*/*{suffix}")) + sorted(root.glob(f"{OFFLINE_FOLDER}/*/*{suffix}"))
+    """``<root>/<condition>/<model><suffix>``, sorted."""
+    return sorted(root.glob(f"*/*{suffix}"))
 
 
 def read_run(path: Path) -> RunRecord:
@@ -218,17 +214,35 @@ def read_samples(path: Path) -> SampleSet:
     )
 
 
-def gather_inputs(metrics_dir: Path | None, train_dir: Path | None, samples_dir: Path | None,
-                  roles: Roles | None = None) -> ReportInputs:
-    """Read every metrics file and training log found (in sorted order); index the samples files."""
+def read_stereo(path: Path) -> dict[str, Any]:
+    """One stereo diagnostics JSON (``reliocc stereo dataset`` / ``corrupt dataset``): its ``condition``,
+    ``reference``, ``total`` summary and per-sequence summaries."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise _fail(path, f"cannot read stereo diagnostics ({exc.__class__.__name__})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("total"), dict) or not isinstance(doc.get("condition"), str):
+        raise _fail(path, "stereo diagnostics need a 'condition' and a 'total' summary")
+    for key in ("coverage", "median_relative_error", "within_5pct"):
+        doc["total"][key] = _nan_for_null(doc["total"].get(key))
+    return doc
+
+
+def gather_inputs(metrics_dir: Path | None, train_dirs: list[Path] | tuple[Path, ...] = (), samples_dir: Path | None = None,
+                  roles: Roles | None = None, stereo_dir: Path | None = None) -> ReportInputs:
+    """Read every metrics file, training log and stereo diagnostics found (in sorted order); index the samples files."""
     inputs = ReportInputs(roles=roles or Roles())
     if metrics_dir is not None and metrics_dir.is_dir():
         for path in _tree_files(metrics_dir, ".json"):
             record = read_run(path)
             inputs.runs[(record.model, record.condition)] = record
-    if train_dir is not None and train_dir.is_dir():
-        for path in sorted(train_dir.glob("*.csv")):
+    for train_dir in train_dirs:
+        for path in sorted(train_dir.glob("*.csv")) if train_dir.is_dir() else []:
             inputs.train_logs[path.stem] = read_train_log(path)
+    if stereo_dir is not None and stereo_dir.is_dir():
+        for path in sorted(stereo_dir.glob("*.json")):
+            doc = read_stereo(path)
+            inputs.stereo[doc["condition"]] = doc
     if samples_dir is not None and samples_dir.is_dir():
         for path in _tree_files(samples_dir, ".npz"):
             inputs.sample_paths.setdefault(layout_key(path), path)  # the model's own file wins over a copy

@@ -70,13 +70,11 @@ def depth_from_disparity(
     disparity = np.asarray(disparity)
     if disparity.ndim != 2 or not np.issubdtype(disparity.dtype, np.floating):
         raise DataFormatError(f"stereo: disparity must be an (H, W) float map, got {disparity.dtype} {disparity.shape}")
-    length = ray_lengths(K, disparity.shape)
-    length *= K[0, 0] * baseline
+    depth = (ray_lengths(K, disparity.shape) * (K[0, 0] * baseline)).astype(np.float32)  # f B x ray per metre of z
     with np.errstate(divide="ignore", invalid="ignore"):
-        length /= disparity  # z = f B / d times the ray's length per metre of z
+        depth /= disparity  # z = f B / d along the ray
     valid = disparity > 0  # False for NaN
-    valid &= length >= settings.min_depth_m
-    valid &= length <= settings.max_depth_m
-    depth = length.astype(np.float32)
+    valid &= depth >= np.float32(settings.min_depth_m)
+    valid &= depth <= np.float32(settings.max_depth_m)
     depth[~valid] = np.inf
     return depth, valid

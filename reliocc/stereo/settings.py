@@ -34,31 +34,31 @@ class StereoSettings:
     (``docs/stereo.md`` has the tables).
 
     Attributes:
-        mode: ``sgbm_3way``, the only mode within the 15 ms budget on one thread (``sgbm``, ``hh``,
-            ``hh4`` take 1.3 to 2 times as long); ``hh4`` is more accurate (w5 0.597 / 0.514 vs
-            0.574 / 0.507), ``sgbm`` less (0.476 / 0.422).
+        mode: ``sgbm_3way``, the only mode near the 15 ms budget on one thread (``sgbm``, ``hh``,
+            ``hh4`` take 1.1 to 2.3 times as long); ``hh4`` is more accurate (w5 0.513 / 0.508 vs
+            0.478 / 0.501), ``sgbm`` less (0.391 / 0.390).
         min_disparity: 0: rectified parallel cameras see every point at a disparity >= 0; a positive
             value caps the depth at f * B / min_disparity.
         num_disparities: 64 (a multiple of 16): disparities 0..63 reach f * B / 63 = 3.02 m; the
-            nearest rendered depth of the 24 pairs is 3.12 m, 0.15 % of the hits are nearer than
+            nearest rendered depth of the 24 pairs is 3.12 m, 0.66 % of the hits are nearer than
             4 m (what 48 would reach). A surface nearer than the range gets wrong matches, not none
             (12 % of a plane at 2.5 m gets a depth), hence ``check_depth_range``.
-        block_size: 5 px (odd, 3..11): 3 has more outliers (0.098 / 0.104 vs 0.066 / 0.079), 7 a
-            lower w5 on val (0.482).
+        block_size: 5 px (odd, 3..11): 3 has more outliers (0.152 / 0.113 vs 0.091 / 0.078), 7 a
+            lower w5 (0.472 / 0.483).
         p1: 300 = 12 * block_size^2, the penalty for a disparity change of 1 px between neighbours.
         p2: 1200 = 48 * block_size^2, for larger changes; 1.5 x OpenCV's usual 8 / 32 x channels x
-            block_size^2 (200 / 800 on grey images: w5 0.566 / 0.486); 400 / 1600 adds outliers
-            (0.075 / 0.083). At most 16000: OpenCV's path costs are int16 (at 40000 nothing is valid).
-        disp12_max_diff: 1 px, the tightest left-right check (off: +1.2 / +2.2 points of outliers);
-            negative turns it off. 0 is refused: OpenCV runs every value <= 0 as 1 (measured).
+            block_size^2 (200 / 800 on grey images: w5 0.471 / 0.481); 400 / 1600 adds outliers
+            (0.103 / 0.084). At most 16000: OpenCV's path costs are int16 (at 40000 nothing is valid).
+        disp12_max_diff: 1 px, the tightest left-right check (off: +2.3 / +0.6 points of outliers);
+            negative turns it off. 0 is refused: OpenCV runs every value <= 0 as 1 (tested).
         pre_filter_cap: 31, the clip of the x-derivative prefilter (odd, 15..63: OpenCV raises lower
             values to 15 and even ones to the next odd value); 15 and 63 are within 0.7 points.
-        uniqueness_ratio: 10 %: the best cost must beat the others by this much; 5 gives +2 points
-            of coverage and +0.8 / +0.6 of outliers, 15 loses 2 / 3 points of coverage (0..99: 100
-            crashes the 3-way matcher).
+        uniqueness_ratio: 10 %: the best cost must beat the others by this much; 5 gives +3.4 / +2.0
+            points of coverage and +1.1 / +0.5 of outliers, 15 loses 3.6 / 2.8 points of coverage
+            (0..99: 100 crashes the 3-way matcher).
         speckle_window_size: 100 px: connected regions smaller than this (disparity steps within
-            ``speckle_range``) are marked invalid, 0 disables; against 50: -0.3 points of outliers for
-            -0.4 / -0.3 of coverage.
+            ``speckle_range``) are marked invalid, 0 disables; against 50: -0.5 / -0.2 points of
+            outliers for -0.6 / -0.3 of coverage.
         speckle_range: 2 px, the disparity step that separates two speckle regions (>= 1).
         min_depth_m: 3.1 m, the nearest depth reported, and the nearest the search range must reach
             at the frame's f * B (``check_depth_range``): 3.02 m with the defaults at 610 x 185.

@@ -39,21 +39,24 @@ def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     data = folder / "dataset"
     result = invoke("data", "prepare", "--params", TINY, *SMALL_DATA, "--out", str(data))
     assert result.exit_code == 0, result.output
+    stereo = folder / "stereo"
+    result = invoke("stereo", "dataset", "--params", TINY, "--data", str(data), "--out", str(stereo))
+    assert result.exit_code == 0, result.output
     p = load_all(TINY)
     dataset, fingerprint = open_split(data, "calib", window=p.data.window, image_size=p.data.image_size,
-                                      grid_downsample=p.data.grid_downsample)
+                                      grid_downsample=p.data.grid_downsample, stereo_root=stereo)
     net = build_model("baseline", dataset.model_grid, architecture=p.models.architecture,
                       method=p.models.online["baseline"], seed=3)
     checkpoint = folder / "baseline.pt"
     save_checkpoint(checkpoint, net, data_manifest_sha256=fingerprint)
     other = folder / "other.pt"
     save_checkpoint(other, net, data_manifest_sha256="sha256:" + "0" * 64)
-    return {"data": data, "checkpoint": checkpoint, "other": other, "folder": folder}
+    return {"data": data, "stereo": stereo, "checkpoint": checkpoint, "other": other, "folder": folder}
 
 
 def calibrate(setup: dict[str, Path], *args: str):
     return invoke("calibrate", "--params", TINY, *FAST, "--checkpoint", str(setup["checkpoint"]),
-                  "--data", str(setup["data"]), *args)
+                  "--data", str(setup["data"]), "--stereo", str(setup.get("stereo", setup["data"])), *args)
 
 
 @pytest.mark.slow  # builds a synthetic dataset once (~10 s) for the module
@@ -111,7 +114,7 @@ def test_calibrator_runs_in_the_evaluation_engine(setup, tmp_path: Path) -> None
     assert result.exit_code == 0, result.output
     p = load_all(TINY)
     dataset, _ = open_split(setup["data"], "calib", window=p.data.window, image_size=p.data.image_size,
-                            grid_downsample=p.data.grid_downsample)
+                            grid_downsample=p.data.grid_downsample, stereo_root=setup["stereo"])
     net, _ = load_checkpoint(setup["checkpoint"])
     heads = {"model": None, **{n: load_calibrator(tmp_path / f"{n}.pt") for n in ("reliocc_cal", "depts")}}
     loader = DataLoader(dataset, batch_size=1, collate_fn=collate_samples)
@@ -126,7 +129,7 @@ def test_calibrator_runs_in_the_evaluation_engine(setup, tmp_path: Path) -> None
     (["--method", "tempz", "--out", "x.pt"], "unknown calibration method"),
     (["--all", "--out", "x.pt"], "--out names one file"),
     (["--all", "--method", "temps"], "either --all or --method"),
-    ([], "--method NAME is required"),
+    (["--set", "evaluate.calibrators=[]"], "evaluate.calibrators is empty"),
     (["--method", "temps", "--method", "temps"], "given twice"),
     (["--all", "--log", "x.csv"], "--log names one file"),
 ])
@@ -142,7 +145,7 @@ def test_bad_options_are_one_line_errors(tmp_path: Path, args: list[str], messag
 def test_bad_checkpoints_are_one_line_errors(setup, tmp_path: Path) -> None:
     for checkpoint, message in [(tmp_path / "missing.pt", "not found"), (setup["other"], "manifest sha256")]:
         result = invoke("calibrate", "--params", TINY, *FAST, "--method", "temps", "--checkpoint", str(checkpoint),
-                        "--data", str(setup["data"]), "--out", str(tmp_path / "t.pt"))
+                        "--data", str(setup["data"]), "--stereo", str(setup["stereo"]), "--out", str(tmp_path / "t.pt"))
         assert result.exit_code == 1 and message in result.output, result.output
         assert len(result.output.strip().splitlines()) == 1
     assert not (tmp_path / "t.pt").exists()

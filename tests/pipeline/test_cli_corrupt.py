@@ -15,7 +15,7 @@ from pipeline.cli import app
 from reliocc.data import semantickitti as sk
 from reliocc.data.manifest import write_manifest
 from tests.corruptions.conftest import CONDITIONS, PARAMS, corrupt
-from tests.corruptions.scene import street_sequence
+from tests.corruptions.scene import STEREO_BASELINE_M, stereo_street, street_sequence
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS_FILE = ROOT / "configs" / "tiny.yaml"
@@ -35,20 +35,25 @@ def error_line(result) -> str:
 
 
 def calib_with(k: np.ndarray) -> sk.Calib:
+    """Camera 2 at the origin with intrinsics ``k``; camera 3 ``STEREO_BASELINE_M`` to its right (rectified)."""
     p2 = np.zeros((3, 4))
     p2[:, :3] = k
+    p3 = p2.copy()
+    p3[0, 3] = -k[0, 0] * STEREO_BASELINE_M
     eye = np.hstack([np.eye(3), np.zeros((3, 1))])
-    return sk.Calib(P0=eye, P1=eye, P2=p2, P3=p2, Tr=np.eye(4))
+    return sk.Calib(P0=eye, P1=eye, P2=p2, P3=p3, Tr=np.eye(4))
 
 
 @pytest.fixture()
 def sequence_tree(tmp_path: Path) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray]:
-    """``tmp/tree/sequences/08`` with 7 frames, depth_2, calib.txt and labels at frames 0 and 5."""
-    frames, depth, k = street_sequence(7, H, W)
+    """``tmp/tree/sequences/08``: 7 stereo frames (image_2/3, depth_2/3), calib.txt, labels at frames 0 and 5."""
+    rig = stereo_street(7, H, W)
+    frames, depth, k = rig["image_2"]
     seq = tmp_path / "tree" / "sequences" / "08"
-    for i, (image, d) in enumerate(zip(frames, depth)):
-        sk.write_image(seq / "image_2" / f"{i:06d}.png", image)
-        sk.write_depth(seq / "depth_2" / f"{i:06d}.png", d)
+    for camera, (images, depths, _) in rig.items():
+        for i, (image, d) in enumerate(zip(images, depths)):
+            sk.write_image(sk.image_path(seq.parent.parent, "08", i, camera), image)
+            sk.write_depth(sk.depth_path(seq.parent.parent, "08", i, camera), d)
     (seq / "voxels").mkdir()
     for i in (0, 5):
         (seq / "voxels" / f"{i:06d}.label").write_bytes(b"")
@@ -139,30 +144,48 @@ def test_preview_writes_a_grid_of_every_condition(sequence_tree, tmp_path: Path)
     assert sk.read_image(tmp_path / "narrow.png").shape[1] == 2 * (W // 2) + GAP_PX
 
 
-def test_dataset_corrupts_the_frames_samples_read(sequence_tree, tmp_path: Path) -> None:
+def test_dataset_corrupts_both_cameras_of_the_frames_samples_read_and_their_stereo(sequence_tree, tmp_path: Path) -> None:
     seq, frames, depth, k = sequence_tree
     write_manifest(seq.parent.parent, {"format": "semantickitti", "kind": "synthetic", "splits": {"val": {"sequences": ["08"]}},
                                        "grid": {"shape": [8, 8, 8], "voxel_size": 6.4, "origin": [0.0, -25.6, -2.0]}})
-    out = tmp_path / "corrupted"
-    result = run("dataset", "--condition", "fog-strong", "--data", str(tmp_path / "tree"), "--out", str(out))
+    out, diagnostics = tmp_path / "corrupted", tmp_path / "stereo.json"
+    result = run("dataset", "--condition", "fog-strong", "--data", str(tmp_path / "tree"), "--out", str(out),
+                 "--diagnostics", str(diagnostics))
     assert result.exit_code == 0, result.output
     window = PARAMS_window()
     wanted = sorted({max(0, f - j) for f in (0, 5) for j in range(window + 1)})
-    written = sorted(int(p.stem) for p in (out / "sequences" / "08" / "image_2").glob("*.png"))
-    assert written == wanted
-    expected, _ = corrupt("fog-strong", frames, depth=depth, intrinsics=k)
-    records = corruptions.records_from_document(json.loads((out / "records.json").read_text()))
-    for f in wanted:
-        image = sk.read_image(out / "sequences" / "08" / "image_2" / f"{f:06d}.png")
-        assert np.array_equal(image, expected[f])
-        clean = sk.read_image(seq / "image_2" / f"{f:06d}.png")
-        replay = corruptions.apply(clean[None], records["08"].subset([f]), depth=depth[[f]], intrinsics=k)
-        assert np.array_equal(replay[0], image)
+    for folder in ("image_2", "image_3", "stereo_2"):
+        assert sorted(int(p.stem) for p in (out / "sequences" / "08" / folder).glob("*.png")) == wanted, folder
+    rig = corruptions.rig_records_from_document(json.loads((out / "records.json").read_text()))["08"]
+    assert set(rig) == {"image_2", "image_3"} and rig["image_2"].sequence_params == rig["image_3"].sequence_params
+    for camera in ("image_2", "image_3"):
+        for f in wanted:
+            image = sk.read_image(sk.image_path(out, "08", f, camera))
+            clean = sk.read_image(sk.image_path(seq.parent.parent, "08", f, camera))
+            camera_depth = sk.read_depth(sk.depth_path(seq.parent.parent, "08", f, camera))
+            replay = corruptions.apply(clean[None], rig[camera].subset([f]), depth=camera_depth[None], intrinsics=k)
+            assert np.array_equal(replay[0], image), (camera, f)
+    stereo = sk.read_depth(sk.stereo_path(out, "08", wanted[-1]))
+    assert stereo.shape == (H, W) and np.isfinite(stereo).mean() > 0.3  # the pair still matches under fog
+    report = json.loads(diagnostics.read_text())
+    assert report["condition"] == "fog-strong" and report["reference"] == "rendered depth"
+    assert report["frames"] == len(wanted) and 0 < report["total"]["coverage"] <= 1
     clean_out = tmp_path / "clean"
     assert run("dataset", "--condition", "clean", "--data", str(tmp_path / "tree"), "--out", str(clean_out)).exit_code == 0
     for f in wanted:
-        name = f"sequences/08/image_2/{f:06d}.png"
-        assert (clean_out / name).read_bytes() == (seq.parent.parent / name).read_bytes()
+        for camera in ("image_2", "image_3"):
+            name = f"sequences/08/{camera}/{f:06d}.png"
+            assert (clean_out / name).read_bytes() == (seq.parent.parent / name).read_bytes()
+
+
+def test_dataset_without_the_right_camera_is_one_line(sequence_tree, tmp_path: Path) -> None:
+    seq, _, _, _ = sequence_tree
+    write_manifest(seq.parent.parent, {"format": "semantickitti", "kind": "synthetic", "splits": {"val": {"sequences": ["08"]}},
+                                       "grid": {"shape": [8, 8, 8], "voxel_size": 6.4, "origin": [0.0, -25.6, -2.0]}})
+    (seq / "image_3" / "000003.png").unlink()
+    result = run("dataset", "--condition", "fog-strong", "--data", str(tmp_path / "tree"), "--out", str(tmp_path / "x"))
+    assert result.exit_code == 1 and "image_3" in result.output and result.output.count("\n") == 1
+    assert not (tmp_path / "x").exists()
 
 
 def PARAMS_window() -> int:

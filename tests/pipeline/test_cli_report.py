@@ -41,7 +41,7 @@ def test_report_command_writes_readme_and_summary(tmp_path: Path) -> None:
 
 
 def test_malformed_metrics_file_is_one_line_error(tmp_path: Path) -> None:
-    bad = tmp_path / "metrics" / "baseline" / "clean.json"
+    bad = tmp_path / "metrics" / "clean" / "baseline.json"
     bad.parent.mkdir(parents=True)
     bad.write_text("{oops")
     result = invoke(tmp_path)

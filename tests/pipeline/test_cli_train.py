@@ -45,18 +45,26 @@ def test_every_online_model_builds_from_the_params(path: str) -> None:
 
 @pytest.fixture(scope="module")
 def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny dataset, and its stereo depth of every split beside it (``<tmp>/stereo``)."""
     out = tmp_path_factory.mktemp("data") / "dataset"
     result = invoke("data", "generate", "--params", TINY, "--out", out)
     assert result.exit_code == 0, result.output
+    result = invoke("stereo", "dataset", "--params", TINY, "--data", out, "--out", out.parent / "stereo")
+    assert result.exit_code == 0, result.output
     return out
+
+
+def stereo_of(data: Path) -> Path:
+    return data.parent / "stereo"
 
 
 @pytest.fixture(scope="module")
 def trained(tiny_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     work = tmp_path_factory.mktemp("work")
     for name in ("baseline", "mcd", "prior", "empty"):
-        result = invoke("train", "--model", name, "--params", TINY, "--data", tiny_data,
-                        "--out", work / f"models/{name}.pt", "--log", work / f"reports/train/{name}.csv")
+        folder = "models/reference" if name in ("prior", "empty") else "models"
+        result = invoke("train", "--model", name, "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data),
+                        "--out", work / f"{folder}/{name}.pt", "--log", work / f"reports/train/{name}.csv")
         assert result.exit_code == 0, result.output
     return work
 
@@ -69,12 +77,14 @@ def test_train_writes_checkpoint_and_log(trained: Path) -> None:
     assert not any("wall" in column for column in rows[0])  # versioned: no timings
     meta = read_checkpoint(trained / "models/baseline.pt")
     assert meta["model"] == "baseline" and len(meta["extra"]["class_weights"]) == 20
-    assert (trained / "models/prior.pt").is_file() and (trained / "models/empty.pt").is_file()
+    assert [c for c in rows[0] if c.startswith("val_")] == ["val_iou", "val_miou", "val_ece_sem"]
+    assert all(0 <= float(row["val_iou"]) <= 1 for row in rows)  # the val split after every epoch
+    assert (trained / "models/reference/prior.pt").is_file() and (trained / "models/reference/empty.pt").is_file()
 
 
 @pytest.mark.slow
 def test_train_is_byte_identical_when_repeated(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
-    result = invoke("train", "--model", "baseline", "--params", TINY, "--data", tiny_data,
+    result = invoke("train", "--model", "baseline", "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data),
                     "--out", tmp_path / "again.pt", "--log", tmp_path / "again.csv")
     assert result.exit_code == 0, result.output
     assert (tmp_path / "again.pt").read_bytes() == (trained / "models/baseline.pt").read_bytes()
@@ -83,7 +93,8 @@ def test_train_is_byte_identical_when_repeated(tiny_data: Path, trained: Path, t
 @pytest.mark.slow
 def test_train_is_byte_identical_in_another_process(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
     cmd = [sys.executable, "-m", "pipeline", "train", "--model", "baseline", "--params", str(TINY), *ONE_THREAD["train"],
-           "--data", str(tiny_data), "--out", str(tmp_path / "other.pt"), "--log", str(tmp_path / "other.csv")]
+           "--data", str(tiny_data), "--stereo", str(stereo_of(tiny_data)), "--out", str(tmp_path / "other.pt"),
+           "--log", str(tmp_path / "other.csv")]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert (tmp_path / "other.pt").read_bytes() == (trained / "models/baseline.pt").read_bytes()
@@ -94,8 +105,10 @@ def test_train_is_byte_identical_in_another_process(tiny_data: Path, trained: Pa
 def test_evaluate_model_writes_the_contract(name: str, tiny_data: Path, trained: Path) -> None:
     out = trained / f"reports/metrics/{name}/clean.json"
     samples = trained / f"artifacts/samples/{name}/clean.npz"
-    result = invoke("evaluate", "model", "--model", name, "--checkpoint", trained / f"models/{name}.pt",
-                    "--params", TINY, "--data", tiny_data, "--condition", "clean", "--out", out, "--samples-out", samples)
+    folder = "models/reference" if name in ("prior", "empty") else "models"
+    result = invoke("evaluate", "model", "--model", name, "--checkpoint", trained / f"{folder}/{name}.pt",
+                    "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data), "--condition", "clean",
+                    "--out", out, "--samples-out", samples)
     assert result.exit_code == 0, result.output
     assert "mIoU" in result.output and "ECE_geo" in result.output
     blob = json.loads(out.read_text())
@@ -115,11 +128,12 @@ def test_evaluate_model_writes_the_contract(name: str, tiny_data: Path, trained:
 def test_evaluate_with_a_calibrator(tiny_data: Path, trained: Path) -> None:
     cal = trained / "models/temps.pt"
     result = invoke("calibrate", "--method", "temps", "--checkpoint", trained / "models/baseline.pt",
-                    "--params", TINY, "--data", tiny_data, "--out", cal)
+                    "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data), "--out", cal)
     assert result.exit_code == 0, result.output
     out = trained / "reports/metrics/baseline/clean-cal.json"
     result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", trained / "models/baseline.pt",
-                    "--params", TINY, "--data", tiny_data, "--out", out, "--calibrator", f"temps={cal}")
+                    "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data), "--out", out,
+                    "--calibrator", f"temps={cal}")
     assert result.exit_code == 0, result.output
     blob = json.loads((trained / "reports/metrics/temps/clean-cal.json").read_text())
     assert blob["model"] == "temps" and blob["run"]["calibrator"] == "temps"
@@ -131,13 +145,34 @@ def test_evaluate_with_a_calibrator(tiny_data: Path, trained: Path) -> None:
 def test_mismatched_checkpoint_is_one_line(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
     result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", trained / "models/baseline.pt",
                     "--params", TINY, "--set", "models.architecture.feature_dim=16", "--data", tiny_data,
-                    "--out", tmp_path / "x.json")
+                    "--stereo", stereo_of(tiny_data), "--out", tmp_path / "x.json")
     assert result.exit_code == 1
     assert "architecture.feature_dim" in result.output and "does not match" in result.output
     result = invoke("evaluate", "model", "--model", "mcd", "--checkpoint", trained / "models/baseline.pt",
-                    "--params", TINY, "--data", tiny_data, "--out", tmp_path / "x.json")
+                    "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data), "--out", tmp_path / "x.json")
     assert result.exit_code == 1 and "model 'baseline' does not match the expected 'mcd'" in result.output
     assert not (tmp_path / "x.json").exists()
+
+
+@pytest.mark.slow
+def test_evaluate_condition_reevaluates_only_what_changed(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
+    args = ["evaluate", "condition", "--condition", "clean", "--params", TINY, "--data", tiny_data,
+            "--stereo", stereo_of(tiny_data), "--models-dir", trained / "models", "--out-dir", tmp_path / "m",
+            "--samples-dir", tmp_path / "s", "--set", "evaluate.models=[baseline, mcd]", "--set", "evaluate.calibrators=[]"]
+    first = invoke(*args)
+    assert first.exit_code == 0, first.output
+    assert "4 evaluated, 0 re-used" in first.output  # baseline, mcd, and the references empty and prior under clean
+    assert sorted(p.name for p in (tmp_path / "m").iterdir()) == ["baseline.json", "empty.json", "mcd.json", "prior.json"]
+    before = {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()}
+    again = invoke(*args)
+    assert "0 evaluated, 4 re-used" in again.output
+    assert {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()} == before
+    changed = invoke(*args, "--set", "models.online.mcd.test_samples=3")  # a test-time setting of one model
+    assert "1 evaluated, 3 re-used" in changed.output
+    assert json.loads((tmp_path / "m" / "mcd.json").read_text())["run"]["mc_samples"] == 3
+    forced = invoke(*args, "--recompute")
+    assert "4 evaluated, 0 re-used" in forced.output
+    assert (tmp_path / "m" / "baseline.json").read_bytes() == before["baseline.json"]  # the same bytes when recomputed
 
 
 def test_unknown_model_is_one_line(tmp_path: Path) -> None:
@@ -162,7 +197,8 @@ def test_torchrun_two_ranks(tiny_data: Path, trained: Path, tmp_path: Path) -> N
     # parser would take `--log` for an abbreviation of its `--log-dir`.
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2", "-m", "pipeline",
-           "train", "--model", "reliocc", "--params", str(TINY), "--set", "train.threads=1", "--data", str(tiny_data)]
+           "train", "--model", "reliocc", "--params", str(TINY), "--set", "train.threads=1", "--data", str(tiny_data),
+           "--stereo", str(stereo_of(tiny_data))]
     done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     assert (tmp_path / "models/reliocc.pt").is_file()

@@ -17,7 +17,7 @@ IMAGE_W, IMAGE_H = 80, 24
 SMALL_ARCH = {
     "encoder_channels": [8, 8, 16],
     "image_features": 8,
-    "fusion": "mean_max",
+    "fusion": "surface",
     "min_depth_m": 0.5,
     "voxel_channels": 4,
     "bev_channels": 8,
@@ -27,6 +27,7 @@ SMALL_ARCH = {
     "norm_groups": 4,
     "location_prior": True,
     "history_grad": False,
+    "geometry": True,
 }
 METHODS = {
     "baseline": {"method": "baseline"},
@@ -89,6 +90,7 @@ class FakeBatch:
     labels: torch.Tensor
     sequence: list[str]
     frame: torch.Tensor
+    stereo: torch.Tensor
 
     def to(self, device: torch.device | str) -> "FakeBatch":
         return replace(
@@ -97,14 +99,17 @@ class FakeBatch:
             intrinsics=self.intrinsics.to(device),
             velo_to_cam=self.velo_to_cam.to(device),
             labels=self.labels.to(device),
+            stereo=self.stereo.to(device),
         )
 
 
 def make_batch(batch: int = 2, frames: int = 3, *, seed: int = 0, grid: VoxelGrid = GRID, ignore_fraction: float = 0.2) -> FakeBatch:
-    """Random images and labels (some 255) with KITTI geometry."""
+    """Random images, labels (some 255) and stereo depth (3..50 m, a fifth unknown) with KITTI geometry."""
     g = torch.Generator().manual_seed(seed)
     labels = torch.randint(0, 20, (batch, *grid.shape), generator=g)
     labels[torch.rand(labels.shape, generator=g) < ignore_fraction] = IGNORE
+    stereo = 3.0 + 47.0 * torch.rand(batch, frames, IMAGE_H, IMAGE_W, generator=g)
+    stereo[torch.rand(stereo.shape, generator=g) < 0.2] = float("inf")
     return FakeBatch(
         images=torch.rand(batch, frames, 3, IMAGE_H, IMAGE_W, generator=g),
         intrinsics=kitti_intrinsics().expand(batch, 3, 3).clone(),
@@ -112,6 +117,7 @@ def make_batch(batch: int = 2, frames: int = 3, *, seed: int = 0, grid: VoxelGri
         labels=labels,
         sequence=[f"{seed:02d}"] * batch,
         frame=torch.arange(batch) + 5 * seed,
+        stereo=stereo,
     )
 
 
@@ -136,4 +142,5 @@ def collate(items: list[FakeBatch]) -> FakeBatch:
         labels=torch.cat([i.labels for i in items]),
         sequence=[s for i in items for s in i.sequence],
         frame=torch.cat([i.frame for i in items]),
+        stereo=torch.cat([i.stereo for i in items]),
     )

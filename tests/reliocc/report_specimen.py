@@ -94,7 +94,7 @@ def _strength(condition: str) -> float:
 def write_specimen_runs(
     metrics_dir: Path, models: Sequence[str], conditions: Sequence[str], rng: np.random.Generator
 ) -> dict[tuple[str, str], dict]:
-    """Write ``metrics_dir/<model>/<condition>.json`` for every pair; returns the documents written."""
+    """Write ``metrics_dir/<condition>/<model>.json`` for every pair; returns the documents written."""
     written = {}
     for model in models:
         for condition in conditions:
@@ -105,7 +105,7 @@ def write_specimen_runs(
                 "run": {"checkpoint_sha256": "0" * 64, "num_samples": 4, "device": "cpu", "mc_samples": 1,
                         "calibrator": None},
             }
-            write_json(metrics_dir / model / f"{condition}.json", doc)
+            write_json(metrics_dir / condition / f"{model}.json", doc)
             written[(model, condition)] = doc
     return written
 

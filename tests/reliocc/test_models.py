@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -69,7 +70,7 @@ def test_history_frames_get_no_gradient_unless_asked() -> None:
         model = small_model("baseline", arch={**SMALL_ARCH, "history_grad": history_grad}).train()
         batch = make_batch(1, 3)
         images = batch.images.clone().requires_grad_(True)
-        out = model(type(batch)(images, batch.intrinsics, batch.velo_to_cam, batch.labels, batch.sequence, batch.frame))
+        out = model(dataclasses.replace(batch, images=images))
         out.logits.sum().backward()
         past = images.grad[:, :-1].abs().sum()
         assert images.grad[:, -1].abs().sum() > 0

@@ -34,8 +34,8 @@ def write_tree(root: Path) -> dict:
     runs = write_specimen_runs(root / "metrics", MODELS, CONDITIONS, rng)
     write_specimen_train_log(root / "train" / "baseline.csv", ["ce"], 3, rng)
     write_specimen_train_log(root / "train" / "reliocc.csv", ["ce", "l_au", "l_ru"], 3, rng)
-    write_specimen_samples(root / "samples" / "baseline" / "clean.npz", rng, count=1, shape=(16, 16, 4))
-    write_specimen_samples(root / "samples" / "reliocc" / "clean.npz", rng, count=1, shape=(16, 16, 4), with_sigma=True)
+    write_specimen_samples(root / "samples" / "clean" / "baseline.npz", rng, count=1, shape=(16, 16, 4))
+    write_specimen_samples(root / "samples" / "clean" / "reliocc.npz", rng, count=1, shape=(16, 16, 4), with_sigma=True)
     preview = root / "preview.png"
     preview.write_bytes(PNG + b"rest of a png")
     for kind, name, seconds in (("train", "baseline", 12.5), ("train", "reliocc", 20.0), ("evaluate", "baseline-clean", 2.0)):
@@ -103,15 +103,15 @@ def test_rebuild_in_place_is_byte_identical(built: dict) -> None:
 def test_missing_inputs_are_listed_not_fatal(tree: dict) -> None:
     out = tree["root"] / "report"
     root = tree["root"]
-    (root / "metrics" / "reliocc_cal" / "fog-strong.json").unlink()
-    (root / "samples" / "reliocc" / "clean.npz").unlink()
+    (root / "metrics" / "fog-strong" / "reliocc_cal.json").unlink()
+    (root / "samples" / "clean" / "reliocc.npz").unlink()
     result = build(tree, out, preview=None)
     readme = (out / "README.md").read_text()
-    assert f"`{root / 'metrics' / 'reliocc_cal' / 'fog-strong.json'}`" in result.missing
-    assert f"`{root / 'metrics' / 'empty' / 'clean.json'}`" in result.missing
-    assert f"`{root / 'samples' / 'reliocc' / 'clean.npz'}`" in result.missing
+    assert f"`{root / 'metrics' / 'fog-strong' / 'reliocc_cal.json'}`" in result.missing
+    assert f"`{root / 'metrics' / 'clean' / 'empty.json'}`" in result.missing
+    assert f"`{root / 'samples' / 'clean' / 'reliocc.npz'}`" in result.missing
     assert any("preview" in m for m in result.missing)
-    assert "**Missing inputs:**" in readme and "empty/clean.json" in readme
+    assert "**Missing inputs:**" in readme and "clean/empty.json" in readme
     assert not (out / "figures" / "corruption_preview.png").exists()
 
 
@@ -128,7 +128,7 @@ def test_malformed_file_raises_and_keeps_previous_report(tree: dict) -> None:
     (out / "figures").mkdir(parents=True)
     (out / "README.md").write_text("previous report\n")
     before = (out / "README.md").read_bytes()
-    bad = tree["root"] / "metrics" / "reliocc" / "clean.json"
+    bad = tree["root"] / "metrics" / "clean" / "reliocc.json"
     bad.write_text('{"model": "reliocc", ')
     with pytest.raises(DataFormatError, match=str(bad)):
         build(tree, out)

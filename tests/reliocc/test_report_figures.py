@@ -32,7 +32,7 @@ def test_no_inputs_no_figures(tmp_path: Path) -> None:
 
 def test_clean_only_has_no_robustness_figure(tmp_path: Path) -> None:
     write_specimen_runs(tmp_path / "m", ["baseline"], ["clean"], np.random.default_rng(0))
-    inputs = gather_inputs(tmp_path / "m", None, None)
+    inputs = gather_inputs(tmp_path / "m")
     assert robustness.robustness_figure(inputs, "geo", tmp_path / "a.png", dpi=30) is None
     assert calibration.reliability_figure(inputs, tmp_path / "b.png", dpi=30).read_bytes()[:8] == PNG
 
@@ -41,7 +41,7 @@ def test_training_figure_with_different_terms(tmp_path: Path) -> None:
     rng = np.random.default_rng(0)
     write_specimen_train_log(tmp_path / "t" / "baseline.csv", ["ce"], 3, rng)
     write_specimen_train_log(tmp_path / "t" / "dul.csv", ["ce", "kl"], 3, rng)
-    inputs = gather_inputs(None, tmp_path / "t", None)
+    inputs = gather_inputs(None, [tmp_path / "t"])
     path = training.training_figure(inputs.train_logs, tmp_path / "train.png", dpi=30, title="curves")
     assert path.read_bytes()[:8] == PNG
 

@@ -28,7 +28,7 @@ def one_line_error(func, *args) -> str:
 
 def test_round_trip_of_specimen_runs(tmp_path: Path) -> None:
     written = write_specimen_runs(tmp_path, ["baseline", "reliocc"], ["clean", "fog-strong"], np.random.default_rng(1))
-    inputs = gather_inputs(tmp_path, tmp_path / "absent", None)
+    inputs = gather_inputs(tmp_path, [tmp_path / "absent"], None)
     assert set(inputs.runs) == set(written)
     for key, doc in written.items():
         assert inputs.runs[key].value("miou") == doc["metrics"]["miou"]
@@ -37,12 +37,12 @@ def test_round_trip_of_specimen_runs(tmp_path: Path) -> None:
 
 
 def test_absent_folders_give_empty_inputs(tmp_path: Path) -> None:
-    inputs = gather_inputs(tmp_path / "a", tmp_path / "b", tmp_path / "c")
+    inputs = gather_inputs(tmp_path / "a", [tmp_path / "b"], tmp_path / "c", stereo_dir=tmp_path / "d")
     assert not inputs.runs and not inputs.train_logs and not inputs.sample_paths
 
 
 def test_null_is_nan_and_missing_key_is_nan(tmp_path: Path) -> None:
-    path = tmp_path / "baseline" / "clean.json"
+    path = tmp_path / "clean" / "baseline.json"
     path.parent.mkdir()
     path.write_text(json.dumps({"model": "baseline", "condition": "clean", "metrics": {"prr_geo": None, "iou": 0.5}}))
     run = read_run(path)
@@ -61,10 +61,10 @@ def test_null_is_nan_and_missing_key_is_nan(tmp_path: Path) -> None:
     ],
 )
 def test_malformed_metrics_file_names_itself(tmp_path: Path, text: str, expected: str) -> None:
-    path = tmp_path / "baseline" / "clean.json"
+    path = tmp_path / "clean" / "baseline.json"
     path.parent.mkdir()
     path.write_text(text)
-    message = one_line_error(gather_inputs, tmp_path, None, None)
+    message = one_line_error(gather_inputs, tmp_path)
     assert str(path) in message and expected in message
 
 
@@ -96,7 +96,7 @@ def test_train_log_blank_cell_is_nan(tmp_path: Path) -> None:
 
 
 def test_samples_round_trip_and_errors(tmp_path: Path) -> None:
-    path = tmp_path / "reliocc" / "clean.npz"
+    path = tmp_path / "clean" / "reliocc.npz"
     arrays = write_specimen_samples(path, np.random.default_rng(0), count=2, shape=(8, 8, 2), with_sigma=True)
     samples = read_samples(path)
     assert np.array_equal(samples.labels, arrays["labels"]) and samples.sigma is not None
@@ -110,21 +110,31 @@ def test_samples_round_trip_and_errors(tmp_path: Path) -> None:
     assert str(bad) in one_line_error(read_samples, bad)
 
 
-def test_offline_layout_is_read_by_condition_folder(tmp_path: Path) -> None:
-    """``reliocc evaluate calibrated`` writes ``offline/<condition>/<method>.json``; the reader keys
-    them by the file's model/condition and rejects a file in the wrong condition folder."""
+def test_layout_is_one_folder_per_condition(tmp_path: Path) -> None:
+    """``reliocc evaluate condition`` writes ``<condition>/<model>.json``; the reader keys the runs by
+    the file's model/condition and rejects a file in the wrong condition folder."""
     doc = {"model": "temps", "condition": "fog-strong", "metrics": {"miou": 0.25}}
-    (tmp_path / "offline" / "fog-strong").mkdir(parents=True)
-    (tmp_path / "offline" / "fog-strong" / "temps.json").write_text(json.dumps(doc))
-    (tmp_path / "baseline").mkdir()
-    (tmp_path / "baseline" / "clean.json").write_text(json.dumps({**doc, "model": "baseline", "condition": "clean"}))
+    (tmp_path / "fog-strong").mkdir()
+    (tmp_path / "fog-strong" / "temps.json").write_text(json.dumps(doc))
+    (tmp_path / "clean").mkdir()
+    (tmp_path / "clean" / "baseline.json").write_text(json.dumps({**doc, "model": "baseline", "condition": "clean"}))
     samples = tmp_path / "samples"
-    (samples / "offline" / "fog-strong").mkdir(parents=True)
-    (samples / "offline" / "fog-strong" / "temps.npz").write_bytes(b"")
-    inputs = gather_inputs(tmp_path, None, samples)
+    (samples / "fog-strong").mkdir(parents=True)
+    (samples / "fog-strong" / "temps.npz").write_bytes(b"")
+    inputs = gather_inputs(tmp_path, (), samples)
     assert set(inputs.runs) == {("temps", "fog-strong"), ("baseline", "clean")}
     assert inputs.runs[("temps", "fog-strong")].value("miou") == 0.25
     assert set(inputs.sample_paths) == {("temps", "fog-strong")}
-    (tmp_path / "offline" / "clean").mkdir()
-    (tmp_path / "offline" / "clean" / "temps.json").write_text(json.dumps(doc))
-    assert "path says 'temps' / 'clean'" in one_line_error(gather_inputs, tmp_path, None, None)
+    (tmp_path / "clean" / "temps.json").write_text(json.dumps(doc))
+    assert "path says 'temps' / 'clean'" in one_line_error(gather_inputs, tmp_path)
+
+
+def test_stereo_diagnostics_are_read_per_condition(tmp_path: Path) -> None:
+    doc = {"condition": "fog-strong", "reference": "rendered depth", "total": {"coverage": 0.7, "within_5pct": 0.4,
+           "median_relative_error": None, "pixels": 10}, "sequences": {}}
+    (tmp_path / "fog-strong.json").write_text(json.dumps(doc))
+    inputs = gather_inputs(None, (), None, stereo_dir=tmp_path)
+    assert inputs.stereo["fog-strong"]["total"]["coverage"] == 0.7
+    assert math.isnan(inputs.stereo["fog-strong"]["total"]["median_relative_error"])
+    (tmp_path / "bad.json").write_text(json.dumps({"condition": "x"}))
+    assert "'total'" in one_line_error(gather_inputs, None, (), None, None, tmp_path)

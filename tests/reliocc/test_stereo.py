@@ -20,10 +20,12 @@ import numpy as np
 import pytest
 
 from reliocc.errors import ConfigError, DataFormatError, MetricInputError
-from reliocc.stereo import (
-    DepthTallies, StereoSettings, check_depth_range, depth_errors, depth_from_disparity, depth_preview,
-    depth_reach_m, disparity, ray_lengths, stereo_depth, summary,
-)
+from reliocc.stereo.depth import stereo_depth
+from reliocc.stereo.diagnostics import DepthTallies, depth_errors, summary
+from reliocc.stereo.geometry import depth_from_disparity, ray_lengths
+from reliocc.stereo.matcher import disparity
+from reliocc.stereo.preview import depth_preview
+from reliocc.stereo.settings import StereoSettings, check_depth_range, depth_reach_m
 from reliocc.stereo.diagnostics import BINS_PER_DECADE
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -290,7 +292,8 @@ def test_negative_disp12_max_diff_disables_the_left_right_check(box_scene) -> No
 _HASH_SCRIPT = """
 import sys, hashlib, cv2
 from tests.reliocc.test_stereo import fronto, ground, make_pair, K, B
-from reliocc.stereo import StereoSettings, stereo_depth
+from reliocc.stereo.depth import stereo_depth
+from reliocc.stereo.settings import StereoSettings
 cv2.setNumThreads(int(sys.argv[1]))
 left, right, _ = make_pair([ground(), fronto(9.0, low=(-2.0, -2.0), high=(1.0, 1.6))], seed=11, size=(400, 120))
 for mode in ("sgbm_3way", "sgbm", "hh", "hh4"):

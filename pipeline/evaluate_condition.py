@@ -1,0 +1,82 @@
+"""``reliocc evaluate condition``: every model of ``evaluate`` under one condition (the ``evaluate@`` stage).
+
+    reliocc evaluate condition --condition fog-strong --data data/dataset --images data/corrupted/fog-strong \\
+        --stereo data/corrupted/fog-strong --models-dir models --out-dir reports/metrics/fog-strong \\
+        [--samples-dir artifacts/samples/fog-strong] [--recompute]
+
+Writes ``OUT_DIR/<model>.json`` for every online model of ``evaluate.models``, every calibrator of
+``evaluate.calibrators`` (on the frozen ``evaluate.calibration_base``, one forward pass for all) and,
+under ``clean``, every reference of ``evaluate.references``. The condition's frames are decoded once.
+A result whose fingerprint (checkpoint, inputs, settings, code) matches its existing file is kept
+as it is (``--recompute`` evaluates everything again): when one model changes, the others are not
+evaluated again.
+"""
+
+from __future__ import annotations
+
+import json
+import json
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from pipeline.display import print_metrics_table
+from pipeline.options import DataDir, ParamsPath, SetOverrides, StereoDir, load, record_timing, reports_errors, resolve_device
+from pipeline.params.data import DataParams
+from pipeline.params.evaluation import EvaluateParams
+from pipeline.params.models import ModelsParams
+
+app = typer.Typer()
+
+
+@app.command("condition")
+@reports_errors
+def condition_command(
+    condition: Annotated[str, typer.Option("--condition", help="Condition name, e.g. clean or fog-strong.")],
+    out_dir: Annotated[Path, typer.Option("--out-dir", help="Folder of <model>.json metrics (kept across runs).")],
+    params: ParamsPath = Path("params.yaml"),
+    sets: SetOverrides = None,
+    data: DataDir = Path("data/dataset"),
+    images: Annotated[Path | None, typer.Option("--images", help="The condition's copy of the val images (default: the dataset's).")] = None,
+    stereo: StereoDir = None,
+    models_dir: Annotated[Path, typer.Option("--models-dir", help="Checkpoints: NAME.pt, offline/NAME.pt.")] = Path("models"),
+    samples_dir: Annotated[Path | None, typer.Option("--samples-dir", help="Folder of <model>.npz samples for the figures.")] = None,
+    recompute: Annotated[bool, typer.Option("--recompute", help="Evaluate every model, even those whose result is current.")] = False,
+) -> None:
+    """Evaluate every model, calibrator and (clean) reference of the params under one condition."""
+    import torch
+
+    from corruptions.registry import CLEAN
+    from reliocc.data.dataset import open_split
+    from reliocc.engine.condition import Network, evaluate_condition, tree_digest
+    from reliocc.engine.evaluation import EvaluationSettings
+
+    p = load(params, sets, seed=int, device=str, data=DataParams, models=ModelsParams, evaluate=EvaluateParams)
+    e = p.evaluate
+    torch.set_num_threads(e.threads)
+    dataset, fingerprint = open_split(data, "val", window=p.data.window, image_size=p.data.image_size,
+                                      grid_downsample=p.data.grid_downsample, image_root=images, stereo_root=stereo)
+    networks = [Network(name=m, checkpoint=models_dir / f"{m}.pt", architecture=p.models.architecture,
+                        method=p.models.online[m]) for m in e.models]
+    if condition == CLEAN:
+        networks += [Network(name=r, checkpoint=models_dir / "reference" / f"{r}.pt") for r in e.references]
+    inputs = [tree_digest(folder) for folder in (images, stereo) if folder is not None]
+    settings = EvaluationSettings(batch_size=e.batch_size, workers=e.workers, ece_bins=e.metrics.ece_bins,
+                                  prr_bins=e.metrics.prr_bins, save_samples=e.save_samples, seed=p.seed)
+    start = time.perf_counter()
+    status = evaluate_condition(
+        dataset, condition=condition, networks=networks, calibration_base=e.calibration_base,
+        calibrators={c: models_dir / "offline" / f"{c}.pt" for c in e.calibrators}, fingerprint=fingerprint,
+        inputs_digest=":".join(inputs), settings=settings, device=resolve_device(p.device), out_dir=out_dir,
+        samples_dir=samples_dir, reuse=not recompute,
+    )
+    wall = time.perf_counter() - start
+    evaluated = [h for h, s in status.items() if s == "evaluated"]
+    record_timing("evaluate", condition, wall, evaluated=len(evaluated), reused=len(status) - len(evaluated))
+    if evaluated:
+        print_metrics_table({h: json.loads((out_dir / f"{h}.json").read_text())["metrics"] for h in evaluated},
+                            f"condition: {condition}")
+    typer.echo(f"{condition}: {len(evaluated)} evaluated, {len(status) - len(evaluated)} re-used (inputs unchanged) "
+               f"on {len(dataset)} scans in {wall:.1f} s -> {out_dir}")

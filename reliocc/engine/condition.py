@@ -1,0 +1,134 @@
+"""Evaluate every model of the benchmark under one condition, re-using results whose inputs did not change.
+
+One condition's frames and stereo depth are decoded once and kept in memory; each network (and
+the offline calibrators on the calibration base, sharing its forward pass) and each reference
+predictor is evaluated on them and written as ``out_dir/<head>.json`` (+ ``samples_dir/<head>.npz``).
+
+A result is re-used instead of recomputed when its **fingerprint** matches the one stored in the
+existing file: sha256 over everything the numbers are a function of: the checkpoint (and the
+calibrator) bytes, the condition's input files (``inputs_digest``), the data fingerprint, the
+model's settings (test-time ones included), the evaluation settings, the project's source code,
+and the torch version and device type. So when a DVC stage re-runs because one model changed, the
+others are not evaluated again, and a code change re-evaluates everything.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from reliocc.atomic import write_json
+from reliocc.data.dataset import OccupancyDataset
+from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
+from reliocc.engine.infer import save_samples_npz
+from reliocc.engine.train import CachedSamples
+from reliocc.models.checkpoint import file_sha256
+from reliocc.models.config import Architecture, Method
+
+SOURCE_PACKAGES = ("reliocc", "corruptions", "pipeline")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Network:
+    """One model to evaluate: its checkpoint and, for a network, the settings it must have been trained with."""
+
+    name: str
+    checkpoint: Path
+    architecture: Architecture | None = None
+    method: Method | None = None
+
+
+def tree_digest(folder: Path) -> str:
+    """sha256 over the relative paths and bytes of every file under ``folder`` (sorted)."""
+    digest = hashlib.sha256()
+    for path in sorted(p for p in folder.rglob("*") if p.is_file()):
+        digest.update(str(path.relative_to(folder)).encode())
+        digest.update(hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()
+
+
+def code_digest() -> str:
+    """sha256 of every ``.py`` file of the project's packages as imported (their source is what ran)."""
+    import importlib
+
+    digest = hashlib.sha256()
+    for package in SOURCE_PACKAGES:
+        root = Path(importlib.import_module(package).__file__).parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(f"{package}/{path.relative_to(root)}".encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _fingerprint(**parts: Any) -> str:
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _stored(out_dir: Path, samples_dir: Path | None, head: str) -> str | None:
+    """The fingerprint of ``head``'s existing result, when it is complete (document and samples)."""
+    path = out_dir / f"{head}.json"
+    if not path.is_file() or (samples_dir is not None and not (samples_dir / f"{head}.npz").is_file()):
+        return None
+    try:
+        return json.loads(path.read_text()).get("run", {}).get("fingerprint")
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def evaluate_condition(
+    dataset: OccupancyDataset,
+    *,
+    condition: str,
+    networks: list[Network],
+    calibration_base: str | None,
+    calibrators: Mapping[str, Path],
+    fingerprint: str,
+    inputs_digest: str,
+    settings: EvaluationSettings,
+    device: str,
+    out_dir: Path,
+    samples_dir: Path | None,
+    reuse: bool = True,
+) -> dict[str, str]:
+    """Evaluate ``networks`` (and ``calibrators`` on ``calibration_base``) under ``condition``.
+
+    Returns:
+        {head: "evaluated" | "re-used"} for every head written.
+    """
+    shared = {"condition": condition, "data": fingerprint, "inputs": inputs_digest, "settings": asdict(settings),
+              "code": code_digest(), "torch": str(torch.__version__), "device": torch.device(device).type}
+    cached = CachedSamples(dataset)  # decoded once for every model
+    status: dict[str, str] = {}
+    for net in networks:
+        sha = file_sha256(net.checkpoint)
+        own = {"checkpoint": sha, "method": None if net.method is None else net.method.to_dict(),
+               "architecture": None if net.architecture is None else net.architecture.to_dict()}
+        heads = {net.name: _fingerprint(**shared, **own)}
+        if net.name == calibration_base:
+            heads.update({cal: _fingerprint(**shared, **own, calibrator=file_sha256(path)) for cal, path in calibrators.items()})
+        todo = {h: f for h, f in heads.items() if not (reuse and _stored(out_dir, samples_dir, h) == f)}
+        status.update({h: "re-used" for h in heads if h not in todo})
+        if not todo:
+            continue
+        mc = int(getattr(net.method, "test_samples", 1)) > 1  # calibrators read the deterministic network
+        passes = [[net.name], [h for h in todo if h != net.name]] if mc else [list(todo)]
+        for group in (g for g in passes if any(h in todo for h in g)):
+            result = evaluate_checkpoint(
+                net.checkpoint, cached, name=net.name, architecture=net.architecture, method=net.method,
+                fingerprint=fingerprint, condition=condition, settings=settings, device=device,
+                calibrators={h: calibrators[h] for h in group if h != net.name}, with_samples=samples_dir is not None,
+            )
+            for head in (h for h in group if h in todo):
+                document = result.documents[head]
+                document["run"]["fingerprint"] = todo[head]
+                if samples_dir is not None:
+                    save_samples_npz(samples_dir / f"{head}.npz", result.samples[head])
+                write_json(out_dir / f"{head}.json", document)  # last: a document means its samples are there
+                status[head] = "evaluated"
+    return status
