@@ -85,14 +85,14 @@ def prepare(out: Annotated[Path, typer.Option("--out", help="Dataset folder to w
 
 
 def _summary(path: Path) -> dict[str, Any]:
-    from reliocc.data.manifest import resolve_tree
+    from reliocc.data.manifest import cameras_for, resolve_tree
 
     root, manifest = resolve_tree(path)
     order = ["train", "calib", "val"]
     rank = {name: i for i, name in enumerate(order)}
     splits = {k: manifest["splits"][k] for k in sorted(manifest["splits"], key=lambda k: (rank.get(k, len(order)), k))}
     return {"path": str(path), "kind": manifest.get("kind"), "root": str(root), "grid": manifest["grid"],
-            "image_size": manifest.get("image_size"), "splits": splits,
+            "image_size": manifest.get("image_size"), "splits": splits, "cameras": cameras_for(root, manifest),
             "content_hash": manifest.get("content_hash"), "generator": manifest.get("generator")}
 
 
@@ -116,9 +116,12 @@ def info(path: Annotated[Path, typer.Argument(help="Dataset folder (with manifes
     console.print(f"grid {'x'.join(map(str, g['shape']))} voxels of {g['voxel_size']:g} m from {g['origin']}; "
                   f"images {summary['image_size'] or 'as stored'}")
     console.print(f"content {summary['content_hash']}", soft_wrap=True)
-    table = Table("split", "sequences", "frames", "labelled")
+    table = Table("split", "sequences", "frames", "labelled", "stereo (image_2 + image_3)")
     for split, s in summary["splits"].items():
-        table.add_row(split, " ".join(s["sequences"]), str(s["frames"]), str(s["labelled_frames"]))
+        stereo = [seq for seq in s["sequences"] if "image_3" in summary["cameras"].get(seq, [])]
+        cell = "every sequence" if len(stereo) == len(s["sequences"]) else (
+            f"{len(stereo)} of {len(s['sequences'])}: " + (" ".join(stereo) or "none"))
+        table.add_row(split, " ".join(s["sequences"]), str(s["frames"]), str(s["labelled_frames"]), cell)
     console.print(table)
     hist = {split: s.get("class_histogram") for split, s in summary["splits"].items()}
     if any(h for h in hist.values()):

@@ -41,6 +41,19 @@ def test_generate_writes_a_tree_info_reads(generated: Path) -> None:
     assert summary["splits"]["val"]["sequences"] == ["02"] and summary["splits"]["train"]["labelled_frames"] == 2
     assert summary["grid"]["shape"] == [64, 64, 8] and summary["content_hash"].startswith("sha256:")
     assert list(summary["splits"]) == ["train", "calib", "val"]
+    assert summary["cameras"]["02"] == ["image_2", "image_3"] and "every sequence" in result.output
+
+
+def test_info_says_which_sequences_lack_the_right_camera(generated: Path, tmp_path: Path) -> None:
+    import shutil
+
+    copy = tmp_path / "tree"
+    shutil.copytree(generated, copy)
+    shutil.rmtree(copy / "sequences" / "02" / "image_3")
+    (copy / "manifest.json").write_text(json.dumps({**json.loads((copy / "manifest.json").read_text()), "cameras": {}}))
+    summary = json.loads(_run("data", "info", str(copy), "--json").output)
+    assert summary["cameras"]["02"] == ["image_2"] and summary["cameras"]["00"] == ["image_2", "image_3"]
+    assert "0 of 1: none" in _run("data", "info", str(copy)).output  # the val split's one sequence
 
 
 def test_preview_writes_a_png(generated: Path, tmp_path: Path) -> None:
