@@ -222,7 +222,7 @@ stages:
       cmd: >-
         reliocc evaluate condition --params params.yaml --condition ${key} --data data/dataset
         --images data/conditions/${key} --stereo data/conditions/${key} --models-dir models
-        --out-dir reports/metrics/${key} --samples-dir artifacts/samples/${key}
+        --out-dir reports/metrics/${key} --samples-dir artifacts/samples/${key} --states-dir artifacts/states/${key}
       deps:
         - data/dataset
         - data/conditions/${key}
@@ -262,11 +262,13 @@ stages:
             persist: true
         - artifacts/samples/${key}:
             persist: true
+        - artifacts/states/${key}:
+            persist: true
 
   report:
     cmd: >-
       reliocc corrupt preview data/dataset reports/figures/corruption_preview.png --params params.yaml
-      --panel-width 400
+      --panel-width 400 --model-zoom 2
       && reliocc report --params params.yaml --metrics reports/metrics --train-logs reports/train
       --calibration-logs reports/calibration --stereo reports/stereo --samples artifacts/samples
       --data data/dataset --preview reports/figures/corruption_preview.png --notes docs/reading.md --out reports
@@ -302,6 +304,7 @@ stages:
       - report
       - evaluate
       - corruptions
+      - data.image_size
     outs:
       - reports/README.md:
           cache: false

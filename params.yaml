@@ -17,8 +17,8 @@ data:
     val: ["08"]
   synthetic:                # the embedded street world (docs/dataset.md); ~157 s CPU (~1.6 min on 2 cores), 388 MB
     seed: 0               # data seed: sequence i of a split draws from SeedSequence(seed, (split, i, stream))
-    sequences: {train: 6, calib: 2, val: 2}  # one street each: 72 train samples, 24 for calibrators, 24 to evaluate
-    frames_per_sequence: 60 # ~60 m of driving (~1 m a frame, KITTI at 10 Hz): 12 labelled frames per sequence
+    sequences: {train: 12, calib: 4, val: 6}  # one street each: 72 train samples, 24 for calibrators, 36 to evaluate on 6 independent streets
+    frames_per_sequence: 30 # ~30 m of driving (~1 m a frame, KITTI at 10 Hz): 6 labelled frames per street
     label_every: 5          # a labelled frame every 5 frames, as SemanticKITTI
     image_width: 610        # half of KITTI's 1220x370 SSC crop: detail for the corruptions, cheap to render
     image_height: 185
@@ -221,7 +221,7 @@ evaluate:
   # The frozen network the offline calibrators are fitted on (one of the models above).
   calibration_base: baseline
   # Offline calibrators fitted on the calib split on top of that frozen network (calibrate@ stages).
-  calibrators: [temps, diris, metac, depts, reliocc_cal, reliocc_cal_scale, reliocc_cal_abs, reliocc_cal_rel]
+  calibrators: [temps, diris, metac, depts, reliocc_cal, reliocc_cal_noaffine, reliocc_cal_scale, reliocc_cal_abs, reliocc_cal_rel]
   # Condition name -> the params key holding its corruption parameters (DVC tracks exactly that key,
   # so changing one severity re-runs only that condition). `clean` reads only the seed.
   conditions:
@@ -240,6 +240,9 @@ evaluate:
   metrics:
     ece_bins: 15            # the paper's M = 15 equal-width bins
     prr_bins: 10000         # confidence histogram for PRR: within 1e-4 of the exact sort
+  states:                   # every scan's tallies (artifacts/states/<condition>/<model>.npz), for the bootstrap intervals
+    prr_bins: 1000          # their PRR histogram, the fine one coarsened: PRR moves by < 1e-3, a file is ~13 kB per scan
+    street_frames: 0        # 0: a sequence is one street (the synthetic world); > 0 splits a long real sequence into streets of this many frames
   save_samples: 2           # val samples per (model, condition) kept for the error/uncertainty figures
 
 report:

@@ -239,6 +239,9 @@ evaluate:
   metrics:
     ece_bins: 15            # the paper's M = 15 equal-width bins
     prr_bins: 10000         # confidence histogram for PRR: within 1e-4 of the exact sort
+  states:                   # every scan's tallies (artifacts/states/<condition>/<model>.npz), for the bootstrap intervals
+    prr_bins: 1000          # their PRR histogram, the fine one coarsened: PRR moves by < 1e-3, a file is ~13 kB per scan
+    street_frames: 0        # 0: a sequence is one street (the synthetic world); > 0 splits a long real sequence into streets of this many frames
   save_samples: 2           # val samples per (model, condition) kept for the error/uncertainty figures
 
 report:

@@ -18,11 +18,12 @@ import time
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 
 import corruptions
 from corruptions.base import to_jsonable
-from corruptions.preview import contact_sheet
+from corruptions.preview import BACKGROUND, GAP_PX, contact_sheet
 from pipeline.cli import DefaultApplyGroup
 from pipeline.options import DataDir, ParamsPath, SetOverrides, fail, load, record_timing, reports_errors, resolve_device
 from pipeline.params.corruptions import CorruptionsParams
@@ -30,6 +31,7 @@ from pipeline.params.data import DataParams
 from reliocc.stereo.settings import StereoSettings
 from reliocc.atomic import atomic_dir, write_json
 from reliocc.data import corrupted as io
+from reliocc.data.preview import model_input_view
 
 
 app = typer.Typer(
@@ -96,14 +98,18 @@ def preview_command(
     output: Annotated[Path, typer.Argument(help="PNG file to write.")],
     frames: Annotated[int, typer.Option("--frames", min=1, max=16, help="How many of the last frames of INPUT to show.")] = 3,
     panel_width: Annotated[int, typer.Option("--panel-width", min=32, help="Frames wider than this are scaled down to it (pixels).")] = 640,
+    model_zoom: Annotated[int, typer.Option("--model-zoom", min=0, max=8, help="End each row with its last frame at "
+                                            "the models' resolution (data.image_size), enlarged this many times by nearest "
+                                            "neighbour; 0: leave it out.")] = 0,
     seed: Seed = None,
     depth: Depth = None,
     sequence: SequenceId = None,
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
 ) -> None:
-    """Write one labelled grid PNG: clean and every condition of the params on the same frames."""
-    p = load(params, sets, corruptions=CorruptionsParams)
+    """Write one labelled grid PNG: clean and every condition of the params on the same frames (with
+    ``--model-zoom``, each row ending with its last frame as the models see it)."""
+    p = load(params, sets, corruptions=CorruptionsParams, data=DataParams)
     source = io.discover(input_path, depth=depth, sequence=sequence)
     seed = p.corruptions.seed if seed is None else seed
     shown = sorted(source.images)[-frames:]
@@ -113,8 +119,40 @@ def preview_command(
         out, record = io.corrupt_window(source, shown, name, severity_name, table, seed)
         labels = [f"#{f}" + ("  LOST" if lost else "") for f, lost in zip(shown, record.dropped())]
         rows.append((condition, out, labels))
-    io.write_image(output, contact_sheet(rows, max_panel_width=panel_width))
+    if model_zoom:
+        sheet = sheet_with_model_view(rows, image_size=tuple(p.data.image_size), zoom=model_zoom, max_panel_width=panel_width)
+    else:
+        sheet = contact_sheet(rows, max_panel_width=panel_width)
+    io.write_image(output, sheet)
     typer.echo(f"preview of {len(rows)} conditions x {len(shown)} frame(s) written to {output}")
+
+
+def _pad(image: np.ndarray, height: int, width: int) -> np.ndarray:
+    """``image`` (H, W, 3) uint8 at the top left of a ``height`` x ``width`` canvas of the sheet's background."""
+    canvas = np.full((height, width, 3), BACKGROUND, dtype=np.uint8)
+    canvas[: image.shape[0], : image.shape[1]] = image
+    return canvas
+
+
+def sheet_with_model_view(rows: list, *, image_size: tuple[int, int], zoom: int, max_panel_width: int) -> np.ndarray:
+    """The contact sheet of ``rows`` = [(condition, frames (T, H, W, 3) uint8, T labels)], each row followed by
+    its last frame as the models see it (``model_input_view``: resized to ``image_size`` (W, H) with INTER_AREA,
+    enlarged ``zoom`` times by nearest neighbour); (H', W', 3) uint8."""
+    width, height = image_size
+    lines = []
+    for condition, frames, labels in rows:
+        stored = contact_sheet([(condition, frames, labels)], max_panel_width=max_panel_width)
+        view = model_input_view(frames[-1], image_size, zoom)
+        label = f"{labels[-1]}  model input {width}x{height}" + (f", x{zoom} nearest" if zoom > 1 else "")
+        model = contact_sheet([(condition, view[None], [label])], max_panel_width=view.shape[1])
+        tall = max(stored.shape[0], model.shape[0])
+        gap = np.full((tall, GAP_PX, 3), BACKGROUND, dtype=np.uint8)
+        lines.append(np.concatenate([_pad(stored, tall, stored.shape[1]), gap, _pad(model, tall, model.shape[1])], axis=1))
+    wide = max(line.shape[1] for line in lines)
+    out = []
+    for line in lines:
+        out += [_pad(line, line.shape[0], wide), np.full((GAP_PX, wide, 3), BACKGROUND, dtype=np.uint8)]
+    return np.concatenate(out[:-1], axis=0)
 
 
 @app.command("list")

@@ -2,11 +2,13 @@
 
     reliocc evaluate condition --condition fog-strong --data data/dataset --images data/corrupted/fog-strong \\
         --stereo data/corrupted/fog-strong --models-dir models --out-dir reports/metrics/fog-strong \\
-        [--samples-dir artifacts/samples/fog-strong] [--recompute]
+        [--samples-dir artifacts/samples/fog-strong] [--states-dir artifacts/states/fog-strong] [--recompute]
 
 Writes ``OUT_DIR/<model>.json`` for every online model of ``evaluate.models``, every calibrator of
 ``evaluate.calibrators`` (on the frozen ``evaluate.calibration_base``, one forward pass for all) and,
-under ``clean``, every reference of ``evaluate.references``. The condition's frames are decoded once.
+under ``clean``, every reference of ``evaluate.references``; with ``--states-dir`` also every scan's
+metric states per model (``evaluate.states``), for the report's bootstrap intervals. The condition's
+frames are decoded once.
 A result whose fingerprint (checkpoint, inputs, settings, code) matches its existing file is kept
 as it is (``--recompute`` evaluates everything again): when one model changes, the others are not
 evaluated again.
@@ -14,7 +16,6 @@ evaluated again.
 
 from __future__ import annotations
 
-import json
 import json
 import time
 from pathlib import Path
@@ -43,6 +44,7 @@ def condition_command(
     stereo: StereoDir = None,
     models_dir: Annotated[Path, typer.Option("--models-dir", help="Checkpoints: NAME.pt, offline/NAME.pt.")] = Path("models"),
     samples_dir: Annotated[Path | None, typer.Option("--samples-dir", help="Folder of <model>.npz samples for the figures.")] = None,
+    states_dir: Annotated[Path | None, typer.Option("--states-dir", help="Folder of <model>.npz per-scan metric states (bootstrap).")] = None,
     recompute: Annotated[bool, typer.Option("--recompute", help="Evaluate every model, even those whose result is current.")] = False,
 ) -> None:
     """Evaluate every model, calibrator and (clean) reference of the params under one condition."""
@@ -64,13 +66,15 @@ def condition_command(
         networks += [Network(name=r, checkpoint=models_dir / "reference" / f"{r}.pt") for r in e.references]
     inputs = [tree_digest(folder) for folder in (images, stereo) if folder is not None]
     settings = EvaluationSettings(batch_size=e.batch_size, workers=e.workers, ece_bins=e.metrics.ece_bins,
-                                  prr_bins=e.metrics.prr_bins, save_samples=e.save_samples, seed=p.seed)
+                                  prr_bins=e.metrics.prr_bins, save_samples=e.save_samples, seed=p.seed,
+                                  state_prr_bins=e.states.prr_bins if states_dir is not None else 0,
+                                  street_frames=e.states.street_frames)
     start = time.perf_counter()
     status = evaluate_condition(
         dataset, condition=condition, networks=networks, calibration_base=e.calibration_base,
         calibrators={c: models_dir / "offline" / f"{c}.pt" for c in e.calibrators}, fingerprint=fingerprint,
         inputs_digest=":".join(inputs), settings=settings, device=resolve_device(p.device), out_dir=out_dir,
-        samples_dir=samples_dir, reuse=not recompute,
+        samples_dir=samples_dir, states_dir=states_dir, reuse=not recompute,
     )
     wall = time.perf_counter() - start
     evaluated = [h for h, s in status.items() if s == "evaluated"]

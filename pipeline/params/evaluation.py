@@ -58,6 +58,13 @@ class MetricSettings(StrictModel):
     prr_bins: int = Field(ge=2)
 
 
+class StateSettings(StrictModel):
+    """``evaluate.states``: every scan's metric tallies, kept for the bootstrap intervals."""
+
+    prr_bins: int = Field(ge=2)
+    street_frames: int = Field(ge=0)
+
+
 class EvaluateParams(StrictModel):
     models: list[str]
     references: list[str]
@@ -68,6 +75,7 @@ class EvaluateParams(StrictModel):
     workers: int = Field(ge=0)
     threads: int = Field(ge=1)
     metrics: MetricSettings
+    states: StateSettings
     save_samples: int = Field(ge=0)
 
     @field_validator("models")
@@ -96,6 +104,13 @@ class EvaluateParams(StrictModel):
             if key != condition_params_key(name):
                 raise ValueError(f"condition {name!r} must map to {condition_params_key(name)!r}, got {key!r}")
         return conditions
+
+    @model_validator(mode="after")
+    def _state_bins(self) -> EvaluateParams:
+        if self.metrics.prr_bins % self.states.prr_bins:
+            raise ValueError(f"states.prr_bins ({self.states.prr_bins}) must divide metrics.prr_bins "
+                             f"({self.metrics.prr_bins}): a scan's PRR histogram is the fine one coarsened")
+        return self
 
     @model_validator(mode="after")
     def _calibration_base(self) -> EvaluateParams:

@@ -26,6 +26,7 @@ METHOD_SECTIONS: dict[str, str] = {
     "reliocc_cal_scale": "reliocc_cal",
     "reliocc_cal_abs": "reliocc_cal",
     "reliocc_cal_rel": "reliocc_cal",
+    "reliocc_cal_noaffine": "reliocc_cal",
 }
 """Every offline method, in the paper's table order (the ReliOcc ablations last) -> its section of
 ``models.offline``: the ablations share ``reliocc_cal``'s values and differ from it only in the loss

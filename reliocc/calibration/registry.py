@@ -12,6 +12,7 @@ from reliocc.calibration.config import METHOD_SECTIONS
 from reliocc.calibration.protocol import Calibrator
 from reliocc.calibration.uncertainty_aware import (
     AbsoluteUncertaintyCalibration,
+    ArgmaxPreservingCalibration,
     RelativeUncertaintyCalibration,
     ScalingOnlyCalibration,
     UncertaintyAwareCalibration,
@@ -31,6 +32,7 @@ CALIBRATORS: dict[str, type[Calibrator]] = {
         ScalingOnlyCalibration,
         AbsoluteUncertaintyCalibration,
         RelativeUncertaintyCalibration,
+        ArgmaxPreservingCalibration,
     )
 }
 """Method name -> class, in the paper's table order (the ReliOcc ablations last)."""

@@ -16,7 +16,8 @@ with w (C,) the diagonal of W (from the identity) and b (C,) a bias (from 0). Th
     L_calib = NLL of probs
 
 Variants: ``reliocc_cal`` (L_au + L_ru), ``reliocc_cal_abs`` (L_au), ``reliocc_cal_rel`` (L_ru),
-``reliocc_cal_scale`` (L_calib only: sigma is trained by the calibration NLL alone).
+``reliocc_cal_scale`` (L_calib only: sigma is trained by the calibration NLL alone),
+``reliocc_cal_noaffine`` (L_au + L_ru with w = 1 and b = 0 whatever ``affine`` says).
 
 A diagonal W with unequal entries, or a bias, can change the argmax: ``preserves_argmax`` is
 False unless the config sets ``affine: false`` (w fixed at 1, b at 0; only T_i then acts).
@@ -24,6 +25,7 @@ False unless the config sets ``affine: false`` (w fixed at 1, b at 0; only T_i t
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import torch
@@ -147,6 +149,17 @@ class RelativeUncertaintyCalibration(UncertaintyAwareCalibration):
 
     name = "reliocc_cal_rel"
     uses_au = False
+
+
+class ArgmaxPreservingCalibration(UncertaintyAwareCalibration):
+    """``reliocc_cal_noaffine``: the full loss with w = 1 and b = 0 fixed (``affine: false``), so only
+    T_sigma acts and the argmax, hence IoU and mIoU, stay the baseline's."""
+
+    name = "reliocc_cal_noaffine"
+
+    def __init__(self, *, num_classes: int, feature_dim: int, config: ReliOccCalConfig) -> None:
+        super().__init__(num_classes=num_classes, feature_dim=feature_dim,
+                         config=dataclasses.replace(config, affine=False))
 
 
 def _softplus_inverse(y: float) -> float:

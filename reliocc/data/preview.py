@@ -1,12 +1,14 @@
-"""Pictures of a dataset at a glance: camera frames beside top views of their voxel labels."""
+"""Pictures of a dataset at a glance: camera frames beside top views of their voxel labels, and a frame at
+the resolution the models see (the corruption preview's last column)."""
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from reliocc.classes import CLASS_COLORS, CLASS_NAMES, EMPTY, IGNORE, IGNORE_COLOR
 
-__all__ = ["top_view", "preview_figure"]
+__all__ = ["top_view", "preview_figure", "model_input_view"]
 
 
 def top_view(labels: np.ndarray) -> np.ndarray:
@@ -57,3 +59,13 @@ def preview_figure(frames: list[tuple[str, np.ndarray, np.ndarray]], path: str, 
     fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(path, dpi=dpi, format="png")
     plt.close(fig)
+
+
+def model_input_view(image: np.ndarray, image_size: tuple[int, int], zoom: int) -> np.ndarray:
+    """(H, W, 3) uint8 -> what a model sees of it: resized to ``image_size`` (W, H) with ``cv2.INTER_AREA`` as
+    ``OccupancyDataset`` does (unchanged when already that size), then enlarged ``zoom`` times by nearest
+    neighbour so its pixels show: (H_m * zoom, W_m * zoom, 3) uint8."""
+    width, height = image_size
+    if (image.shape[1], image.shape[0]) != (width, height):
+        image = cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA)
+    return np.repeat(np.repeat(image, zoom, axis=0), zoom, axis=1)

@@ -2,7 +2,8 @@
 
 One condition's frames and stereo depth are decoded once and kept in memory; each network (and
 the offline calibrators on the calibration base, sharing its forward pass) and each reference
-predictor is evaluated on them and written as ``out_dir/<head>.json`` (+ ``samples_dir/<head>.npz``).
+predictor is evaluated on them and written as ``out_dir/<head>.json`` (+ ``samples_dir/<head>.npz``,
++ ``states_dir/<head>.npz``: every scan's metric states, for the bootstrap intervals).
 
 A result is re-used instead of recomputed when its **fingerprint** matches the one stored in the
 existing file: sha256 over everything the numbers are a function of: the checkpoint (and the
@@ -28,6 +29,7 @@ from reliocc.data.dataset import OccupancyDataset
 from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
 from reliocc.engine.infer import save_samples_npz
 from reliocc.engine.train import CachedSamples
+from reliocc.metrics.scan_states import write_states
 from reliocc.models.checkpoint import file_sha256
 from reliocc.models.config import Architecture, Method
 
@@ -70,10 +72,10 @@ def _fingerprint(**parts: Any) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def _stored(out_dir: Path, samples_dir: Path | None, head: str) -> str | None:
-    """The fingerprint of ``head``'s existing result, when it is complete (document and samples)."""
+def _stored(out_dir: Path, extra_dirs: list[Path], head: str) -> str | None:
+    """The fingerprint of ``head``'s existing result, when it is complete (document, samples, states)."""
     path = out_dir / f"{head}.json"
-    if not path.is_file() or (samples_dir is not None and not (samples_dir / f"{head}.npz").is_file()):
+    if not path.is_file() or not all((folder / f"{head}.npz").is_file() for folder in extra_dirs):
         return None
     try:
         return json.loads(path.read_text()).get("run", {}).get("fingerprint")
@@ -94,6 +96,7 @@ def evaluate_condition(
     device: str,
     out_dir: Path,
     samples_dir: Path | None,
+    states_dir: Path | None = None,
     reuse: bool = True,
 ) -> dict[str, str]:
     """Evaluate ``networks`` (and ``calibrators`` on ``calibration_base``) under ``condition``.
@@ -103,6 +106,9 @@ def evaluate_condition(
     """
     shared = {"condition": condition, "data": fingerprint, "inputs": inputs_digest, "settings": asdict(settings),
               "code": code_digest(), "torch": str(torch.__version__), "device": torch.device(device).type}
+    if (states_dir is None) != (settings.state_prr_bins == 0):
+        raise ConfigError("evaluate_condition: give states_dir exactly when settings.state_prr_bins > 0")
+    extra_dirs = [d for d in (samples_dir, states_dir) if d is not None]
     cached = CachedSamples(dataset)  # decoded once for every model
     status: dict[str, str] = {}
     for net in networks:
@@ -112,7 +118,7 @@ def evaluate_condition(
         heads = {net.name: _fingerprint(**shared, **own)}
         if net.name == calibration_base:
             heads.update({cal: _fingerprint(**shared, **own, calibrator=file_sha256(path)) for cal, path in calibrators.items()})
-        todo = {h: f for h, f in heads.items() if not (reuse and _stored(out_dir, samples_dir, h) == f)}
+        todo = {h: f for h, f in heads.items() if not (reuse and _stored(out_dir, extra_dirs, h) == f)}
         status.update({h: "re-used" for h in heads if h not in todo})
         if not todo:
             continue
@@ -129,6 +135,8 @@ def evaluate_condition(
                 document["run"]["fingerprint"] = todo[head]
                 if samples_dir is not None:
                     save_samples_npz(samples_dir / f"{head}.npz", result.samples[head])
+                if states_dir is not None:
+                    write_states(states_dir / f"{head}.npz", result.states[head])
                 write_json(out_dir / f"{head}.json", document)  # last: a document means its samples are there
                 status[head] = "evaluated"
     return status

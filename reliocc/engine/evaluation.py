@@ -21,6 +21,7 @@ from torch.utils.data import DataLoader
 from reliocc.calibration.files import load_calibrator
 from reliocc.data.dataset import OccupancyDataset, collate_samples
 from reliocc.engine.infer import run_evaluation
+from reliocc.metrics.scan_states import ScanStates
 from reliocc.models.checkpoint import file_sha256, load_checkpoint
 from reliocc.models.config import Architecture, Method, is_trivial
 
@@ -35,6 +36,8 @@ class EvaluationSettings:
         ece_bins, prr_bins: metric bins (``evaluate.metrics``).
         save_samples: scans per head kept for the figures (0 = none).
         seed: master seed of the MC-dropout test masks.
+        state_prr_bins: PRR bins of the per-scan states kept for the bootstrap (0 = no states).
+        street_frames: a sequence is split into streets of this many frames (0 = one per sequence).
     """
 
     batch_size: int
@@ -43,15 +46,19 @@ class EvaluationSettings:
     prr_bins: int
     save_samples: int
     seed: int
+    state_prr_bins: int = 0
+    street_frames: int = 0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class HeadResults:
-    """{head name: per-run document} and {head name: sample arrays} of one evaluation."""
+    """{head name: per-run document}, {head name: sample arrays} and {head name: per-scan states}
+    (empty unless ``state_prr_bins``) of one evaluation."""
 
     documents: dict[str, dict[str, Any]]
     samples: dict[str, dict[str, np.ndarray]]
     num_samples: int
+    states: dict[str, ScanStates]
 
 
 def evaluate_checkpoint(
@@ -99,6 +106,7 @@ def evaluate_checkpoint(
         metric_kwargs={"ece_bins": settings.ece_bins, "prr_bins": settings.prr_bins},
         save_samples=settings.save_samples if with_samples else 0,
         uncertainty=getattr(net, "uncertainty", None) is not None, seed=settings.seed,
+        state_prr_bins=settings.state_prr_bins, street_frames=settings.street_frames,
     )
     documents = {}
     for head, metrics in result.metrics.items():
@@ -115,4 +123,5 @@ def evaluate_checkpoint(
             "images": None if images is None else str(images),
         }
         documents[head] = {"model": head, "condition": condition, "metrics": metrics, "run": run}
-    return HeadResults(documents=documents, samples=result.samples, num_samples=result.num_samples)
+    return HeadResults(documents=documents, samples=result.samples, num_samples=result.num_samples,
+                       states=result.states)

@@ -21,6 +21,7 @@ from reliocc.atomic import atomic_file
 from reliocc.classes import IGNORE
 from reliocc.errors import ConfigError
 from reliocc.metrics.accumulators import OccupancyMetrics
+from reliocc.metrics.scan_states import ScanStates, coarsen_prr
 from reliocc.seeds import torch_generator
 from reliocc.models.outputs import VoxelOutputs
 
@@ -71,39 +72,44 @@ class Evaluation:
         metrics: {head name: ``OccupancyMetrics.compute()`` dict}.
         samples: {head name: arrays of the first ``save_samples`` samples (the npz contract)}.
         num_samples: scans evaluated.
+        states: {head name: per-scan metric states} when asked for (``state_prr_bins``).
     """
 
     metrics: dict[str, dict[str, Any]]
     samples: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     num_samples: int = 0
+    states: dict[str, ScanStates] = field(default_factory=dict)
 
 
 class _SampleKeeper:
-    """Keeps the first ``limit`` scans' labels, predictions, confidence and sigma per head."""
+    """Keeps the labels, predictions, confidence and sigma per head of up to ``limit`` scans, the
+    first scan of each sequence in loader order (so the figures show different streets)."""
 
     def __init__(self, limit: int) -> None:
         self.limit = limit
         self.parts: dict[str, dict[str, list[np.ndarray]]] = {}
         self.meta: dict[str, list[Any]] = {"sequence": [], "frame": []}
-        self.kept = 0
 
-    def wanted(self, batch_size: int) -> int:
-        return max(0, min(batch_size, self.limit - self.kept))
+    def wanted(self, batch: Any) -> list[int]:
+        """Indices of the batch's scans to keep (recorded as kept)."""
+        chosen: list[int] = []
+        frames = torch.as_tensor(batch.frame).reshape(-1).tolist()
+        for i, sequence in enumerate(batch.sequence):
+            if len(self.meta["sequence"]) < self.limit and str(sequence) not in self.meta["sequence"]:
+                self.meta["sequence"].append(str(sequence))
+                self.meta["frame"].append(int(frames[i]))
+                chosen.append(i)
+        return chosen
 
-    def add_meta(self, batch: Any, count: int) -> None:
-        sequences = list(getattr(batch, "sequence", [""] * count))[:count]
-        frames = torch.as_tensor(getattr(batch, "frame", [0] * count)).reshape(-1)[:count].tolist()
-        self.meta["sequence"] += [str(s) for s in sequences]
-        self.meta["frame"] += [int(f) for f in frames]
-
-    def add(self, name: str, probs: torch.Tensor, labels: torch.Tensor, sigma: torch.Tensor | None, count: int) -> None:
+    def add(self, name: str, probs: torch.Tensor, labels: torch.Tensor, sigma: torch.Tensor | None) -> None:
+        """Arrays of the kept scans only: probs (k, C, X, Y, Z), labels (k, X, Y, Z), sigma (k, 1, X, Y, Z)."""
         store = self.parts.setdefault(name, {"labels": [], "pred": [], "confidence": [], "sigma": []})
-        confidence, pred = probs[:count].max(dim=1)
-        store["labels"].append(labels[:count].cpu().numpy().astype(np.uint8))
+        confidence, pred = probs.max(dim=1)
+        store["labels"].append(labels.cpu().numpy().astype(np.uint8))
         store["pred"].append(pred.cpu().numpy().astype(np.uint8))
         store["confidence"].append(confidence.float().cpu().numpy().astype(np.float16))
         if sigma is not None:
-            store["sigma"].append(sigma[:count, 0].float().cpu().numpy().astype(np.float16))
+            store["sigma"].append(sigma[:, 0].float().cpu().numpy().astype(np.float16))
 
     def arrays(self) -> dict[str, dict[str, np.ndarray]]:
         out = {}
@@ -113,6 +119,33 @@ class _SampleKeeper:
             arrays["frame"] = np.array(self.meta["frame"], dtype=np.int64)
             out[name] = arrays
         return out
+
+
+class _ScanStateKeeper:
+    """Every scan's tallies per head, PRR histograms coarsened to ``prr_bins`` as they arrive (the
+    fine ones of a scan are ~1 MB), and the scan ids; ``street_frames`` > 0 splits a sequence into
+    streets of that many frames (one long real sequence), else one street per sequence."""
+
+    def __init__(self, prr_bins: int, street_frames: int) -> None:
+        self.prr_bins, self.street_frames = prr_bins, street_frames
+        self.tallies: dict[str, list[dict[str, np.ndarray]]] = {}
+        self.scans: list[str] = []
+        self.streets: list[str] = []
+
+    def add_scans(self, batch: Any) -> None:
+        for sequence, frame in zip(batch.sequence, torch.as_tensor(batch.frame).reshape(-1).tolist()):
+            self.scans.append(f"{sequence}/{int(frame):06d}")
+            block = f"/{int(frame) // self.street_frames}" if self.street_frames > 0 else ""
+            self.streets.append(f"{sequence}{block}")
+
+    def add(self, name: str, scan: OccupancyMetrics) -> None:
+        state = {k: v.numpy() for k, v in scan.state_dict().items() if isinstance(v, torch.Tensor)}
+        for key in ("prr_tally", "prr_sigma_tally"):
+            state[key] = coarsen_prr(state[key], self.prr_bins)
+        self.tallies.setdefault(name, []).append(state)
+
+    def states(self) -> dict[str, ScanStates]:
+        return {name: ScanStates.from_tallies(t, self.scans, self.streets) for name, t in self.tallies.items()}
 
 
 @torch.no_grad()
@@ -127,6 +160,8 @@ def run_evaluation(
     save_samples: int = 0,
     uncertainty: bool = False,
     seed: int = 0,
+    state_prr_bins: int = 0,
+    street_frames: int = 0,
 ) -> Evaluation:
     """Evaluate ``model`` (and calibrators on top of it) over ``loader``.
 
@@ -139,9 +174,13 @@ def run_evaluation(
         mc_samples: > 1 averages the softmax of that many MC-dropout passes (MC-dropout models only;
             calibrators then cannot be applied).
         metric_kwargs: ``OccupancyMetrics`` arguments (``ece_bins``, ``prr_bins``, ...).
-        save_samples: keep this many scans' arrays per head (``Evaluation.samples``).
+        save_samples: keep this many scans' arrays per head (``Evaluation.samples``): the first
+            scan of each of the first ``save_samples`` sequences.
         uncertainty: also rank PRR by the model's sigma (raw head of models with an uncertainty head).
         seed: master seed of the MC-dropout masks (stream ``evaluate/mc_dropout``, drawn in batch order).
+        state_prr_bins: > 0 also keeps every scan's tallies per head (``Evaluation.states``, PRR
+            histograms coarsened to this many bins) for the bootstrap intervals; the totals are their sum.
+        street_frames: streets of the states: > 0 splits a sequence into blocks of that many frames.
     """
     heads = dict(calibrators) if calibrators else {RAW: None}
     if mc_samples < 1:
@@ -156,6 +195,7 @@ def run_evaluation(
     with_sigma = uncertainty and getattr(model, "uncertainty", None) is not None
     metrics = {name: OccupancyMetrics(model.num_classes, **dict(metric_kwargs or {})) for name in heads}
     keeper = _SampleKeeper(save_samples)
+    per_scan = _ScanStateKeeper(state_prr_bins, street_frames) if state_prr_bins > 0 else None
     generator = torch_generator(seed, "evaluate", "mc_dropout", device=device) if mc_samples > 1 else None
     calibrated = {name: c for name, c in heads.items() if c is not None}
     depth = centre_depth(model, device) if calibrated else None
@@ -165,8 +205,8 @@ def run_evaluation(
         batch = batch.to(device)
         labels = batch.labels
         b = labels.shape[0]
-        keep = keeper.wanted(b)
-        need_sigma = with_sigma or (keep > 0 and getattr(model, "uncertainty", None) is not None)
+        keep = keeper.wanted(batch)
+        need_sigma = with_sigma or (bool(keep) and getattr(model, "uncertainty", None) is not None)
         out = None
         if mc_samples > 1:
             # The K passes run at valid voxels only: the metrics read nothing else.
@@ -175,8 +215,6 @@ def run_evaluation(
             out = model(batch, with_sigma=need_sigma)
             probs = torch.softmax(out.logits.float(), dim=1)
         sigma = None if out is None else out.sigma
-        if keep:
-            keeper.add_meta(batch, keep)
         if calibrated:
             assert out is not None and depth is not None
             valid = (labels != IGNORE).reshape(-1)
@@ -193,17 +231,28 @@ def run_evaluation(
                 flat[valid] = calibrator(logits, features=features, depth=voxel_depth)
                 head_probs = flat.reshape(b, *labels.shape[1:], -1).movedim(-1, 1)
                 if keep:
-                    whole = calibrator(_flat(out.logits[:keep]).float(), features=_flat(out.features[:keep]).float(),
-                                       depth=depth.repeat(keep))
-                    head_probs[:keep] = whole.reshape(keep, *labels.shape[1:], -1).movedim(-1, 1)
-            metrics[name].update(head_probs, labels, sigma if (with_sigma and calibrator is None) else None)
+                    whole = calibrator(_flat(out.logits[keep]).float(), features=_flat(out.features[keep]).float(),
+                                       depth=depth.repeat(len(keep)))
+                    head_probs[keep] = whole.reshape(len(keep), *labels.shape[1:], -1).movedim(-1, 1)
+            head_sigma = sigma if (with_sigma and calibrator is None) else None
+            if per_scan is None:
+                metrics[name].update(head_probs, labels, head_sigma)
+            else:  # one accumulator per scan; the head's totals are their exact sum
+                for i in range(b):
+                    scan = OccupancyMetrics(model.num_classes, **dict(metric_kwargs or {}))
+                    scan.update(head_probs[i:i + 1], labels[i:i + 1], None if head_sigma is None else head_sigma[i:i + 1])
+                    metrics[name].merge(scan)
+                    per_scan.add(name, scan)
             if keep:
-                keeper.add(name, head_probs, labels, sigma if calibrator is None else None, keep)
-        keeper.kept += keep
+                keeper.add(name, head_probs[keep], labels[keep],
+                           None if (sigma is None or calibrator is not None) else sigma[keep])
+        if per_scan is not None:
+            per_scan.add_scans(batch)
         scans += b
     if scans == 0:
         raise ConfigError("evaluation: the loader yielded no batches")
-    return Evaluation(metrics={k: m.compute() for k, m in metrics.items()}, samples=keeper.arrays(), num_samples=scans)
+    return Evaluation(metrics={k: m.compute() for k, m in metrics.items()}, samples=keeper.arrays(), num_samples=scans,
+                      states={} if per_scan is None else per_scan.states())
 
 
 def save_samples_npz(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarray]) -> None:

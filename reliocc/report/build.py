@@ -23,6 +23,7 @@ from reliocc.report.provenance import collect_provenance
 from reliocc.report.readme import ReadmeContent, render_readme
 from reliocc.report.reading import honest_reading
 from reliocc.report.summary import build_summary
+from reliocc.report.verdicts import Judge, MarginJudge
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MAP_MODELS = (BASELINE, PROPOSED)
@@ -45,6 +46,11 @@ class ReportSettings:
     @property
     def roles(self) -> Roles:
         return Roles(online=self.online_models, offline=self.offline_methods, references=self.references)
+
+    @property
+    def judge(self) -> Judge:
+        """The rule behind every verdict of the reading (``reliocc.report.verdicts``)."""
+        return MarginJudge(tolerance=self.accuracy_tolerance, margin=self.reliability_margin)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -90,6 +96,10 @@ def find_missing(inputs: ReportInputs, sources: ReportSources, settings: ReportS
     for model in MAP_MODELS:
         if model in settings.online_models and (model, settings.map_condition) not in inputs.sample_paths:
             missing.append(f"`{sources.samples / settings.map_condition / (model + '.npz')}`")
+    if sources.stereo is not None and not sources.stereo.is_dir():
+        missing.append(f"stereo diagnostics folder `{sources.stereo}`")
+    elif sources.stereo is not None:
+        missing += [f"`{sources.stereo / (c + '.json')}`" for c in settings.conditions if c not in inputs.stereo]
     if sources.preview is None:
         missing.append("corruption preview (no `--preview` given)")
     elif not sources.preview.is_file():
@@ -160,9 +170,8 @@ def build_report(
         inputs, repo=repo, params_hash=params_hash, params_path=params_path, data=sources.data, timings=sources.timings,
         exclude=[r for r in (_relative(p, repo) for p in exclude) if r is not None],
     )
-    reading_text, reading_facts = honest_reading(
-        inputs, tolerance=settings.accuracy_tolerance, margin=settings.reliability_margin
-    )
+    judge = settings.judge
+    reading_text, reading_facts = honest_reading(inputs, judge=judge)
     figures_dir = out / "figures"
     with atomic_dir(figures_dir) as tmp:
         drawn = _draw_figures(inputs, sources, settings, tmp)
@@ -171,9 +180,10 @@ def build_report(
     write_json(out / "summary.json", summary)
     content = ReadmeContent(
         inputs=inputs, figures=figures, reading=reading_text, notes=notes, provenance=provenance,
-        missing=missing, tolerance=settings.accuracy_tolerance, margin=settings.reliability_margin,
-        map_condition=settings.map_condition,
-        sources={"metrics": str(sources.metrics), "train": str(sources.train), "samples": str(sources.samples)},
+        missing=missing, judge=judge.describe(), map_condition=settings.map_condition,
+        sources={k: str(v) for k, v in (("metrics", sources.metrics), ("train", sources.train),
+                                         ("calibration", sources.calibration), ("stereo", sources.stereo),
+                                         ("samples", sources.samples)) if v is not None},
     )
     readme = out / "README.md"
     with atomic_file(readme) as tmp:

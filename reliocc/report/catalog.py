@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from corruptions.errors import CorruptionError
 from corruptions.registry import CLEAN, parse_condition
 from reliocc.classes import CLASS_NAMES
 
@@ -56,12 +57,39 @@ SCALAR_METRICS: tuple[str, ...] = tuple(METRICS)
 """Scalar keys of ``OccupancyMetrics.compute()`` the report reads (fractions in [0, 1])."""
 PAPER_COLUMNS = ("miou", "prr_sem", "ece_sem", "iou", "prr_geo", "ece_geo")
 """The six columns of the paper's Tables 2 and 3, in its order."""
+METHOD_COLUMNS = ("miou", "prr_sem", "prr_sem_occupied", "ece_sem", "ece_sem_occupied", "iou", "prr_geo", "ece_geo")
+"""Columns of our Tables 2 and 3: the paper's six with the GT-occupied semantic PRR/ECE beside the headline
+ones (about 4 in 5 valid voxels are empty, and they dominate PRR_sem and ECE_sem)."""
 RELIABILITY_COLUMNS = ("prr_sem", "ece_sem", "prr_geo", "ece_geo")
 """The four columns of the paper's ablation Tables 4 and 5."""
 ACCURACY_METRICS = ("miou", "iou")
 SECOND_VIEW_COLUMNS = ("miou_present", "prr_sem_occupied", "ece_sem_occupied", "prr_sem_sigma", "prr_geo_sigma")
 """Columns of the second-view table; the sigma ones (PRR ranked by a learned sigma) only where a model has one."""
 
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class StereoSpec:
+    """A stereo diagnostic of ``reports/stereo/<condition>.json`` (``total``), a fraction."""
+
+    key: str
+    label: str
+    higher_is_better: bool
+
+    @property
+    def arrow(self) -> str:
+        return "\u2191" if self.higher_is_better else "\u2193"
+
+
+STEREO_COLUMNS: dict[str, StereoSpec] = {
+    s.key: s for s in (
+        StereoSpec(key="within_5pct", label="within 5 %", higher_is_better=True),
+        StereoSpec(key="coverage", label="coverage", higher_is_better=True),
+        StereoSpec(key="median_relative_error", label="median rel. error", higher_is_better=False),
+    )
+}
+"""Stereo depth of a condition's val frames against the reference depth: share of reference pixels within 5 %
+(covered or not), share with an estimate, median relative error of the covered ones."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -83,6 +111,8 @@ class Roles:
 BASELINE = "baseline"
 PROPOSED = "reliocc"
 PROPOSED_OFFLINE = "reliocc_cal"
+PRIOR = "prior"
+"""The reference predictor every condition is compared with: per-voxel training class frequencies (no image)."""
 
 DISPLAY_NAMES: dict[str, str] = {
     "baseline": "Baseline",
@@ -97,9 +127,10 @@ DISPLAY_NAMES: dict[str, str] = {
     "metac": "+ MetaC",
     "depts": "+ DeptS",
     "reliocc_cal": "+ ReliOcc (offline)",
-    "reliocc_cal_scale": "+ ReliOcc (offline), scaling only",
+    "reliocc_cal_scale": "+ ReliOcc (offline), scaling + affine, no uncertainty terms",
     "reliocc_cal_abs": "+ ReliOcc (offline), + absolute",
     "reliocc_cal_rel": "+ ReliOcc (offline), + relative",
+    "reliocc_cal_noaffine": "+ ReliOcc (offline), no affine (argmax kept)",
     "empty": "all empty (trivial)",
     "prior": "training prior (trivial)",
 }
@@ -120,6 +151,7 @@ _COLOURS: dict[str, str] = {
     "reliocc_cal_scale": "#c9a227",
     "reliocc_cal_abs": "#e17c05",
     "reliocc_cal_rel": "#cc503e",
+    "reliocc_cal_noaffine": "#5c2a9d",
     "empty": "#bdbdbd",
     "prior": "#555555",
 }
@@ -146,14 +178,16 @@ ONLINE_TABLE = TableSpec(
     caption="Each method trained from scratch with the network; clean val split.",
     rows=("baseline", "hau", "dul", "mcd", "reliocc"),
     show_references=True,
-    metrics=PAPER_COLUMNS,
+    metrics=METHOD_COLUMNS,
 )
 OFFLINE_TABLE = TableSpec(
     key="offline",
     title="Offline calibration of the frozen baseline (paper Table 3)",
-    caption="Each calibrator fitted on the calib split, never on val; clean val split.",
-    rows=("baseline", "temps", "diris", "metac", "depts", "reliocc_cal"),
-    metrics=PAPER_COLUMNS,
+    caption="Each calibrator fitted on the calib split, never on val; clean val split. The last row is ReliOcc's "
+            "calibrator with `affine: false` (W = I, b = 0 fixed): only its temperature acts, so the argmax, "
+            "hence mIoU and IoU, stay the baseline's.",
+    rows=("baseline", "temps", "diris", "metac", "depts", "reliocc_cal", "reliocc_cal_noaffine"),
+    metrics=METHOD_COLUMNS,
 )
 ABLATION_ONLINE_TABLE = TableSpec(
     key="ablation_online",
@@ -167,11 +201,22 @@ ABLATION_ONLINE_TABLE = TableSpec(
 ABLATION_OFFLINE_TABLE = TableSpec(
     key="ablation_offline",
     title="Ablation of offline calibration (paper Table 5)",
-    caption="Which parts of ReliOcc's uncertainty-aware calibration are fitted; clean val split.",
-    rows=("baseline", "reliocc_cal_scale", "reliocc_cal_rel", "reliocc_cal_abs", "reliocc_cal"),
-    flags=("Scaling calib.", "Relative unc.", "Absolute unc."),
+    caption="Which parts of ReliOcc's uncertainty-aware calibration are fitted; clean val split. The paper's "
+            "\"Scaling Calib.\" row is TempS (one global temperature). Every ReliOcc row scales by a per-voxel "
+            "T_σ = k1 σ + k2 from a σ MLP; `reliocc_cal_scale` fits it with the calibration NLL "
+            "alone (no uncertainty loss), with the affine W, b; `reliocc_cal_noaffine` has both uncertainty "
+            "losses but no affine part.",
+    rows=("baseline", "temps", "reliocc_cal_scale", "reliocc_cal_rel", "reliocc_cal_abs", "reliocc_cal",
+          "reliocc_cal_noaffine"),
+    flags=("Scaling calib.", "Per-voxel T_σ", "Affine W, b", "Relative unc.", "Absolute unc."),
     flag_values=(
-        (False, False, False), (True, False, False), (True, True, False), (True, False, True), (True, True, True),
+        (False, False, False, False, False),
+        (True, False, False, False, False),
+        (True, True, True, False, False),
+        (True, True, True, True, False),
+        (True, True, True, False, True),
+        (True, True, True, True, True),
+        (True, True, False, True, True),
     ),
     metrics=RELIABILITY_COLUMNS,
 )
@@ -190,6 +235,15 @@ def model_colour(model: str) -> str:
         return _COLOURS[model]
     index = sum(ord(ch) for ch in model) % len(_FALLBACK_COLOURS)
     return _FALLBACK_COLOURS[index]
+
+
+def is_condition(name: str) -> bool:
+    """Whether ``name`` is an evaluation condition (``clean`` or ``<corruption>-<severity>``), not e.g. ``train+calib``."""
+    try:
+        parse_condition(name)
+    except CorruptionError:
+        return False
+    return True
 
 
 def condition_order(conditions: set[str] | list[str] | tuple[str, ...]) -> list[str]:

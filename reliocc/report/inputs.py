@@ -4,6 +4,8 @@
   (``docs/architecture.md``, "Per-run files the report reads").
 - ``<train>/<model>.csv``: one row per epoch, ``epoch, loss, <terms>, lr`` and optional ``val_<metric>`` columns.
 - ``<samples>/<condition>/<model>.npz``: ``labels``, ``pred``, ``confidence`` (S, X, Y, Z), optional ``sigma``.
+- ``<stereo>/<condition>.json``: stereo diagnostics, ``{"condition", "total": {"within_5pct", "coverage",
+  "median_relative_error", "pixels"}, "sequences": {...}}``; ``train+calib.json`` is the training frames', not a condition.
 
 A folder or file that is absent is not an error (the report leaves its cells out and lists it);
 a file that is present but does not parse raises ``DataFormatError`` naming it.
@@ -20,10 +22,11 @@ from typing import Any
 
 import numpy as np
 
+from corruptions.registry import CLEAN
 from reliocc.errors import DataFormatError
-from reliocc.report.catalog import SCALAR_METRICS, Roles
+from reliocc.report.catalog import SCALAR_METRICS, Roles, is_condition
 
-TRAIN_BOOKKEEPING_COLUMNS = ("epoch", "lr")
+TRAIN_BOOKKEEPING_COLUMNS = ("epoch", "lr", "wall_time_s")
 """Columns of a training CSV that are neither loss terms nor val metrics (``val_*``)."""
 VAL_PREFIX = "val_"
 TOTAL_LOSS_COLUMNS = ("loss", "total")
@@ -99,6 +102,22 @@ class ReportInputs:
 
     def get(self, model: str, condition: str) -> RunRecord | None:
         return self.runs.get((model, condition))
+
+    def reference_run(self, model: str, condition: str) -> RunRecord | None:
+        """A reference predictor's run at ``condition``; it reads no image, so where that condition has no
+        file its clean run stands in (the val labels are the same under every corruption)."""
+        return self.runs.get((model, condition)) or self.runs.get((model, CLEAN))
+
+    @property
+    def stereo_conditions(self) -> set[str]:
+        """Conditions with stereo diagnostics (the training split group ``train+calib`` is not one)."""
+        return {c for c in self.stereo if is_condition(c)}
+
+    def stereo_total(self, condition: str, key: str) -> float:
+        """``total[key]`` of a condition's stereo diagnostics as a fraction; NaN when absent."""
+        doc = self.stereo.get(condition)
+        value = doc["total"].get(key) if doc is not None else None
+        return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
 
 
 def _fail(path: Path, what: str) -> DataFormatError:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -13,11 +14,14 @@ from reliocc.report.catalog import (
 )
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.tables import (
+    empty_share,
+    format_percent,
     method_table,
     mrr_table,
     per_class_table,
     robustness_tables,
     second_view_table,
+    stereo_condition_table,
 )
 
 TITLE = "# Benchmark report: accuracy and reliability of camera-based semantic occupancy"
@@ -33,8 +37,7 @@ class ReadmeContent:
     notes: str | None
     provenance: dict
     missing: list[str]
-    tolerance: float
-    margin: float
+    judge: str  # how the verdicts are decided, one sentence (``Judge.describe``)
     map_condition: str
     sources: Mapping[str, str] = field(default_factory=dict)
 
@@ -48,26 +51,64 @@ def _section(title: str, *parts: str | None) -> str:
     return "\n\n".join([f"## {title}", *(p for p in parts if p)])
 
 
+def _occupied_note(content: ReadmeContent) -> str:
+    share = empty_share(content.inputs)
+    if math.isfinite(share):
+        shown = f"{format_percent(share)} % of the valid voxels of clean val are empty in the ground truth, so "
+    else:
+        shown = "Empty voxels are most of the valid ones, so "
+    return (shown + "PRR_sem and ECE_sem mostly rank and calibrate empty voxels; PRR_sem,occ and ECE_sem,occ "
+            "count the ground-truth-occupied voxels only.")
+
+
 def _method_sections(content: ReadmeContent) -> list[str]:
     sections = []
     for spec in METHOD_TABLES:
         table = method_table(spec, content.inputs)
         body = table.render() if table else "_No metrics files for these methods on `clean`._"
-        sections.append(_section(spec.title, f"{spec.caption}", body))
+        note = _occupied_note(content) if "prr_sem_occupied" in spec.metrics and table else None
+        sections.append(_section(spec.title, spec.caption, note, body))
     return sections
+
+
+def _stereo_part(content: ReadmeContent) -> list[str]:
+    table = stereo_condition_table(content.inputs)
+    if table is None:
+        return []
+    parts = [
+        "### Per condition: stereo depth beside accuracy and reliability",
+        "Stereo of the condition's val frames (both cameras corrupted) against the rendered depth: share of the "
+        "reference pixels within 5 % (covered or not), share with an estimate (coverage), median relative error "
+        "of the covered pixels (`reports/stereo/<condition>.json`); then the models' metrics under that "
+        "condition. The prior reads no image: its clean values hold for every condition.",
+        table.render(),
+    ]
+    training = content.inputs.stereo.get("train+calib")
+    if training is not None:
+        total = training["total"]
+        parts.append(
+            f"Training and calibration frames (`train+calib`, not a condition): "
+            f"{format_percent(total.get('within_5pct', float('nan')))} % within 5 %, coverage "
+            f"{format_percent(total.get('coverage', float('nan')))} %, median relative error "
+            f"{format_percent(total.get('median_relative_error', float('nan')))} %."
+        )
+    return parts
 
 
 def _robustness_section(content: ReadmeContent) -> str:
     parts = [
-        "Every model evaluated under the corruptions. A value per condition, then the mean resilience rate "
-        "mRR = mean over corrupted conditions of metric(corrupted) / metric(clean) (RoboBEV style; it may "
-        "exceed 100 %; for ECE, lower is better, so a rate above 100 % means calibration got worse).",
-        _figure(content, "robustness_semantic", "Semantic robustness: mIoU, PRR_sem, ECE_sem per condition"),
-        _figure(content, "robustness_geometric", "Geometric robustness: IoU, PRR_geo, ECE_geo per condition"),
+        "Every model evaluated under the corruptions. The figures show the change from clean (corrupted \u2212 "
+        "clean, pp) with the prior's level relative to each model's clean value dashed; the tables a value per "
+        "condition, then the mean resilience rate mRR = mean over corrupted conditions of metric(corrupted) / "
+        "metric(clean) (RoboBEV style; it may exceed 100 %; for ECE, lower is better, so a rate above 100 % "
+        "means calibration got worse).",
+        _figure(content, "robustness_semantic", "Semantic robustness: change of mIoU, PRR_sem, ECE_sem from clean"),
+        _figure(content, "robustness_geometric", "Geometric robustness: change of IoU, PRR_geo, ECE_geo from clean"),
+        *_stereo_part(content),
     ]
     summary = mrr_table(content.inputs, PAPER_COLUMNS)
     if summary is None:
-        return _section("Robustness under corruption", parts[0], "_No model has both clean and corrupted runs._")
+        return _section("Robustness under corruption", *parts, "_No model has both clean and corrupted runs._")
     parts += ["### Mean resilience rate", summary.render()]
     for metric in PAPER_COLUMNS:
         tables = robustness_tables(content.inputs, metric)
@@ -127,13 +168,15 @@ def _definitions(content: ReadmeContent) -> str:
         "classes present in the ground truth. IoU is the class-agnostic occupancy IoU.\n"
         "- PRR (prediction rejection ratio, Malinin et al.): how much of the oracle's gain over random "
         "rejection the model's confidence ranking achieves; ECE: 15 equal-width confidence bins. `_sem`: "
-        "top-1 class over all valid voxels; `_geo`: occupied vs empty (p_occ = 1 - p_empty); `_sem,occ`: "
-        "top-1 class over ground-truth-occupied voxels only.\n"
+        "top-1 class over all valid voxels (most of them empty, so empty voxels dominate it); `_geo`: occupied vs "
+        "empty (p_occ = 1 - p_empty); `_sem,occ`: top-1 class over ground-truth-occupied voxels only.\n"
+        "- Stereo diagnostics per condition: `within 5 %` is the share of reference-depth pixels whose stereo "
+        "depth is within 5 % of it, `coverage` the share with any stereo estimate, `median rel. error` over "
+        "the covered pixels.\n"
         "- Resilience rate RR = metric(corrupted) / metric(clean); mRR its mean over the corrupted conditions.\n"
         f"- Top views: a column is wrong when any valid voxel in it is; its uncertainty is the maximum over "
         f"the column of 1 - confidence (or of sigma). Condition of the maps: `{content.map_condition}`.\n"
-        f"- The honest reading counts accuracy as held when mIoU and IoU fall by at most "
-        f"{100 * content.tolerance:.2f} pp, and a reliability change under {100 * content.margin:.2f} pp as unchanged.",
+        f"- The honest reading's verdicts (`reliocc.report.verdicts`): {content.judge}.",
     )
 
 
@@ -160,13 +203,22 @@ def render_readme(content: ReadmeContent) -> str:
     second = second_view_table(inputs)
     per_class = per_class_table(inputs)
     figures = [
-        _section("Reliability diagrams", _figure(content, "reliability", "Reliability diagrams, clean")),
-        _section("Rejection curves", _figure(content, "rejection", "Rejection curves, clean")),
-        _section("Error and uncertainty maps", _figure(content, "maps", "Error maps beside uncertainty maps")),
-        _section("Training curves", _figure(content, "training_online", "Training curves of the online models"),
+        _section("Reliability diagrams", "Under each diagram the voxels per confidence bin (log scale).",
+                 _figure(content, "reliability", "Reliability diagrams, clean")),
+        _section("Rejection curves", "The compared models overlaid per view, each with its random and oracle "
+                 "rejection.", _figure(content, "rejection", "Rejection curves, clean")),
+        _section("Error and uncertainty maps", f"Saved val frames of `{content.map_condition}` that differ most "
+                 "(different streets first), with a legend of the classes shown.",
+                 _figure(content, "maps", "Error maps beside uncertainty maps")),
+        _section("Training curves", "Per-epoch loss terms, then the clean-val metrics logged after the epochs "
+                 "that ran validation (none when `val_every` is 0).",
+                 _figure(content, "training_online", "Training curves of the online models"),
                  _figure(content, "training_offline", "Fitting curves of the offline calibrators")
                  if content.figures.get("training_offline") else None),
-        _section("Corruption preview", _figure(content, "preview", "Corruption preview grid")),
+        _section("Corruption preview", "Each condition on the same frames as stored (`reliocc corrupt preview`; with "
+                 "`--model-zoom K` each row ends with its last frame at the resolution the models see, "
+                 "`data.image_size`, enlarged K times with nearest-neighbour pixels).",
+                 _figure(content, "preview", "Corruption preview grid")),
     ]
     parts = [
         header,

@@ -7,6 +7,7 @@ resilience rates are ratios (1.0 = 100 %, may exceed 1). Layout::
      "metrics":    {model: {condition: {<scalar metric>: float | null, "per_class_iou": {...},
                                          "present_classes": [...], "undefined": {...}, "num_voxels": int}}},
      "resilience": {model: {"rates": {condition: {metric: rr}}, "mrr": {metric: mean rr}}},
+     "stereo":     {condition: {"within_5pct", "coverage", "median_relative_error", "pixels"}},  (incl. train+calib)
      "reading": {...}, "missing": [...], "provenance": {...}}
 """
 
@@ -54,6 +55,14 @@ def resilience_block(inputs: ReportInputs) -> dict:
     return block
 
 
+def stereo_block(inputs: ReportInputs) -> dict:
+    """Split or condition -> the ``total`` of its stereo diagnostics (fractions, null when undefined)."""
+    return {
+        name: {k: (_finite_or_none(float(v)) if isinstance(v, float) else v) for k, v in doc["total"].items()}
+        for name, doc in sorted(inputs.stereo.items())
+    }
+
+
 def build_summary(inputs: ReportInputs, *, reading: dict, missing: list[str], provenance: dict) -> dict:
     """The whole summary document (JSON-ready)."""
     return {
@@ -63,6 +72,7 @@ def build_summary(inputs: ReportInputs, *, reading: dict, missing: list[str], pr
         "conditions": condition_order(inputs.conditions),
         "metrics": metrics_block(inputs),
         "resilience": resilience_block(inputs),
+        "stereo": stereo_block(inputs),
         "reading": reading,
         "missing": missing,
         "provenance": provenance,

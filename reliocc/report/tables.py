@@ -17,7 +17,9 @@ from reliocc.report.catalog import (
     CLEAN,
     METRICS,
     MISSING_CELL,
+    PRIOR,
     PROPOSED,
+    STEREO_COLUMNS,
     SECOND_VIEW_COLUMNS,
     SEMANTIC_CLASSES,
     TableSpec,
@@ -104,6 +106,17 @@ def method_table(spec: TableSpec, inputs: ReportInputs, condition: str = CLEAN) 
         cells = [_cell(grid[model][k], (not reference) and bold[k].get(model, False)) for k in columns]
         body.append([model_cell(model, reference), *marks, *cells])
     return MarkdownTable(header=header, rows=body, align=align)
+
+
+def empty_share(inputs: ReportInputs, condition: str = CLEAN) -> float:
+    """Share of the valid voxels whose ground truth is empty (``class_voxels`` of a run at ``condition``; the
+    labels are the same for every model); NaN when no run has the counts."""
+    for run in inputs.runs.values():
+        counts = run.metrics.get("class_voxels")
+        if run.condition == condition and isinstance(counts, dict) and counts:
+            total = sum(float(v) for v in counts.values())
+            return float(counts.get("empty", 0)) / total if total > 0 else math.nan
+    return math.nan
 
 
 def second_view_table(inputs: ReportInputs, condition: str = CLEAN) -> MarkdownTable | None:
@@ -210,3 +223,37 @@ def mrr_table(inputs: ReportInputs, metrics: Sequence[str]) -> MarkdownTable | N
     body = [[model_cell(m), *(_cell(mrr[m][k], flags[k][i]) for k in metrics)] for i, m in enumerate(models)]
     header = ["Method", *(f"mRR {METRICS[k].label} (%) {METRICS[k].arrow}" for k in metrics)]
     return MarkdownTable(header=header, rows=body, align=["l", *("r" for _ in metrics)])
+
+
+CONDITION_MODEL_METRICS = ("iou", "miou", "prr_sem", "ece_sem")
+"""Per condition, these metrics of each compared model beside the stereo diagnostics."""
+CONDITION_REFERENCE_METRICS = ("iou", "miou")
+"""Per condition, these metrics of the reference predictor (the prior)."""
+
+
+def stereo_condition_table(
+    inputs: ReportInputs, models: Sequence[str] = (BASELINE, PROPOSED), reference: str = PRIOR
+) -> MarkdownTable | None:
+    """Per condition (rows): the stereo diagnostics of its val frames, then accuracy and reliability of
+    ``models`` and the accuracy of ``reference`` (its clean run where the condition has none: it reads no
+    image). Models without any run are left out; no bold (the rows are conditions, not methods)."""
+    conditions = condition_order(inputs.conditions | inputs.stereo_conditions)
+    models = [m for m in models if any(mm == m for mm, _ in inputs.runs)]
+    has_reference = inputs.reference_run(reference, CLEAN) is not None
+    if not conditions:
+        return None
+    header = ["Condition", *(f"stereo {STEREO_COLUMNS[k].label} (%) {STEREO_COLUMNS[k].arrow}" for k in STEREO_COLUMNS)]
+    header += [f"{display_name(m).lstrip('+ ')} {METRICS[k].header}" for m in models for k in CONDITION_MODEL_METRICS]
+    if has_reference:
+        header += [f"{display_name(reference)} {METRICS[k].header}" for k in CONDITION_REFERENCE_METRICS]
+    body = []
+    for condition in conditions:
+        row = [condition, *(format_percent(inputs.stereo_total(condition, k)) for k in STEREO_COLUMNS)]
+        for model in models:
+            run = inputs.get(model, condition)
+            row += [format_percent(run.value(k) if run else math.nan) for k in CONDITION_MODEL_METRICS]
+        if has_reference:
+            run = inputs.reference_run(reference, condition)
+            row += [format_percent(run.value(k) if run else math.nan) for k in CONDITION_REFERENCE_METRICS]
+        body.append(row)
+    return MarkdownTable(header=header, rows=body, align=["l", *("r" for _ in header[1:])])

@@ -14,6 +14,8 @@ import pytest
 from typer.testing import CliRunner
 
 from pipeline.cli import app
+from reliocc.metrics.bootstrap import point_metrics
+from reliocc.metrics.scan_states import read_states
 from reliocc.models.checkpoint import read_checkpoint
 from tests.params_sections import load_all
 
@@ -158,15 +160,25 @@ def test_mismatched_checkpoint_is_one_line(tiny_data: Path, trained: Path, tmp_p
 def test_evaluate_condition_reevaluates_only_what_changed(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
     args = ["evaluate", "condition", "--condition", "clean", "--params", TINY, "--data", tiny_data,
             "--stereo", stereo_of(tiny_data), "--models-dir", trained / "models", "--out-dir", tmp_path / "m",
-            "--samples-dir", tmp_path / "s", "--set", "evaluate.models=[baseline, mcd]", "--set", "evaluate.calibrators=[]"]
+            "--samples-dir", tmp_path / "s", "--states-dir", tmp_path / "st",
+            "--set", "evaluate.models=[baseline, mcd]", "--set", "evaluate.calibrators=[]"]
     first = invoke(*args)
     assert first.exit_code == 0, first.output
     assert "4 evaluated, 0 re-used" in first.output  # baseline, mcd, and the references empty and prior under clean
     assert sorted(p.name for p in (tmp_path / "m").iterdir()) == ["baseline.json", "empty.json", "mcd.json", "prior.json"]
+    states = read_states(tmp_path / "st" / "baseline.npz")  # every scan's tallies: their sum is the document's
+    document = json.loads((tmp_path / "m" / "baseline.json").read_text())
+    assert states.num_scans == document["run"]["num_samples"] and set(states.streets) <= {s.split("/")[0] for s in states.scans}
+    assert point_metrics(states)["iou"] == document["metrics"]["iou"]
+    assert point_metrics(states)["miou"] == document["metrics"]["miou"]
+    # 1000 coarse PRR bins instead of 10000 move PRR by at most max n_b / (N - E) (docs/statistics.md): ~0.3 pp here
+    assert point_metrics(states)["prr_sem"] == pytest.approx(document["metrics"]["prr_sem"], abs=5e-3)
     before = {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()}
     again = invoke(*args)
     assert "0 evaluated, 4 re-used" in again.output
     assert {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()} == before
+    (tmp_path / "st" / "prior.npz").unlink()  # an incomplete result is evaluated again
+    assert "1 evaluated, 3 re-used" in invoke(*args).output
     changed = invoke(*args, "--set", "models.online.mcd.test_samples=3")  # a test-time setting of one model
     assert "1 evaluated, 3 re-used" in changed.output
     assert json.loads((tmp_path / "m" / "mcd.json").read_text())["run"]["mc_samples"] == 3

@@ -20,7 +20,8 @@ from corruptions.registry import CLEAN, parse_condition
 
 SPECIMEN_ROLES = Roles(
     online=("baseline", "hau", "dul", "mcd", "reliocc", "reliocc_abs", "reliocc_rel"),
-    offline=("temps", "diris", "metac", "depts", "reliocc_cal", "reliocc_cal_scale", "reliocc_cal_abs", "reliocc_cal_rel"),
+    offline=("temps", "diris", "metac", "depts", "reliocc_cal", "reliocc_cal_scale", "reliocc_cal_abs", "reliocc_cal_rel",
+             "reliocc_cal_noaffine"),
     references=("empty", "prior"),
 )
 """Every name the paper's tables use, in params.yaml's roles (what ``ReportSettings.roles`` gives)."""
@@ -110,23 +111,46 @@ def write_specimen_runs(
     return written
 
 
-def write_specimen_train_log(path: Path, terms: Sequence[str], epochs: int, rng: np.random.Generator) -> None:
-    """A decreasing per-epoch loss CSV: ``epoch`` (from 1), ``loss``, ``terms``, ``lr``, ``val_iou`` (rising)."""
+def write_specimen_train_log(
+    path: Path, terms: Sequence[str], epochs: int, rng: np.random.Generator, *, val: bool = True
+) -> None:
+    """A decreasing per-epoch loss CSV: ``epoch`` (from 1), ``loss``, ``terms``, ``lr``, ``val_iou`` and
+    ``val_miou`` (rising; blank cells when ``val`` is False, as ``val_every: 0`` writes them)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["epoch", "loss", *terms, "lr", "val_iou"])
+        writer.writerow(["epoch", "loss", *terms, "lr", "val_iou", "val_miou"])
         start = rng.uniform(1.0, 3.0, len(terms))
         for epoch in range(1, epochs + 1):
             values = start * np.exp(-0.3 * epoch) * rng.uniform(0.95, 1.05, len(terms))
-            writer.writerow([epoch, float(values.sum()), *map(float, values), 0.002, 0.6 - 0.3 * np.exp(-0.5 * epoch)])
+            scores = [0.6 - 0.3 * np.exp(-0.5 * epoch), 0.2 - 0.1 * np.exp(-0.5 * epoch)] if val else ["", ""]
+            writer.writerow([epoch, float(values.sum()), *map(float, values), 0.002, *scores])
+
+
+def write_specimen_stereo(
+    folder: Path, conditions: Sequence[str], rng: np.random.Generator, *, lost: Sequence[str] = ("frame_drop",)
+) -> dict[str, dict]:
+    """``folder/<condition>.json`` stereo diagnostics (``reliocc corrupt dataset``'s format, no tallies) and
+    ``train+calib.json``; the corruptions in ``lost`` leave almost no stereo, the others most of it."""
+    written = {}
+    for name in ("train+calib", *conditions):
+        corruption = parse_condition(name)[0] if name != "train+calib" else "clean"
+        keep = 0.05 if corruption in lost else (1.0 if name in ("clean", "train+calib") else rng.uniform(0.9, 0.97))
+        total = {"coverage": 0.7 * keep, "median_relative_error": 0.05 / keep, "pixels": 1000,
+                 "within_5pct": 0.35 * keep}
+        doc = {"condition": name, "reference": "rendered depth", "frames": 3, "max_range_m": 51.2,
+               "total": total, "sequences": {"08": {"frames": 3, **total}}}
+        write_json(folder / f"{name}.json", doc)
+        written[name] = doc
+    return written
 
 
 def write_specimen_samples(
     path: Path, rng: np.random.Generator, *, count: int = 2, shape: tuple[int, int, int] = (32, 32, 4),
-    with_sigma: bool = False,
+    with_sigma: bool = False, sequences: Sequence[str] | None = None,
 ) -> dict[str, np.ndarray]:
-    """A samples npz: a ground plane with a few boxes, predictions wrong on 10 %, confidences, optional sigma."""
+    """A samples npz: a ground plane with a few boxes, predictions wrong on 10 %, confidences, optional sigma;
+    every sample of sequence ``08`` unless ``sequences`` (one per sample) says otherwise."""
     labels = np.zeros((count, *shape), dtype=np.uint8)
     labels[..., 0] = 9  # road
     for s in range(count):
@@ -140,7 +164,8 @@ def write_specimen_samples(
     confidence = np.where(wrong, rng.uniform(0.3, 0.8, labels.shape), rng.uniform(0.6, 1.0, labels.shape))
     arrays = {
         "labels": labels, "pred": pred, "confidence": confidence.astype(np.float16),
-        "sequence": np.array(["08"] * count), "frame": np.arange(count, dtype=np.int64) * 5,
+        "sequence": np.array(list(sequences) if sequences is not None else ["08"] * count),
+        "frame": np.arange(count, dtype=np.int64) * 5,
     }
     if with_sigma:
         arrays["sigma"] = (1.0 - confidence + rng.uniform(0, 0.2, labels.shape)).astype(np.float16)

@@ -109,7 +109,9 @@ def test_recovers_known_temperature(method: str, data) -> None:
     scalar = method in ("temps", "metac", "depts")
     # A scalar temperature is cheap to fit: give it the steps Adam needs to settle (its step shrinks
     # near the optimum), and hold it to 3 %.
-    cal, report = fit(method, outputs, head, steps=1500 if scalar else 600, batch_size=800 if scalar else 2000)
+    temperature_only = scalar or method == "reliocc_cal_noaffine"  # T alone moves ~lr per step: give it the steps
+    cal, report = fit(method, outputs, head, steps=1500 if temperature_only else 600,
+                      batch_size=800 if scalar else 2000)
     inverse = effective_inverse_temperature(cal, outputs)
     with torch.no_grad():
         probs = cal(outputs.logits, features=outputs.features, depth=outputs.depth)
@@ -146,6 +148,7 @@ def test_unfitted_calibrator_is_the_softmax(method: str, data) -> None:
 EXPECTED_PRESERVES = {
     "temps": True, "diris": False, "metac": False, "depts": True,
     "reliocc_cal": False, "reliocc_cal_scale": False, "reliocc_cal_abs": False, "reliocc_cal_rel": False,
+    "reliocc_cal_noaffine": True,
 }
 
 

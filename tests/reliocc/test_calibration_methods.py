@@ -218,6 +218,7 @@ def test_offline_uncertainty_terms_are_the_online_losses_with_the_papers_target(
     ("reliocc_cal_scale", {"calib"}),
     ("reliocc_cal_abs", {"calib", "au"}),
     ("reliocc_cal_rel", {"calib", "ru"}),
+    ("reliocc_cal_noaffine", {"calib", "au", "ru"}),
 ])
 def test_reliocc_variants_use_their_terms_with_paper_weights(method: str, terms: set[str]) -> None:
     cal = build_calibrator(method, config(method), C, D)

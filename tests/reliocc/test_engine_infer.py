@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ from reliocc.classes import IGNORE, NUM_CLASSES
 from reliocc.engine.infer import collect_voxel_outputs, run_evaluation, save_samples_npz
 from reliocc.errors import ConfigError
 from reliocc.metrics.accumulators import OccupancyMetrics
+from reliocc.metrics.bootstrap import point_metrics
 from reliocc.models.factory import build_model
 
 from tests.reliocc.fake_camera_batch import small_model, GRID, SMALL_ARCH, make_batch
@@ -62,17 +64,32 @@ def test_saved_samples_follow_the_contract(tmp_path: Path) -> None:
     result = run_evaluation(model, LOADER, "cpu", calibrators={"reliocc": None, "same": Softmax()}, save_samples=3, metric_kwargs=METRICS)
     assert result.num_samples == 4
     arrays = result.samples["reliocc"]
-    assert arrays["labels"].shape == (3, *GRID.shape) and arrays["labels"].dtype == np.uint8
+    # the first scan of each sequence: two streets, although three were allowed
+    assert arrays["labels"].shape == (2, *GRID.shape) and arrays["labels"].dtype == np.uint8
     assert arrays["pred"].dtype == np.uint8 and arrays["confidence"].dtype == np.float16
-    assert arrays["sigma"].shape == (3, *GRID.shape) and arrays["sigma"].dtype == np.float16
-    assert list(arrays["sequence"]) == ["00", "00", "01"] and arrays["frame"].tolist() == [0, 1, 5]
-    assert np.array_equal(arrays["labels"][2], LOADER[1].labels[0].numpy().astype(np.uint8))
+    assert arrays["sigma"].shape == (2, *GRID.shape) and arrays["sigma"].dtype == np.float16
+    assert list(arrays["sequence"]) == ["00", "01"] and arrays["frame"].tolist() == [0, 5]
+    assert np.array_equal(arrays["labels"][1], LOADER[1].labels[0].numpy().astype(np.uint8))
     assert "sigma" not in result.samples["same"]
     assert float(arrays["confidence"].min()) >= 1.0 / NUM_CLASSES - 1e-3
     path = tmp_path / "s.npz"
     save_samples_npz(path, arrays)
     with np.load(path) as loaded:
         assert set(loaded.files) == {"labels", "pred", "confidence", "sigma", "sequence", "frame"}
+
+
+def test_per_scan_states_sum_to_the_totals() -> None:
+    model = small_model("reliocc").eval()
+    kwargs = {"calibrators": {"reliocc": None, "same": Softmax()}, "uncertainty": True, "metric_kwargs": METRICS}
+    plain = run_evaluation(model, LOADER, "cpu", **kwargs)
+    kept = run_evaluation(model, LOADER, "cpu", state_prr_bins=METRICS["prr_bins"] // 10, **kwargs)
+    assert json.dumps(kept.metrics, sort_keys=True) == json.dumps(plain.metrics, sort_keys=True)  # no total changes (NaN-safe)
+    states = kept.states["reliocc"]
+    assert states.scans == ("00/000000", "00/000001", "01/000005", "01/000006") and states.streets == ("00", "00", "01", "01")
+    assert states.has_uncertainty and not kept.states["same"].has_uncertainty
+    assert point_metrics(states)["iou"] == plain.metrics["reliocc"]["iou"]
+    blocks = run_evaluation(model, LOADER, "cpu", state_prr_bins=METRICS["prr_bins"] // 10, street_frames=5, **kwargs)
+    assert blocks.states["reliocc"].streets == ("00/0", "00/0", "01/1", "01/1")
 
 
 def test_uncertainty_ranking_adds_sigma_metrics() -> None:

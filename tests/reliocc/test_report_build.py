@@ -12,7 +12,12 @@ import pytest
 from reliocc.errors import DataFormatError
 from reliocc.report.build import ReportSettings, ReportSources, build_report
 from reliocc.report.provenance import data_manifest, git_state
-from tests.reliocc.report_specimen import write_specimen_runs, write_specimen_samples, write_specimen_train_log
+from tests.reliocc.report_specimen import (
+    write_specimen_runs,
+    write_specimen_samples,
+    write_specimen_stereo,
+    write_specimen_train_log,
+)
 
 PNG = b"\x89PNG\r\n\x1a\n"
 MODELS = ("baseline", "reliocc", "reliocc_cal")
@@ -32,6 +37,7 @@ def settings(**kwargs) -> ReportSettings:
 def write_tree(root: Path) -> dict:
     rng = np.random.default_rng(7)
     runs = write_specimen_runs(root / "metrics", MODELS, CONDITIONS, rng)
+    write_specimen_stereo(root / "stereo", CONDITIONS, rng)
     write_specimen_train_log(root / "train" / "baseline.csv", ["ce"], 3, rng)
     write_specimen_train_log(root / "train" / "reliocc.csv", ["ce", "l_au", "l_ru"], 3, rng)
     write_specimen_samples(root / "samples" / "clean" / "baseline.npz", rng, count=1, shape=(16, 16, 4))
@@ -53,7 +59,7 @@ def build(tree: dict, out: Path, **kwargs):
     root = tree["root"]
     sources = ReportSources(metrics=root / "metrics", train=root / "train", samples=root / "samples",
                             preview=kwargs.pop("preview", tree["preview"]), data=kwargs.pop("data", None),
-                            timings=root / "timings")
+                            timings=root / "timings", stereo=root / "stereo")
     return build_report(sources, settings(**kwargs), out, repo=root, params_hash="0123abcd", params_path="p.yaml")
 
 
@@ -87,13 +93,21 @@ def test_report_outputs_numbers_and_figures(built: dict) -> None:
     assert summary["provenance"]["wall_time"] == {"per_kind_s": {"evaluate": 2.0, "train": 32.5}, "total_s": 34.5}
     assert "34 s of stage time in total: evaluate 2 s, train 32 s" in readme
     assert "## Honest reading" in readme and "## Provenance" in readme
+    stereo = json.loads((tree["root"] / "stereo" / "fog-strong.json").read_text())["total"]
+    assert summary["stereo"]["fog-strong"]["within_5pct"] == pytest.approx(stereo["within_5pct"])
+    assert "### Per condition: stereo depth beside accuracy and reliability" in readme
+    assert f"| fog-strong | {100 * stereo['within_5pct']:.2f} | {100 * stereo['coverage']:.2f} |" in readme
+    assert "Training and calibration frames (`train+calib`, not a condition): 35.00 % within 5 %" in readme
+    assert summary["reading"]["judge"] == {"rule": "margin", "accuracy_tolerance": 0.01, "reliability_margin": 0.001,
+                                           "stereo_share": 0.1}
+    assert "**What the corruptions do to `baseline`**" in readme
+    assert "PRR_sem,occ (%) ↑" in readme.split("## Offline calibration")[1].split("##")[0]
 
 
 def test_rebuild_in_place_is_byte_identical(built: dict) -> None:
     """Rebuilding over the old report, with the preview read from the old figures folder (as dvc.yaml does)."""
     out = built["out"]
-    names = ("README.md", "summary.json", "figures/reliability_diagrams.png", "figures/error_uncertainty_maps.png",
-             "figures/corruption_preview.png")
+    names = ("README.md", "summary.json", *(f"figures/{p.name}" for p in built["result"].figures))
     before = {name: (out / name).read_bytes() for name in names}
     build(built, out, preview=out / "figures" / "corruption_preview.png")
     for name in names:
@@ -105,22 +119,27 @@ def test_missing_inputs_are_listed_not_fatal(tree: dict) -> None:
     root = tree["root"]
     (root / "metrics" / "fog-strong" / "reliocc_cal.json").unlink()
     (root / "samples" / "clean" / "reliocc.npz").unlink()
+    (root / "stereo" / "fog-strong.json").unlink()
     result = build(tree, out, preview=None)
     readme = (out / "README.md").read_text()
     assert f"`{root / 'metrics' / 'fog-strong' / 'reliocc_cal.json'}`" in result.missing
     assert f"`{root / 'metrics' / 'clean' / 'empty.json'}`" in result.missing
     assert f"`{root / 'samples' / 'clean' / 'reliocc.npz'}`" in result.missing
+    assert f"`{root / 'stereo' / 'fog-strong.json'}`" in result.missing
+    assert "| fog-strong | – | – | – |" in readme  # its stereo cells are dashes, the rest of the row stays
     assert any("preview" in m for m in result.missing)
     assert "**Missing inputs:**" in readme and "clean/empty.json" in readme
     assert not (out / "figures" / "corruption_preview.png").exists()
 
 
 def test_empty_inputs_still_give_a_report(tmp_path: Path) -> None:
-    sources = ReportSources(metrics=tmp_path / "none", train=tmp_path / "none", samples=tmp_path / "none")
+    sources = ReportSources(metrics=tmp_path / "none", train=tmp_path / "none", samples=tmp_path / "none",
+                            stereo=tmp_path / "no-stereo")
     result = build_report(sources, settings(), tmp_path / "out", repo=tmp_path, params_hash="x", params_path="p")
     readme = result.readme.read_text()
     assert result.num_runs == 0 and result.figures == []
     assert "No metrics files" in readme and "cannot be judged" in readme
+    assert f"stereo diagnostics folder `{tmp_path / 'no-stereo'}`" in result.missing
 
 
 def test_malformed_file_raises_and_keeps_previous_report(tree: dict) -> None:

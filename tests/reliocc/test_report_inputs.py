@@ -74,7 +74,7 @@ def test_train_log_columns_and_terms(tmp_path: Path) -> None:
     log = read_train_log(path)
     assert log.loss_terms == ["loss", "ce", "l_au", "l_ru"]
     assert log.columns["epoch"].tolist() == [1, 2, 3, 4]
-    assert log.val_metrics == ["iou"] and log.columns["val_iou"][-1] > log.columns["val_iou"][0]
+    assert log.val_metrics == ["iou", "miou"] and log.columns["val_iou"][-1] > log.columns["val_iou"][0]
 
 
 @pytest.mark.parametrize(
@@ -136,5 +136,24 @@ def test_stereo_diagnostics_are_read_per_condition(tmp_path: Path) -> None:
     inputs = gather_inputs(None, (), None, stereo_dir=tmp_path)
     assert inputs.stereo["fog-strong"]["total"]["coverage"] == 0.7
     assert math.isnan(inputs.stereo["fog-strong"]["total"]["median_relative_error"])
+    assert inputs.stereo_total("fog-strong", "within_5pct") == 0.4
+    assert math.isnan(inputs.stereo_total("rain-strong", "within_5pct"))
+    (tmp_path / "train+calib.json").write_text(json.dumps({**doc, "condition": "train+calib"}))
+    assert gather_inputs(None, (), None, stereo_dir=tmp_path).stereo_conditions == {"fog-strong"}
     (tmp_path / "bad.json").write_text(json.dumps({"condition": "x"}))
     assert "'total'" in one_line_error(gather_inputs, None, (), None, None, tmp_path)
+
+
+def test_a_reference_predictors_clean_run_stands_in(tmp_path: Path) -> None:
+    write_specimen_runs(tmp_path, ["prior"], ["clean"], np.random.default_rng(0))
+    write_specimen_runs(tmp_path, ["baseline"], ["clean", "fog-strong"], np.random.default_rng(1))
+    inputs = gather_inputs(tmp_path)
+    assert inputs.reference_run("prior", "fog-strong") is inputs.runs[("prior", "clean")]
+    assert inputs.reference_run("empty", "fog-strong") is None
+
+
+def test_wall_time_is_not_a_loss_term(tmp_path: Path) -> None:
+    path = tmp_path / "x.csv"
+    path.write_text("epoch,loss,ce,lr,wall_time_s,val_miou\n1,1.5,1.5,0.1,3.0,\n")
+    log = read_train_log(path)
+    assert log.loss_terms == ["loss", "ce"] and log.val_metrics == ["miou"]

@@ -12,21 +12,26 @@ from reliocc.report.catalog import (
     ABLATION_OFFLINE_TABLE,
     ABLATION_ONLINE_TABLE,
     METRICS,
+    METHOD_COLUMNS,
     MISSING_CELL,
     OFFLINE_TABLE,
     ONLINE_TABLE,
     PAPER_COLUMNS,
+    display_name,
+    model_colour,
 )
 from reliocc.report.inputs import ReportInputs, RunRecord
 from tests.reliocc.report_specimen import SPECIMEN_ROLES, specimen_metrics
 from reliocc.report.tables import (
     best_flags,
+    empty_share,
     format_percent,
     method_table,
     mrr_table,
     per_class_table,
     robustness_tables,
     second_view_table,
+    stereo_condition_table,
 )
 
 CONDITIONS = ("clean", "fog-weak", "fog-strong", "rain-strong")
@@ -79,11 +84,12 @@ def test_online_table_numbers_bold_and_references() -> None:
     inputs = make_inputs(["baseline", "hau", "dul", "mcd", "reliocc", "empty", "prior"])
     inputs.runs[("empty", "clean")].metrics["iou"] = 0.999  # a reference is never marked best
     header, rows = parse(method_table(ONLINE_TABLE, inputs))
-    assert header[0] == "Method" and header[1:] == [METRICS[k].header for k in PAPER_COLUMNS]
-    assert "↑" in header[1] and "↓" in header[3]
+    assert header[0] == "Method" and header[1:] == [METRICS[k].header for k in METHOD_COLUMNS]
+    assert header[1:] == ["mIoU (%) ↑", "PRR_sem (%) ↑", "PRR_sem,occ (%) ↑", "ECE_sem (%) ↓", "ECE_sem,occ (%) ↓",
+                          "IoU (%) ↑", "PRR_geo (%) ↑", "ECE_geo (%) ↓"]
     compared = ["baseline", "hau", "dul", "mcd", "reliocc"]
     assert list(rows) == compared + ["empty", "prior"]
-    for col, key in enumerate(PAPER_COLUMNS, start=1):
+    for col, key in enumerate(METHOD_COLUMNS, start=1):
         values = {m: inputs.runs[(m, "clean")].value(key) for m in rows}
         for model, cells in rows.items():
             assert number(cells[col]) == pytest.approx(round(100 * values[model], 2), abs=1e-9)
@@ -101,7 +107,7 @@ def test_rows_without_files_and_undefined_cells() -> None:
     inputs.runs[("reliocc", "clean")].metrics["prr_geo"] = math.nan
     _, rows = parse(method_table(ONLINE_TABLE, inputs))
     assert list(rows) == ["baseline", "reliocc"]  # hau, dul, mcd have no files: left out
-    col = 1 + PAPER_COLUMNS.index("prr_geo")
+    col = 1 + METHOD_COLUMNS.index("prr_geo")
     assert rows["reliocc"][col] == MISSING_CELL
     assert not rows["baseline"][col].startswith("**")  # one finite value: nothing to compare
     assert method_table(OFFLINE_TABLE, make_inputs(["hau"])) is None
@@ -112,7 +118,64 @@ def test_column_without_any_value_is_left_out() -> None:
     for run in inputs.runs.values():
         run.metrics["ece_geo"] = math.nan
     header, _ = parse(method_table(ONLINE_TABLE, inputs))
-    assert METRICS["ece_geo"].header not in header and len(header) == 6
+    assert METRICS["ece_geo"].header not in header and len(header) == len(METHOD_COLUMNS)
+
+
+def test_offline_table_rows_and_occupied_columns() -> None:
+    inputs = make_inputs(["baseline", "temps", "reliocc_cal", "reliocc_cal_noaffine", "depts"])
+    header, rows = parse(method_table(OFFLINE_TABLE, inputs))
+    assert list(rows) == ["baseline", "temps", "depts", "reliocc_cal", "reliocc_cal_noaffine"]
+    assert rows["reliocc_cal_noaffine"][0] == "+ ReliOcc (offline), no affine (argmax kept) (`reliocc_cal_noaffine`)"
+    col = header.index("ECE_sem,occ (%) ↓")
+    value = inputs.runs[("reliocc_cal_noaffine", "clean")].value("ece_sem_occupied")
+    assert number(rows["reliocc_cal_noaffine"][col]) == round(100 * value, 2)
+    assert model_colour("reliocc_cal_noaffine") not in {model_colour(m) for m in SPECIMEN_ROLES.offline[:-1]}
+
+
+def test_offline_ablation_starts_with_tempS_and_names_the_scaling_variant() -> None:
+    spec = ABLATION_OFFLINE_TABLE
+    assert spec.rows[:3] == ("baseline", "temps", "reliocc_cal_scale")
+    flags = dict(zip(spec.rows, spec.flag_values))
+    assert dict(zip(spec.flags, flags["temps"])) == {"Scaling calib.": True, "Per-voxel T_σ": False,
+                                                      "Affine W, b": False, "Relative unc.": False,
+                                                      "Absolute unc.": False}
+    assert flags["reliocc_cal_scale"] == (True, True, True, False, False)
+    assert flags["reliocc_cal_noaffine"] == (True, True, False, True, True)
+    assert "scaling + affine, no uncertainty terms" in display_name("reliocc_cal_scale")
+    _, rows = parse(method_table(spec, make_inputs(spec.rows)))
+    assert list(rows)[:3] == ["baseline", "temps", "reliocc_cal_scale"]
+
+
+def stereo_doc(within: float, coverage: float, error: float) -> dict:
+    return {"condition": "x", "total": {"within_5pct": within, "coverage": coverage, "median_relative_error": error}}
+
+
+def test_stereo_condition_table_beside_accuracy() -> None:
+    inputs = make_inputs(["baseline", "reliocc"], ("clean", "fog-strong", "rain-strong"))
+    inputs.runs.update(make_inputs(["prior"]).runs)  # the prior: clean only
+    inputs.stereo = {"clean": stereo_doc(0.31, 0.68, 0.057), "fog-strong": stereo_doc(0.28, 0.67, 0.065),
+                     "train+calib": stereo_doc(0.41, 0.71, 0.041)}  # rain-strong has none
+    header, rows = parse(stereo_condition_table(inputs))
+    assert list(rows) == ["clean", "fog-strong", "rain-strong"]  # train+calib is not a condition
+    assert header[1:4] == ["stereo within 5 % (%) ↑", "stereo coverage (%) ↑", "stereo median rel. error (%) ↓"]
+    assert rows["fog-strong"][1:4] == ["28.00", "67.00", "6.50"] and rows["rain-strong"][1:4] == [MISSING_CELL] * 3
+    for model in ("baseline", "reliocc"):
+        for key in ("iou", "miou", "prr_sem", "ece_sem"):
+            col = header.index(f"{display_name(model).lstrip('+ ')} {METRICS[key].header}")
+            value = inputs.runs[(model, "rain-strong")].value(key)
+            assert number(rows["rain-strong"][col]) == round(100 * value, 2)
+    col = header.index(f"{display_name('prior')} {METRICS['miou'].header}")
+    prior = round(100 * inputs.runs[("prior", "clean")].value("miou"), 2)
+    assert [number(rows[c][col]) for c in rows] == [prior] * 3  # it reads no image: its clean run stands in
+    assert not any("**" in cell for row in rows.values() for cell in row)
+    assert stereo_condition_table(ReportInputs(roles=SPECIMEN_ROLES)) is None
+
+
+def test_empty_share_from_class_voxels() -> None:
+    inputs = make_inputs(["baseline"])
+    assert math.isnan(empty_share(inputs))
+    inputs.runs[("baseline", "clean")].metrics["class_voxels"] = {"empty": 81, "car": 9, "road": 10}
+    assert empty_share(inputs) == pytest.approx(0.81)
 
 
 @pytest.mark.parametrize("spec", [ABLATION_ONLINE_TABLE, ABLATION_OFFLINE_TABLE])

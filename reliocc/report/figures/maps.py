@@ -5,6 +5,8 @@ map (red: a voxel of the column is wrong) and its uncertainty map (max over the 
 1 - confidence; yellow = uncertain), and for a model with a learned sigma also the sigma map
 (max over the column, scaled to the model's 99th percentile). Each uncertainty panel gives the
 AUROC with which the column's uncertainty singles out its error (0.5 = no better than chance).
+A legend names the classes the ground-truth panels show. The rows are the saved frames that differ
+most (:func:`select_rows`), not simply the first ones, which are often consecutive frames of one street.
 Reductions: ``reliocc.report.topview``.
 """
 
@@ -14,10 +16,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from matplotlib.colors import ListedColormap
 from matplotlib import colormaps
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
 
-from reliocc.classes import CLASS_COLORS
+from reliocc.classes import CLASS_COLORS, CLASS_NAMES, IGNORE
 from reliocc.data.grid import SEMANTICKITTI_ORIGIN_M, SEMANTICKITTI_SHAPE, SEMANTICKITTI_VOXEL_M
 from reliocc.report.catalog import display_name, model_colour
 from reliocc.report.figures.style import new_figure, save_png, styled
@@ -27,6 +31,7 @@ from reliocc.report.topview import auroc, column_error, column_max, column_top_c
 X_RANGE = (SEMANTICKITTI_ORIGIN_M[0], SEMANTICKITTI_ORIGIN_M[0] + SEMANTICKITTI_SHAPE[0] * SEMANTICKITTI_VOXEL_M)
 Y_RANGE = (SEMANTICKITTI_ORIGIN_M[1], SEMANTICKITTI_ORIGIN_M[1] + SEMANTICKITTI_SHAPE[1] * SEMANTICKITTI_VOXEL_M)
 NO_VALID = "#ffffff"
+EMPTY_GREY = 0.93
 ERROR_CMAP = ListedColormap(["#dfe7f2", "#d62728"])
 UNCERTAINTY_CMAP = colormaps["viridis"].with_extremes(bad=NO_VALID)
 
@@ -47,20 +52,65 @@ def _show(ax, image: np.ndarray, **kwargs):
 def _gt_image(labels: np.ndarray) -> np.ndarray:
     classes = column_top_class(labels)
     rgb = CLASS_COLORS[np.clip(classes, 0, None)].astype(np.float32) / 255.0
-    rgb[classes == 0] = 0.93
+    rgb[classes == 0] = EMPTY_GREY
     rgb[classes < 0] = 1.0
     return rgb
 
 
+def class_legend(labels: Sequence[np.ndarray]) -> list[Patch]:
+    """Legend entries for the ground-truth top views of ``labels`` (each (X, Y, Z)): the classes they show,
+    in class order, then the empty and no-valid-voxel colours."""
+    shown = sorted({int(c) for grid in labels for c in np.unique(column_top_class(grid)) if c > 0})
+    handles = [Patch(facecolor=CLASS_COLORS[c] / 255.0, edgecolor="#999999", lw=0.4, label=CLASS_NAMES[c]) for c in shown]
+    handles.append(Patch(facecolor=(EMPTY_GREY,) * 3, edgecolor="#999999", lw=0.4, label="empty column"))
+    handles.append(Patch(facecolor=NO_VALID, edgecolor="#999999", lw=0.4, label="no valid voxel"))
+    return handles
+
+
+def _sequence(name: str) -> str:
+    """The sequence of a sample name ``SS/FFFFFF`` (empty for position names)."""
+    return name.split("/")[0] if "/" in name else ""
+
+
+def frame_distance(a: np.ndarray, b: np.ndarray, name_a: str, name_b: str) -> float:
+    """How different two saved frames are: 1 for different sequences (streets), plus the share of the voxels
+    valid in both whose ground-truth label differs (0..1)."""
+    valid = (a != IGNORE) & (b != IGNORE)
+    changed = float(np.mean(a[valid] != b[valid])) if valid.any() else 0.0
+    return float(_sequence(name_a) != _sequence(name_b)) + changed
+
+
+def select_rows(sets: Sequence[SampleSet], count: int) -> list[tuple[int, ...]]:
+    """``count`` frames saved by every set (indices per set, :func:`_paired_indices`) that differ most:
+    the farthest pair by :func:`frame_distance` on the first set's labels, then greedily the frame farthest
+    from those chosen (ties: the earlier frame), returned in saved order."""
+    pairs = _paired_indices(sets)
+    if count >= len(pairs):
+        return pairs
+    if count <= 1:
+        return pairs[:count]
+    ref = sets[0]
+    n = len(pairs)
+    dist = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            a, b = pairs[i][0], pairs[j][0]
+            dist[i, j] = dist[j, i] = frame_distance(ref.labels[a], ref.labels[b], ref.names[a], ref.names[b])
+    first = np.unravel_index(int(np.argmax(dist)), dist.shape)
+    chosen = sorted(int(k) for k in first)
+    while len(chosen) < count:
+        rest = [k for k in range(n) if k not in chosen]
+        chosen.append(max(rest, key=lambda k: (dist[k, chosen].min(), -k)))
+    return [pairs[k] for k in sorted(chosen)]
+
+
 @styled
-def error_uncertainty_figure(
-    samples: dict[str, SampleSet], path: Path, *, dpi: int, max_samples: int
-) -> Path | None:
-    """Write the figure for ``samples`` {model: SampleSet} (in column order); None if empty."""
+def draw_error_maps(samples: dict[str, SampleSet], max_samples: int) -> Figure | None:
+    """The figure for ``samples`` {model: SampleSet} (in column order); None if there is nothing to show."""
     models = [m for m, s in samples.items() if s.labels.shape[0] > 0]
     if not models or max_samples < 1:
         return None
-    pairs = _paired_indices([samples[m] for m in models])[:max_samples]
+    pairs = select_rows([samples[m] for m in models], max_samples)
     rows = len(pairs)
     if rows == 0:
         return None
@@ -107,11 +157,23 @@ def error_uncertainty_figure(
         ax.set_ylabel("x, forward (m)")
     fig.suptitle("Top view: error map beside uncertainty map (each column of voxels reduced over z; "
                  "white: no valid voxel; \u25b2 ego car)", fontsize=11)
+    legend = class_legend([samples[models[0]].labels[indices[0]] for indices in pairs])
+    fig.legend(handles=legend, loc="outside lower center", ncol=min(len(legend), 10), fontsize=7,
+               title="ground truth seen from above (top class of each column)", title_fontsize=8)
     if "uncertainty" in images:
         bar = fig.colorbar(images["uncertainty"], ax=axes, location="bottom", shrink=0.4, aspect=50, pad=0.02)
         bar.set_label("uncertainty (yellow = high); error maps: red = a wrong voxel in the column, blue-grey = all right",
                       fontsize=8)
-    return save_png(fig, path, dpi)
+    return fig
+
+
+@styled
+def error_uncertainty_figure(
+    samples: dict[str, SampleSet], path: Path, *, dpi: int, max_samples: int
+) -> Path | None:
+    """Write the figure for ``samples`` {model: SampleSet} (in column order); None if empty."""
+    fig = draw_error_maps(samples, max_samples)
+    return save_png(fig, path, dpi) if fig is not None else None
 
 
 def _paired_indices(sets: Sequence[SampleSet]) -> list[tuple[int, ...]]:
