@@ -8,7 +8,8 @@
 #   GPU users: make TORCH_SPEC='torch==2.13.0' TORCH_INDEX=https://download.pytorch.org/whl/cu128 repro
 #
 # Profiles: `make repro PARAMS=configs/tiny.yaml` copies that file over params.yaml first (the
-# README's tiny profile; `git checkout params.yaml` restores the default).
+# README's tiny profile; `git checkout params.yaml` restores the default). An overlay that holds
+# only the keys it changes is applied on top: `make repro PROFILE=configs/seeds.yaml` (comments kept).
 VENV ?= .venv
 VENV_BIN := $(abspath $(VENV))/bin
 PY := $(VENV_BIN)/python
@@ -16,6 +17,7 @@ TORCH_SPEC ?= torch==2.13.0
 TORCH_INDEX ?=
 PIP_TORCH_FLAGS := $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX),)
 PARAMS ?=
+PROFILE ?=
 DVC_ARGS ?=
 # Every recipe sees the venv first on PATH, whatever the calling shell has.
 export PATH := $(VENV_BIN):$(PATH)
@@ -34,6 +36,7 @@ setup: $(VENV)/.installed
 
 repro: $(VENV)/.installed
 	$(if $(PARAMS),cp $(PARAMS) params.yaml,)
+	$(if $(PROFILE),$(PY) -m pipeline.params.overlay $(PROFILE) params.yaml,)
 	dvc repro $(DVC_ARGS)
 
 test: $(VENV)/.installed

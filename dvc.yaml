@@ -92,48 +92,59 @@ stages:
         - reports/stereo/${key}.json:
             cache: false
 
+  # Every online model once per training seed (train.seeds: a matrix axis; stage train@<model>-<seed>).
   train:
-    foreach: ${evaluate.models}
-    do:
-      cmd: >-
-        reliocc train --params params.yaml --model ${item} --data data/dataset --stereo data/stereo
-        --val-images data/conditions/clean --val-stereo data/conditions/clean
-        --out models/${item}.pt --log reports/train/${item}.csv
-      deps:
-        - data/dataset
-        - data/stereo
-        - data/conditions/clean
-        - pipeline/__init__.py
-        - pipeline/cli.py
-        - pipeline/options.py
-        - pipeline/train.py
-        - pipeline/params
-        - reliocc/__init__.py
-        - reliocc/atomic.py
-        - reliocc/classes.py
-        - reliocc/errors.py
-        - reliocc/schema.py
-        - reliocc/seeds.py
-        - reliocc/calibration/__init__.py
-        - reliocc/calibration/config.py
-        - reliocc/data
-        - reliocc/engine
-        - reliocc/losses
-        - reliocc/metrics
-        - reliocc/models
-      params:
-        - seed
-        - device
-        - data.window
-        - data.image_size
-        - data.grid_downsample
-        - models.architecture
-        - models.online.${item}
-        - train
-      outs:
-        - models/${item}.pt
-        - reports/train/${item}.csv:
-            cache: false
+    matrix:
+      model: ${evaluate.models}
+      seed: ${train.seeds}
+    cmd: >-
+      reliocc train --params params.yaml --model ${item.model} --seed ${item.seed} --data data/dataset
+      --stereo data/stereo --val-images data/conditions/clean --val-stereo data/conditions/clean
+      --out models/seed${item.seed}/${item.model}.pt --log reports/train/seed${item.seed}/${item.model}.csv
+    deps:
+      - data/dataset
+      - data/stereo
+      - data/conditions/clean
+      - pipeline/__init__.py
+      - pipeline/cli.py
+      - pipeline/options.py
+      - pipeline/train.py
+      - pipeline/params
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/classes.py
+      - reliocc/errors.py
+      - reliocc/schema.py
+      - reliocc/seeds.py
+      - reliocc/calibration/__init__.py
+      - reliocc/calibration/config.py
+      - reliocc/data
+      - reliocc/engine
+      - reliocc/losses
+      - reliocc/metrics
+      - reliocc/models
+    params:  # train.* but the seed list (adding a seed must not re-train the others)
+      - device
+      - data.window
+      - data.image_size
+      - data.grid_downsample
+      - models.architecture
+      - models.online.${item.model}
+      - train.epochs
+      - train.lr
+      - train.final_lr_ratio
+      - train.weight_decay
+      - train.batch_size
+      - train.grad_clip
+      - train.workers
+      - train.threads
+      - train.cache_samples
+      - train.occupancy_loss
+      - train.val_every
+    outs:
+      - models/seed${item.seed}/${item.model}.pt
+      - reports/train/seed${item.seed}/${item.model}.csv:
+          cache: false
 
   # The trivial predictors (all empty; the per-voxel training prior): fitted, not trained.
   reference:
@@ -169,49 +180,52 @@ stages:
 
   # Every offline calibrator of evaluate.calibrators from one frozen pass of the calibration base
   # over the calib split (the ReliOcc ablations share the reliocc_cal section, so models.offline is
-  # tracked whole anyway).
+  # tracked whole anyway), once per training seed.
   calibrate:
-    cmd: >-
-      reliocc calibrate --params params.yaml --checkpoint models/${evaluate.calibration_base}.pt
-      --data data/dataset --stereo data/stereo --out-dir models/offline --log-dir reports/calibration
-    deps:
-      - data/dataset
-      - data/stereo
-      - models/${evaluate.calibration_base}.pt
-      - corruptions
-      - pipeline/__init__.py
-      - pipeline/cli.py
-      - pipeline/options.py
-      - pipeline/calibrate.py
-      - pipeline/params
-      - reliocc/__init__.py
-      - reliocc/atomic.py
-      - reliocc/classes.py
-      - reliocc/errors.py
-      - reliocc/schema.py
-      - reliocc/seeds.py
-      - reliocc/calibration
-      - reliocc/data
-      - reliocc/engine
-      - reliocc/losses
-      - reliocc/metrics
-      - reliocc/models
-    params:
-      - device
-      - data.window
-      - data.image_size
-      - data.grid_downsample
-      - models.architecture
-      - models.online.${evaluate.calibration_base}
-      - models.offline
-      - calibrate
-      - evaluate.calibration_base
-      - evaluate.calibrators
-      - evaluate.metrics.ece_bins
-    outs:
-      - models/offline
-      - reports/calibration:
-          cache: false
+    foreach: ${train.seeds}
+    do:
+      cmd: >-
+        reliocc calibrate --params params.yaml --checkpoint models/seed${item}/${evaluate.calibration_base}.pt
+        --data data/dataset --stereo data/stereo --out-dir models/seed${item}/offline
+        --log-dir reports/calibration/seed${item}
+      deps:
+        - data/dataset
+        - data/stereo
+        - models/seed${item}/${evaluate.calibration_base}.pt
+        - corruptions
+        - pipeline/__init__.py
+        - pipeline/cli.py
+        - pipeline/options.py
+        - pipeline/calibrate.py
+        - pipeline/params
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/errors.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
+        - reliocc/calibration
+        - reliocc/data
+        - reliocc/engine
+        - reliocc/losses
+        - reliocc/metrics
+        - reliocc/models
+      params:
+        - device
+        - data.window
+        - data.image_size
+        - data.grid_downsample
+        - models.architecture
+        - models.online.${evaluate.calibration_base}
+        - models.offline
+        - calibrate
+        - evaluate.calibration_base
+        - evaluate.calibrators
+        - evaluate.metrics.ece_bins
+      outs:
+        - models/seed${item}/offline
+        - reports/calibration/seed${item}:
+            cache: false
 
   # Every model, calibrator and (clean) reference under one condition, the frames decoded once. A
   # result whose inputs did not change is kept (reliocc/engine/condition.py: fingerprints): when one
@@ -248,13 +262,13 @@ stages:
         - reliocc/metrics
         - reliocc/models
       params:
-        - seed
         - device
         - data.window
         - data.image_size
         - data.grid_downsample
         - models.architecture
         - models.online
+        - train.seeds
         - evaluate
       outs:
         - reports/metrics/${key}:
@@ -271,7 +285,8 @@ stages:
       --panel-width 400 --model-zoom 2
       && reliocc report --params params.yaml --metrics reports/metrics --train-logs reports/train
       --calibration-logs reports/calibration --stereo reports/stereo --samples artifacts/samples
-      --data data/dataset --preview reports/figures/corruption_preview.png --notes docs/reading.md --out reports
+      --states artifacts/states --data data/dataset --preview reports/figures/corruption_preview.png
+      --notes docs/reading.md --out reports
     deps:
       - docs/reading.md
       - reports/metrics
@@ -279,6 +294,7 @@ stages:
       - reports/calibration
       - reports/stereo
       - artifacts/samples
+      - artifacts/states
       - data/dataset
       - corruptions
       - pipeline/__init__.py
@@ -296,6 +312,7 @@ stages:
       - reliocc/calibration/__init__.py
       - reliocc/calibration/config.py
       - reliocc/data
+      - reliocc/metrics
       - reliocc/models/__init__.py
       - reliocc/models/config.py
       - reliocc/report
@@ -305,6 +322,7 @@ stages:
       - evaluate
       - corruptions
       - data.image_size
+      - train.seeds
     outs:
       - reports/README.md:
           cache: false

@@ -1,6 +1,5 @@
 # The single source of values for every stage and command. Units: metres, pixels, seconds.
 # Each section is validated (unknown keys rejected) by pipeline/params/<section>.py.
-seed: 0                     # master seed of training; data and corruptions have their own
 device: auto                # auto = cuda when torch sees a GPU, else cpu
 
 # ---------------------------------------------------------------- data (issue: foundation)
@@ -187,6 +186,7 @@ models:
       weight_calib: 4.0         # weight of the calibration NLL (paper)
 
 train:
+  seeds: [0]                # training seeds: every online model is trained, calibrated and evaluated once per seed (a DVC matrix axis; configs/seeds.yaml: 5)
   epochs: 8                 # passes over the train split (~7-10 s each on 2 idle cores); val stops improving by ~5 (docs/models.md)
   lr: 0.003                 # AdamW peak learning rate (paper: 2e-4 for ResNet-50 nets over 20-40 epochs; ours is tiny and short)
   final_lr_ratio: 0.05      # cosine decay from lr to lr * this over all steps
@@ -247,7 +247,9 @@ evaluate:
 
 report:
   figure_dpi: 110             # PNG resolution (dots per inch): sharp on a laptop screen, a few hundred kB per figure
-  accuracy_tolerance_pp: 1.0  # honest reading: accuracy "held" when mIoU and IoU drop by at most this many percentage points (the paper's largest drop, VoxFormer IoU, is 0.68 pp)
-  reliability_margin_pp: 0.1  # honest reading: a PRR or ECE change smaller than this (pp) counts as unchanged (the tables print 0.01 pp; one seed cannot resolve less)
   map_samples: 2              # val samples drawn in the error/uncertainty top-view figure (rows); at most evaluate.save_samples
   map_condition: clean        # condition of the error/uncertainty maps (the paper's Figure 3 is on clean val)
+  bootstrap:                  # 95 % intervals of every number; verdicts only where a paired interval excludes 0 (docs/statistics.md)
+    replicates: 1000          # two-stage bootstrap replicates (whole val streets, then scans within them)
+    seed: 0                   # seed of the recorded stream numpy_rng(seed, "bootstrap", "report"): same inputs, same intervals
+    level: 0.95               # confidence level of every interval

@@ -1,15 +1,26 @@
-"""CI: the tiny pipeline's report holds every model and condition it was asked for."""
+"""CI: the tiny pipeline's report holds every model and condition it was asked for (and every seed)."""
 
+import argparse
 import json
 import pathlib
 
 import yaml
 
+parser = argparse.ArgumentParser()
+parser.add_argument("--seeds", type=int, nargs="*", help="training seeds the metrics must hold (default: train.seeds)")
+args = parser.parse_args()
 params = yaml.safe_load(pathlib.Path("params.yaml").read_text())
 summary = json.loads(pathlib.Path("reports/summary.json").read_text())
 readme = pathlib.Path("reports/README.md").read_text()
 models = [*params["evaluate"]["models"], *params["evaluate"]["calibrators"]]
 missing = [m for m in models if m not in readme]
 assert not missing, f"report tables lack {missing}"
+seeds = args.seeds if args.seeds else params["train"]["seeds"]
+for seed in seeds:
+    for condition in params["evaluate"]["conditions"]:
+        for model in models:
+            path = pathlib.Path("reports/metrics") / condition / f"seed{seed}" / f"{model}.json"
+            assert path.is_file(), f"missing {path}"
+            assert (pathlib.Path("artifacts/states") / condition / f"seed{seed}" / f"{model}.npz").is_file(), f"no states for {path}"
 files = list(pathlib.Path("reports/metrics").rglob("*.json"))
-print(f"tiny pipeline: report ok, {len(files)} metrics files, {len(models)} models in the tables")
+print(f"tiny pipeline: report ok, {len(files)} metrics files, {len(models)} models x {len(seeds)} seed(s) in the tables")

@@ -27,3 +27,10 @@ newcomer make dvc DVC_ARGS="plots show -o $scratch/plots" > /dev/null
 if grep -q "<script" "$scratch/plots/index.html"; then echo "dvc plots page loads scripts (not readable offline)" >&2; exit 1; fi
 echo "tiny pipeline: dvc plots page has $(grep -c '<img' "$scratch/plots/index.html") images, no scripts"
 .venv/bin/python .ci/check_report.py
+# Training seeds as a DVC experiment (issue: statistics): a second seed trains, calibrates and
+# evaluates only what seed 1 adds (seed 0's results are re-used), and the report reads both.
+start=$(date +%s)
+newcomer make dvc DVC_ARGS="exp run -S 'train.seeds=[0,1]'" | tee "$scratch/seeds.log"
+echo "tiny pipeline: dvc exp run with a second seed took $(( $(date +%s) - start )) s"
+if grep -q "Running stage 'train@baseline-0'" "$scratch/seeds.log"; then echo "a new seed re-trained seed 0" >&2; exit 1; fi
+.venv/bin/python .ci/check_report.py --seeds 0 1

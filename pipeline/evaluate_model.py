@@ -23,6 +23,7 @@ from pipeline.params import ParamsError
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
 from pipeline.params.models import ModelsParams
+from reliocc.engine.settings import TrainSettings
 
 app = typer.Typer()
 
@@ -62,6 +63,7 @@ def model_command(
         list[str] | None, typer.Option("--calibrator", help="NAME=PATH of an offline calibrator (repeatable).")
     ] = None,
     split: Annotated[str, typer.Option("--split", help="Split to evaluate (val; calib for diagnostics).")] = "val",
+    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Seed of MC dropout's test masks (default: the first of train.seeds).")] = None,
 ) -> None:
     """Evaluate one model under one condition and write its metrics JSON."""
     import torch
@@ -72,7 +74,7 @@ def model_command(
     from reliocc.engine.infer import save_samples_npz
     from reliocc.models.config import TRIVIAL_MODELS, is_trivial
 
-    p = load(params, sets, seed=int, device=str, data=DataParams, models=ModelsParams, evaluate=EvaluateParams)
+    p = load(params, sets, device=str, data=DataParams, models=ModelsParams, evaluate=EvaluateParams, train=TrainSettings)
     if not is_trivial(model) and model not in p.models.online:
         raise ParamsError(f"models.online: no model {model!r} (known: {', '.join([*p.models.online, *TRIVIAL_MODELS])})")
     calibrators = parse_calibrators(calibrator)
@@ -81,7 +83,8 @@ def model_command(
                                       grid_downsample=p.data.grid_downsample, stereo_root=stereo, image_root=images)
     e = p.evaluate
     settings = EvaluationSettings(batch_size=e.batch_size, workers=e.workers, ece_bins=e.metrics.ece_bins,
-                                  prr_bins=e.metrics.prr_bins, save_samples=e.save_samples, seed=p.seed)
+                                  prr_bins=e.metrics.prr_bins, save_samples=e.save_samples,
+                                  seed=p.train.seeds[0] if seed is None else seed)
     start = time.perf_counter()
     result = evaluate_checkpoint(
         checkpoint, dataset, name=model, architecture=None if is_trivial(model) else p.models.architecture,

@@ -2,22 +2,41 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 from typing import Annotated
 
-import typer
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+if "numpy" not in sys.modules:  # before numpy loads OpenBLAS (the params import it): the bootstrap's matrix
+    for _key in BLAS_THREADS:  # products are small, so more BLAS threads only wait for busy cores (3x slower)
+        os.environ.setdefault(_key, "1")
 
-from pipeline.options import ParamsPath, SetOverrides, TIMINGS_DIR, load, reports_errors
-from pipeline.params import params_hash
-from pipeline.params.evaluation import EvaluateParams, ReportParams
+import typer  # noqa: E402
+
+from pipeline.options import ParamsPath, SetOverrides, TIMINGS_DIR, load, reports_errors  # noqa: E402
+from pipeline.params import ParamsError, params_hash, read_tree  # noqa: E402
+from pipeline.params.evaluation import EvaluateParams, ReportParams  # noqa: E402
 
 app = typer.Typer()
+DEFAULT_SEEDS = (0,)
+
+
+def training_seeds(params: Path, sets: list[str] | None) -> tuple[int, ...]:
+    """``train.seeds`` of the params file (the seeds every network and calibrator is trained with), read from the
+    raw tree so that the report imports no training code; ``(0,)`` when the key is absent."""
+    seeds = (read_tree(params, sets or []).get("train") or {}).get("seeds", list(DEFAULT_SEEDS))
+    if (not isinstance(seeds, list) or not seeds or len(set(map(repr, seeds))) != len(seeds)
+            or not all(isinstance(k, int) and not isinstance(k, bool) and k >= 0 for k in seeds)):
+        raise ParamsError(f"{params}: train.seeds: expected a list of distinct non-negative integers, got {seeds!r}")
+    return tuple(sorted(seeds))
 
 MetricsDir = Annotated[Path, typer.Option("--metrics", help="Per-run metrics: METRICS/<condition>/<model>.json.")]
 TrainLogsDir = Annotated[Path, typer.Option("--train-logs", help="Training logs: TRAIN_LOGS/<model>.csv.")]
 CalibrationLogsDir = Annotated[Path, typer.Option("--calibration-logs", help="Fitting curves: DIR/<method>.csv.")]
 StereoDiagnostics = Annotated[Path, typer.Option("--stereo", help="Stereo diagnostics: DIR/<condition>.json.")]
-SamplesDir = Annotated[Path, typer.Option("--samples", help="Saved val samples: SAMPLES/<condition>/<model>.npz.")]
+SamplesDir = Annotated[Path, typer.Option("--samples", help="Saved val samples: SAMPLES/<condition>/seed<k>/<model>.npz.")]
+StatesDir = Annotated[Path, typer.Option("--states", help="Per-scan metric tallies: DIR/<condition>/seed<k>/<model>.npz.")]
 PreviewPng = Annotated[Path | None, typer.Option("--preview", help="Corruption preview PNG to copy into the report.")]
 DataDirOption = Annotated[Path | None, typer.Option("--data", help="Dataset folder (or its manifest.json), for its hash.")]
 NotesFile = Annotated[Path | None, typer.Option("--notes", help="Markdown with a human-written reading, included verbatim.")]
@@ -35,6 +54,7 @@ def report(
     calibration_logs: CalibrationLogsDir = Path("reports/calibration"),
     stereo: StereoDiagnostics = Path("reports/stereo"),
     samples: SamplesDir = Path("artifacts/samples"),
+    states: StatesDir = Path("artifacts/states"),
     preview: PreviewPng = None,
     data: DataDirOption = None,
     notes: NotesFile = None,
@@ -43,12 +63,14 @@ def report(
 ) -> None:
     """Rebuild the report from the metrics, training logs and samples on disk (missing files are listed)."""
     from reliocc.report.build import ReportSettings, ReportSources, build_report
+    from reliocc.report.intervals import BootstrapSettings
 
     cfg = load(params, sets, evaluate=EvaluateParams, report=ReportParams)
+    bootstrap = cfg.report.bootstrap
     settings = ReportSettings(
         figure_dpi=cfg.report.figure_dpi,
-        accuracy_tolerance=cfg.report.accuracy_tolerance_pp / 100.0,
-        reliability_margin=cfg.report.reliability_margin_pp / 100.0,
+        bootstrap=BootstrapSettings(replicates=bootstrap.replicates, seed=bootstrap.seed, level=bootstrap.level),
+        seeds=training_seeds(params, sets),
         map_samples=cfg.report.map_samples,
         map_condition=cfg.report.map_condition,
         online_models=tuple(cfg.evaluate.models),
@@ -57,7 +79,7 @@ def report(
         conditions=tuple(cfg.evaluate.conditions),
     )
     sources = ReportSources(metrics=metrics, train=train_logs, samples=samples, preview=preview, data=data, notes=notes,
-                            timings=timings, calibration=calibration_logs, stereo=stereo)
+                            timings=timings, calibration=calibration_logs, stereo=stereo, states=states)
     result = build_report(sources, settings, out, repo=Path.cwd(), params_hash=params_hash(cfg), params_path=str(params))
     typer.echo(f"report: {result.num_runs} metrics files -> {result.readme}, {result.summary}, {len(result.figures)} figures")
     if result.missing:

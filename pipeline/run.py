@@ -26,6 +26,7 @@ from pipeline.params.corruptions import CorruptionsParams
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
 from pipeline.params.models import ModelsParams
+from reliocc.engine.settings import TrainSettings
 from reliocc.stereo.settings import StereoSettings
 
 app = typer.Typer()
@@ -57,7 +58,16 @@ def _stale(images: Path, p: Any, condition: str) -> bool:
     return document.get("severity_table") != to_jsonable(p.corruptions.condition(condition)[2])
 
 
-def _print_list(p: Any, models_dir: Path) -> None:
+def checkpoint_folder(models_dir: Path, kind: str, seed: int) -> Path:
+    """Where a model of ``kind`` (online, offline, reference) of training seed ``seed`` is kept."""
+    from reliocc.seeds import seed_folder
+
+    if kind == "reference":
+        return models_dir / "reference"
+    return models_dir / seed_folder(seed) / ("offline" if kind == "offline" else "")
+
+
+def _print_list(p: Any, models_dir: Path, seed: int) -> None:
     from rich.console import Console
     from rich.table import Table
 
@@ -66,8 +76,7 @@ def _print_list(p: Any, models_dir: Path) -> None:
     for column in ("model", "kind", "artifact"):
         table.add_column(column)
     for name, kind in known_models(p).items():
-        folder = {"offline": models_dir / "offline", "reference": models_dir / "reference"}.get(kind, models_dir)
-        path = folder / f"{name}.pt"
+        path = checkpoint_folder(models_dir, kind, seed) / f"{name}.pt"
         table.add_row(name, kind, f"{path} ({'present' if path.is_file() else 'missing'})")
     console.print(table)
     conditions = Table(title="conditions")
@@ -92,6 +101,7 @@ def run(
     conditions_dir: Annotated[Path, typer.Option("--conditions-dir", help="Each condition's val frames and stereo depth.")] = Path(
         "data/conditions"),
     out: Annotated[Path | None, typer.Option("--out", help="Metrics JSON (default runs/<model>/<condition>.json).")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Training seed of the model (default: the first of train.seeds).")] = None,
 ) -> None:
     """Evaluate one model under one condition and print its metric table."""
     import corruptions
@@ -100,10 +110,11 @@ def run(
     from reliocc.data.dataset import open_split
     from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
 
-    p = load(params, sets, seed=int, device=str, data=DataParams, corruptions=CorruptionsParams, models=ModelsParams,
-             evaluate=EvaluateParams, stereo=StereoSettings)
+    p = load(params, sets, device=str, data=DataParams, corruptions=CorruptionsParams, models=ModelsParams,
+             evaluate=EvaluateParams, stereo=StereoSettings, train=TrainSettings)
+    seed = p.train.seeds[0] if seed is None else seed
     if list_:
-        _print_list(p, models_dir)
+        _print_list(p, models_dir, seed)
         return
     if model is None:
         raise ParamsError("give --model NAME (or --list to see the models)")
@@ -119,17 +130,17 @@ def run(
         raise ParamsError(f"{data}: no dataset; run `dvc repro data` (or `reliocc data prepare --out {data}`)")
     kind = kinds[model]
     base = p.evaluate.calibration_base if kind == "offline" else model
-    checkpoint = models_dir / ("reference" if kind == "reference" else "") / f"{base}.pt"
+    checkpoint = checkpoint_folder(models_dir, "reference" if kind == "reference" else "online", seed) / f"{base}.pt"
     if not checkpoint.is_file():
-        stage = "reference" if kind == "reference" else "train"
-        raise ParamsError(f"{checkpoint}: missing; run `dvc repro {stage}@{base}` (or `reliocc train --model {base}`)")
-    calibrators = {model: models_dir / "offline" / f"{model}.pt"} if kind == "offline" else {}
+        stage = f"reference@{base}" if kind == "reference" else f"train@{base}-{seed}"
+        raise ParamsError(f"{checkpoint}: missing; run `dvc repro {stage}` (or `reliocc train --model {base} --seed {seed}`)")
+    calibrators = {model: checkpoint_folder(models_dir, "offline", seed) / f"{model}.pt"} if kind == "offline" else {}
     if kind == "offline" and not calibrators[model].is_file():
-        raise ParamsError(f"{calibrators[model]}: missing; run `dvc repro calibrate@{model}`")
+        raise ParamsError(f"{calibrators[model]}: missing; run `dvc repro calibrate@{seed}`")
     out = out or Path("runs") / model / f"{condition}.json"
     e = p.evaluate
     settings = EvaluationSettings(batch_size=e.batch_size, workers=e.workers, ece_bins=e.metrics.ece_bins,
-                                  prr_bins=e.metrics.prr_bins, save_samples=0, seed=p.seed)
+                                  prr_bins=e.metrics.prr_bins, save_samples=0, seed=seed)
     with tempfile.TemporaryDirectory(prefix="reliocc-run-") as scratch:
         images = stereo = conditions_dir / condition
         if _stale(images, p, condition):

@@ -1,7 +1,7 @@
 """``reliocc train --model NAME``: train an online model (or fit a reference predictor) on the train split.
 
-    reliocc train --model reliocc [--params P --set k=v ...] --data data/dataset \\
-        --out models/reliocc.pt --log reports/train/reliocc.csv
+    reliocc train --model reliocc [--seed 0] [--params P --set k=v ...] --data data/dataset \\
+        --out models/seed0/reliocc.pt --log reports/train/seed0/reliocc.csv
 
 Under ``torchrun --nproc-per-node N`` (environment ``WORLD_SIZE`` > 1) it trains with DDP: gloo on
 the CPU, nccl on CUDA (one GPU per rank, ``cuda:LOCAL_RANK``); rank 0 writes the files. The
@@ -36,8 +36,9 @@ def train(
     stereo: StereoDir = None,
     val_images: Annotated[Path | None, typer.Option("--val-images", help="Val frames for the per-epoch val metrics (default: the dataset's).")] = None,
     val_stereo: Annotated[Path | None, typer.Option("--val-stereo", help="Stereo depth of those val frames (default: --stereo).")] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Checkpoint (default models/NAME.pt).")] = None,
-    log: Annotated[Path | None, typer.Option("--log", help="Per-epoch CSV (default reports/train/NAME.csv).")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Training seed (default: the first of train.seeds).")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Checkpoint (default models/seedS/NAME.pt; references models/reference/NAME.pt).")] = None,
+    log: Annotated[Path | None, typer.Option("--log", help="Per-epoch CSV (default reports/train/seedS/NAME.csv).")] = None,
 ) -> None:
     """Train one model on the train split and write its checkpoint and per-epoch log."""
     import torch
@@ -46,9 +47,15 @@ def train(
     from reliocc.engine.training import epoch_validation, join_process_group, leave_process_group, train_to_files
     from reliocc.models.config import TRIVIAL_MODELS, is_trivial
 
-    p = load(params, sets, seed=int, device=str, data=DataParams, models=ModelsParams, train=TrainSettings)
+    from reliocc.seeds import seed_folder
+
+    p = load(params, sets, device=str, data=DataParams, models=ModelsParams, train=TrainSettings)
     if not is_trivial(model) and model not in p.models.online:
         raise ParamsError(f"models.online: no model {model!r} (known: {', '.join([*p.models.online, *TRIVIAL_MODELS])})")
+    seed = p.train.seeds[0] if seed is None else seed
+    folder = "reference" if is_trivial(model) else seed_folder(seed)
+    out = out or Path("models") / folder / f"{model}.pt"
+    log = None if is_trivial(model) else log or Path("reports/train") / folder / f"{model}.csv"
     world, local_rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("LOCAL_RANK", "0"))
     device = join_process_group(resolve_device(p.device), world, local_rank)
     torch.set_num_threads(p.train.threads)
@@ -62,15 +69,14 @@ def train(
         after_epoch = epoch_validation(val, every=p.train.val_every, batch_size=p.train.batch_size, device=device)
     result = train_to_files(
         model, dataset, architecture=None if is_trivial(model) else p.models.architecture,
-        method=None if is_trivial(model) else p.models.online[model], settings=p.train, seed=p.seed,
-        fingerprint=fingerprint, checkpoint=out or Path("models") / f"{model}.pt",
-        log=None if is_trivial(model) else log or Path("reports/train") / f"{model}.csv",
+        method=None if is_trivial(model) else p.models.online[model], settings=p.train, seed=seed,
+        fingerprint=fingerprint, checkpoint=out, log=log,
         device=device, progress=progress_enabled(), after_epoch=after_epoch,
     )
     leave_process_group()
     if result.checkpoint_sha256 is None:  # not rank 0
         return
-    record_timing("train", model, result.wall_time_s, scans=len(dataset), world_size=world)
+    record_timing("train", f"{model}-{folder}", result.wall_time_s, scans=len(dataset), world_size=world)
     what = f"{p.train.epochs} epochs, final loss {result.records[-1].loss:.4f}" if result.records else "fitted"
     typer.echo(f"{model}: {what} on {len(dataset)} training scans x {world} rank(s) in {result.wall_time_s:.1f} s "
-               f"-> {out or Path('models') / f'{model}.pt'} ({result.checkpoint_sha256[:12]})")
+               f"-> {out} ({result.checkpoint_sha256[:12]})")

@@ -61,3 +61,20 @@ def torch_generator(seed: int, *names: str | int, device: str | torch.device = "
     import torch
 
     return torch.Generator(device=device).manual_seed(stream_seed(seed, *names))
+
+
+SEED_FOLDER_PREFIX = "seed"
+
+
+def seed_folder(seed: int) -> str:
+    """``seed3``: the folder level that holds training seed 3's checkpoints, logs, metrics, samples and
+    states (``models/seed3/baseline.pt``, ``reports/metrics/clean/seed3/baseline.json``, ...)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"a training seed is an integer >= 0, got {seed!r}")
+    return f"{SEED_FOLDER_PREFIX}{int(seed)}"
+
+
+def parse_seed_folder(name: str) -> int | None:
+    """The seed of a ``seed_folder`` name, None for any other name."""
+    digits = name[len(SEED_FOLDER_PREFIX):] if name.startswith(SEED_FOLDER_PREFIX) else ""
+    return int(digits) if digits.isdigit() and seed_folder(int(digits)) == name else None

@@ -14,7 +14,7 @@ from pipeline.params.models import ModelsParams
 from reliocc.engine.settings import TrainSettings
 
 ALL_SECTIONS: dict[str, Any] = {
-    "seed": int, "device": str, "data": DataParams, "corruptions": CorruptionsParams, "models": ModelsParams,
+    "device": str, "data": DataParams, "corruptions": CorruptionsParams, "models": ModelsParams,
     "train": TrainSettings, "calibrate": CalibrateParams, "evaluate": EvaluateParams, "report": ReportParams,
 }
 

@@ -120,14 +120,21 @@ class EvaluateParams(StrictModel):
         return self
 
 
+class BootstrapParams(StrictModel):
+    """``report.bootstrap``: the intervals of every number of the report (``docs/statistics.md``)."""
+
+    replicates: int = Field(ge=1)
+    seed: int = Field(ge=0)
+    level: float = Field(gt=0, lt=1)
+
+
 class ReportParams(StrictModel):
-    """How ``reliocc report`` draws its figures and judges the paper's claim."""
+    """How ``reliocc report`` draws its figures and judges the paper's claim (paired bootstrap intervals)."""
 
     figure_dpi: int = Field(ge=30, le=600)
-    accuracy_tolerance_pp: float = Field(ge=0)
-    reliability_margin_pp: float = Field(ge=0)
     map_samples: int = Field(ge=0)
     map_condition: str
+    bootstrap: BootstrapParams
 
     @field_validator("map_condition")
     @classmethod

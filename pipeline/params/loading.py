@@ -14,7 +14,7 @@ import yaml
 
 from reliocc.schema import MISSING_KEY, STRICT_KEYS, UNKNOWN_KEY, format_error
 
-TOP_LEVEL = ("seed", "device", "data", "corruptions", "stereo", "models", "train", "calibrate", "evaluate", "report")
+TOP_LEVEL = ("device", "data", "corruptions", "stereo", "models", "train", "calibrate", "evaluate", "report")
 """Every top-level key a params file may hold."""
 
 

@@ -74,7 +74,7 @@ class MetaCalibration(Calibrator):
         """Calibrated probabilities; rejected voxels get exactly 1/C in every class."""
         self._check_inputs(logits, features, depth)
         scaled = F.softmax(temperature_scale(logits, self.temperature), dim=-1)
-        return torch.where(self.accepted(logits)[:, None], scaled, torch.full_like(scaled, 1.0 / self.num_classes))
+        return scaled.masked_fill_(~self.accepted(logits)[:, None], 1.0 / self.num_classes)  # in place: no second (N, C)
 
     def prepare(self, outputs: VoxelOutputs, *, generator: torch.Generator):  # type: ignore[override]
         entropy = predictive_entropy(outputs.logits).cpu()

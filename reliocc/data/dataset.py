@@ -8,7 +8,9 @@ frames before the sequence's first repeat it), ``intrinsics`` (3, 3) of the resi
 (T, H, W) metres along the ray (inf = sky; the rendered depth, an oracle for experiments) and with
 ``stereo_root`` ``stereo`` (T, H, W) metres along the ray from the stereo pair (inf = no depth;
 ``reliocc stereo``). Images are resized with ``cv2.INTER_AREA`` and the intrinsics scaled with pixel
-centres at integers; depth maps are resized by nearest neighbour (so inf stays inf).
+centres at integers; depth maps are resized by nearest neighbour (so inf stays inf). The
+``evidence*`` fields stay None here: a caller that keeps samples may store a network's stereo
+evidence in them (``reliocc.engine.train.CachedSamples``), computed once instead of every epoch.
 """
 
 from __future__ import annotations
@@ -48,6 +50,9 @@ class Sample:
     sequence: str
     frame: int
     stereo: torch.Tensor | None = None
+    evidence: torch.Tensor | None = None
+    evidence_weights: torch.Tensor | None = None
+    evidence_key: str | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -62,6 +67,9 @@ class Batch:
     sequence: tuple[str, ...]
     frame: torch.Tensor
     stereo: torch.Tensor | None = None
+    evidence: torch.Tensor | None = None
+    evidence_weights: torch.Tensor | None = None
+    evidence_key: str | None = None
 
     def to(self, device: torch.device | str, non_blocking: bool = False) -> Batch:
         """The batch with every tensor on ``device``."""
@@ -84,6 +92,9 @@ def collate_samples(samples: list[Sample]) -> Batch:
         if any((getattr(s, key) is not None) != given for s in samples):
             raise ConfigError(f"collate_samples: either every sample has {key} or none has")
     with_depth, with_stereo = samples[0].depth is not None, samples[0].stereo is not None
+    key = samples[0].evidence_key  # precomputed stereo evidence only when every sample has the same kind
+    evidence = key is not None and all(s.evidence_key == key for s in samples)
+    weights = evidence and all(s.evidence_weights is not None for s in samples)
     return Batch(
         images=torch.stack([s.images for s in samples]),
         intrinsics=torch.stack([s.intrinsics for s in samples]),
@@ -93,6 +104,9 @@ def collate_samples(samples: list[Sample]) -> Batch:
         sequence=tuple(s.sequence for s in samples),
         frame=torch.tensor([s.frame for s in samples], dtype=torch.int64),
         stereo=torch.stack([s.stereo for s in samples]) if with_stereo else None,  # type: ignore[misc]
+        evidence=torch.stack([s.evidence for s in samples]) if evidence else None,  # type: ignore[misc]
+        evidence_weights=torch.stack([s.evidence_weights for s in samples]) if weights else None,  # type: ignore[misc]
+        evidence_key=key if evidence else None,
     )
 
 

@@ -84,7 +84,7 @@ def _stored(out_dir: Path, extra_dirs: list[Path], head: str) -> str | None:
 
 
 def evaluate_condition(
-    dataset: OccupancyDataset,
+    dataset: OccupancyDataset | CachedSamples,
     *,
     condition: str,
     networks: list[Network],
@@ -99,7 +99,8 @@ def evaluate_condition(
     states_dir: Path | None = None,
     reuse: bool = True,
 ) -> dict[str, str]:
-    """Evaluate ``networks`` (and ``calibrators`` on ``calibration_base``) under ``condition``.
+    """Evaluate ``networks`` (and ``calibrators`` on ``calibration_base``) under ``condition``; pass
+    a ``CachedSamples`` to share the decoded frames (and stereo evidence) between calls.
 
     Returns:
         {head: "evaluated" | "re-used"} for every head written.
@@ -109,7 +110,7 @@ def evaluate_condition(
     if (states_dir is None) != (settings.state_prr_bins == 0):
         raise ConfigError("evaluate_condition: give states_dir exactly when settings.state_prr_bins > 0")
     extra_dirs = [d for d in (samples_dir, states_dir) if d is not None]
-    cached = CachedSamples(dataset)  # decoded once for every model
+    cached = dataset if isinstance(dataset, CachedSamples) else CachedSamples(dataset)  # decoded once for every model
     status: dict[str, str] = {}
     for net in networks:
         sha = file_sha256(net.checkpoint)

@@ -20,7 +20,8 @@ from torch.utils.data import DataLoader
 
 from reliocc.calibration.files import load_calibrator
 from reliocc.data.dataset import OccupancyDataset, collate_samples
-from reliocc.engine.infer import run_evaluation
+from reliocc.engine.infer import run_evaluation, spread_samples
+from reliocc.engine.train import CachedSamples
 from reliocc.metrics.scan_states import ScanStates
 from reliocc.models.checkpoint import file_sha256, load_checkpoint
 from reliocc.models.config import Architecture, Method, is_trivial
@@ -34,7 +35,7 @@ class EvaluationSettings:
         batch_size: scans per forward pass.
         workers: DataLoader worker processes (results do not depend on it).
         ece_bins, prr_bins: metric bins (``evaluate.metrics``).
-        save_samples: scans per head kept for the figures (0 = none).
+        save_samples: scans per head kept for the figures (0 = none), ``spread_samples`` over the streets.
         seed: master seed of the MC-dropout test masks.
         state_prr_bins: PRR bins of the per-scan states kept for the bootstrap (0 = no states).
         street_frames: a sequence is split into streets of this many frames (0 = one per sequence).
@@ -99,12 +100,14 @@ def evaluate_checkpoint(
         heads[head] = load_calibrator(path, base_checkpoint_sha256=model_sha)
     if calibrators:
         mc_samples = 1
+    if isinstance(dataset, CachedSamples):  # the stereo evidence once for every model with the same geometry settings
+        dataset.use_evidence(net, collate_samples)
     loader = DataLoader(dataset, batch_size=settings.batch_size, shuffle=False, collate_fn=collate_samples,
                         num_workers=settings.workers)
     result = run_evaluation(
         net, loader, device, calibrators=heads, mc_samples=mc_samples,
         metric_kwargs={"ece_bins": settings.ece_bins, "prr_bins": settings.prr_bins},
-        save_samples=settings.save_samples if with_samples else 0,
+        save_samples=spread_samples(dataset.items, settings.save_samples) if with_samples else (),
         uncertainty=getattr(net, "uncertainty", None) is not None, seed=settings.seed,
         state_prr_bins=settings.state_prr_bins, street_frames=settings.street_frames,
     )

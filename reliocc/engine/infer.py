@@ -9,7 +9,7 @@ accumulators' tallies and the few saved samples are kept.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,6 +37,17 @@ def centre_depth(model: nn.Module, device: torch.device | str) -> torch.Tensor:
 def _flat(volume: torch.Tensor) -> torch.Tensor:
     """(B, C, X, Y, Z) -> (B * X * Y * Z, C)."""
     return volume.movedim(1, -1).reshape(-1, volume.shape[1])
+
+
+def _voxels_last(volume: torch.Tensor) -> torch.Tensor:
+    """(B, C, X, Y, Z) -> a (B, X * Y * Z, C) view (a copy only when the volume cannot be viewed so)."""
+    return volume.reshape(volume.shape[0], volume.shape[1], -1).transpose(1, 2)
+
+
+def _valid_rows(volume: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """``_flat(volume)[valid.reshape(-1)]`` without copying the whole volume first: (M, C) rows of the
+    (B, N) mask ``valid``, in the same (scan, voxel) order."""
+    return _voxels_last(volume)[valid]
 
 
 @torch.no_grad()
@@ -70,7 +81,7 @@ class Evaluation:
 
     Attributes:
         metrics: {head name: ``OccupancyMetrics.compute()`` dict}.
-        samples: {head name: arrays of the first ``save_samples`` samples (the npz contract)}.
+        samples: {head name: arrays of the ``save_samples`` scans (the npz contract)}.
         num_samples: scans evaluated.
         states: {head name: per-scan metric states} when asked for (``state_prr_bins``).
     """
@@ -81,12 +92,29 @@ class Evaluation:
     states: dict[str, ScanStates] = field(default_factory=dict)
 
 
-class _SampleKeeper:
-    """Keeps the labels, predictions, confidence and sigma per head of up to ``limit`` scans, the
-    first scan of each sequence in loader order (so the figures show different streets)."""
+def spread_samples(items: Sequence[tuple[str, int]], limit: int) -> list[tuple[str, int]]:
+    """Up to ``limit`` (sequence, frame) items chosen to differ: each sequence's first scan, then each
+    one's last, then its middle, then the rest, sequences taken in turn (figures show different streets)."""
+    by_sequence: dict[str, list[int]] = {}
+    for sequence, frame in items:
+        by_sequence.setdefault(str(sequence), []).append(int(frame))
+    queues = []
+    for sequence, frames in by_sequence.items():
+        frames = sorted(frames)
+        order = [frames[0], frames[-1], frames[len(frames) // 2], *frames]
+        queues.append([(sequence, f) for f in dict.fromkeys(order)])
+    chosen: list[tuple[str, int]] = []
+    for position in range(max((len(q) for q in queues), default=0)):
+        chosen += [q[position] for q in queues if position < len(q)]
+    return chosen[:limit]
 
-    def __init__(self, limit: int) -> None:
-        self.limit = limit
+
+class _SampleKeeper:
+    """Keeps the labels, predictions, confidence and sigma per head of the scans ``wanted`` names
+    (``(sequence, frame)``), in loader order."""
+
+    def __init__(self, wanted: Collection[tuple[str, int]]) -> None:
+        self.wanted_ids = set(wanted)
         self.parts: dict[str, dict[str, list[np.ndarray]]] = {}
         self.meta: dict[str, list[Any]] = {"sequence": [], "frame": []}
 
@@ -95,7 +123,7 @@ class _SampleKeeper:
         chosen: list[int] = []
         frames = torch.as_tensor(batch.frame).reshape(-1).tolist()
         for i, sequence in enumerate(batch.sequence):
-            if len(self.meta["sequence"]) < self.limit and str(sequence) not in self.meta["sequence"]:
+            if (str(sequence), int(frames[i])) in self.wanted_ids:
                 self.meta["sequence"].append(str(sequence))
                 self.meta["frame"].append(int(frames[i]))
                 chosen.append(i)
@@ -157,7 +185,7 @@ def run_evaluation(
     calibrators: Mapping[str, nn.Module | None] | None = None,
     mc_samples: int = 1,
     metric_kwargs: Mapping[str, Any] | None = None,
-    save_samples: int = 0,
+    save_samples: Collection[tuple[str, int]] = (),
     uncertainty: bool = False,
     seed: int = 0,
     state_prr_bins: int = 0,
@@ -174,8 +202,8 @@ def run_evaluation(
         mc_samples: > 1 averages the softmax of that many MC-dropout passes (MC-dropout models only;
             calibrators then cannot be applied).
         metric_kwargs: ``OccupancyMetrics`` arguments (``ece_bins``, ``prr_bins``, ...).
-        save_samples: keep this many scans' arrays per head (``Evaluation.samples``): the first
-            scan of each of the first ``save_samples`` sequences.
+        save_samples: the (sequence, frame) of the scans whose arrays are kept per head
+            (``Evaluation.samples``; ``spread_samples`` picks ones that differ).
         uncertainty: also rank PRR by the model's sigma (raw head of models with an uncertainty head).
         seed: master seed of the MC-dropout masks (stream ``evaluate/mc_dropout``, drawn in batch order).
         state_prr_bins: > 0 also keeps every scan's tallies per head (``Evaluation.states``, PRR
@@ -199,7 +227,11 @@ def run_evaluation(
     generator = torch_generator(seed, "evaluate", "mc_dropout", device=device) if mc_samples > 1 else None
     calibrated = {name: c for name, c in heads.items() if c is not None}
     depth = centre_depth(model, device) if calibrated else None
+    # What the calibrators read besides the logits (a module without the flags gets everything).
     needs_features = any(getattr(c, "needs_features", True) for c in calibrated.values())
+    needs_depth = any(getattr(c, "needs_depth", True) for c in calibrated.values())
+    names = list(heads)
+    raw_later = {name: any(heads[later] is None for later in names[i + 1:]) for i, name in enumerate(names)}
     scans = 0
     for batch in loader:
         batch = batch.to(device)
@@ -217,19 +249,22 @@ def run_evaluation(
         sigma = None if out is None else out.sigma
         if calibrated:
             assert out is not None and depth is not None
-            valid = (labels != IGNORE).reshape(-1)
-            logits = _flat(out.logits)[valid].float()
-            features = _flat(out.features)[valid].float() if needs_features else None
-            voxel_depth = depth.repeat(b)[valid]
+            valid = (labels != IGNORE).reshape(b, -1)  # (B, N)
+            logits = _valid_rows(out.logits, valid).float()
+            features = _valid_rows(out.features, valid).float() if needs_features else None
+            voxel_depth = depth.expand(b, -1)[valid] if needs_depth else None
+        shared: torch.Tensor | None = None
         for name, calibrator in heads.items():
             head_probs = probs
             if calibrator is not None:
                 # Calibrated at the valid voxels only (the metrics read nothing else); the other
                 # voxels keep the raw softmax, and the saved samples get full calibrated volumes.
-                head_probs = probs.clone()
-                flat = head_probs.movedim(1, -1).reshape(-1, probs.shape[1])
-                flat[valid] = calibrator(logits, features=features, depth=voxel_depth)
-                head_probs = flat.reshape(b, *labels.shape[1:], -1).movedim(-1, 1)
+                # The calibrated heads take turns in one volume (each overwrites the same valid
+                # voxels and kept scans): the raw one itself unless a raw head still has to read it.
+                if shared is None:
+                    shared = probs.clone(memory_format=torch.contiguous_format) if raw_later[name] else probs.contiguous()
+                head_probs = shared
+                _voxels_last(head_probs)[valid] = calibrator(logits, features=features, depth=voxel_depth)
                 if keep:
                     whole = calibrator(_flat(out.logits[keep]).float(), features=_flat(out.features[keep]).float(),
                                        depth=depth.repeat(len(keep)))

@@ -23,9 +23,11 @@ class OccupancyLossWeights:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class TrainSettings:
-    """Optimisation of an online model (the seed is passed beside it).
+    """Optimisation of an online model (the seed of one run is passed beside it).
 
     Attributes:
+        seeds: the training seeds of the benchmark: every online model is trained once per seed
+            (a matrix axis of the train, calibrate and evaluate stages); a single run takes one.
         epochs: passes over the train split.
         lr: AdamW peak learning rate; cosine decay to ``lr * final_lr_ratio`` over all steps.
         final_lr_ratio: see ``lr``.
@@ -40,6 +42,7 @@ class TrainSettings:
             ``val_*`` columns (0 = never); it never feeds back into training.
     """
 
+    seeds: tuple[int, ...]
     epochs: int
     lr: float
     final_lr_ratio: float
@@ -53,6 +56,8 @@ class TrainSettings:
     val_every: int
 
     def __post_init__(self) -> None:
+        if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
+            raise ConfigError(f"train.seeds must be distinct integers >= 0, at least one, got {list(self.seeds)!r}")
         for key in ("epochs", "batch_size", "threads"):
             if getattr(self, key) < 1:
                 raise ConfigError(f"train.{key} must be >= 1, got {getattr(self, key)!r}")

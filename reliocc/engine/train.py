@@ -12,6 +12,7 @@ step, like ``DistributedSampler``), so the effective batch is ``batch_size * wor
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -55,22 +56,45 @@ class EpochRecord:
 
 
 class CachedSamples(Dataset):
-    """A dataset wrapper that keeps every loaded sample in memory (decode each scan once)."""
+    """A dataset wrapper that keeps every loaded sample in memory (decode each scan once) and, after
+    ``use_evidence(model, collate)``, the model's stereo evidence with it (computed once per sample
+    instead of every epoch and for every model sharing the geometry settings: ``evidence_key``)."""
 
     def __init__(self, dataset: Dataset) -> None:
         self.dataset = dataset
         self.cache: dict[int, Any] = {}
+        self.evidence: tuple[nn.Module, Callable[[Sequence[Any]], Any]] | None = None
+
+    def use_evidence(self, model: nn.Module, collate: Callable[[Sequence[Any]], Any]) -> CachedSamples:
+        """Attach ``model.stereo_evidence`` of each sample (models without stereo geometry: nothing)."""
+        architecture = getattr(model, "architecture", None)
+        if architecture is not None and architecture.geometry:
+            self.evidence = (model, collate)
+        return self
+
+    def _with_evidence(self, sample: Any) -> Any:
+        model, collate = self.evidence  # type: ignore[misc]
+        if getattr(sample, "evidence_key", model.evidence_key) == model.evidence_key:  # has it, or cannot hold it
+            return sample
+        device = next(model.buffers()).device
+        channels, weights = model.stereo_evidence(collate([sample]).to(device))
+        return dataclasses.replace(sample, evidence=channels[0].cpu(), evidence_key=model.evidence_key,
+                                   evidence_weights=None if weights is None else weights[0].cpu())
 
     def __len__(self) -> int:
         return len(self.dataset)
 
     def __getitem__(self, index: int) -> Any:
-        if index not in self.cache:
-            self.cache[index] = self.dataset[index]
-        return self.cache[index]
+        sample = self.cache.get(index)
+        if sample is None:
+            sample = self.dataset[index]
+        if self.evidence is not None:
+            sample = self._with_evidence(sample)
+        self.cache[index] = sample
+        return sample
 
     def __getattr__(self, name: str) -> Any:  # the wrapped dataset's attributes (model_grid, items, ...)
-        if name in ("dataset", "cache"):
+        if name in ("dataset", "cache", "evidence"):
             raise AttributeError(name)
         return getattr(self.dataset, name)
 
@@ -159,7 +183,7 @@ def train_model(
     params = [p for p in model.parameters() if p.requires_grad]
     optimiser = torch.optim.AdamW(params, lr=settings.lr, weight_decay=settings.weight_decay)
     if settings.cache_samples:
-        dataset = CachedSamples(dataset)
+        dataset = CachedSamples(dataset).use_evidence(model, collate)
     batches = EpochBatches(len(dataset), settings.batch_size, seed=seed, rank=rank, world=world)
     loader = DataLoader(
         dataset,

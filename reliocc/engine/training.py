@@ -122,10 +122,12 @@ def epoch_validation(dataset: OccupancyDataset, *, every: int, batch_size: int, 
     from reliocc.engine.infer import run_evaluation
     from reliocc.engine.train import CachedSamples
 
-    loader = DataLoader(CachedSamples(dataset), batch_size=batch_size, shuffle=False, collate_fn=collate_samples)
+    cached = CachedSamples(dataset)
+    loader = DataLoader(cached, batch_size=batch_size, shuffle=False, collate_fn=collate_samples)
 
     def validate(model: nn.Module, record: EpochRecord) -> None:
         if every and record.epoch % every == 0:
+            cached.use_evidence(model, collate_samples)
             metrics = run_evaluation(model, loader, device, metric_kwargs={"prr_bins": 1000}).metrics
             record.val.update({k: float(next(iter(metrics.values()))[k]) for k in VAL_METRICS})
 

@@ -25,7 +25,8 @@ from torch import nn
 from reliocc.data.grid import VoxelGrid
 from reliocc.errors import ConfigError
 from reliocc.models.config import Architecture, DULMethod, HAUMethod, MCDMethod, Method, ReliOccMethod
-from reliocc.models.encoder import ImageEncoder, conv_block
+from reliocc.models.bev import BevNet
+from reliocc.models.encoder import ImageEncoder
 from reliocc.models.initialisation import init_parameters
 from reliocc.models.geometry import GEOMETRY_CHANNELS, point_density, ray_evidence, signed_distances, surface_weights
 from reliocc.models.lifting import (
@@ -53,6 +54,8 @@ class CameraInputs(Protocol):
     intrinsics: torch.Tensor  # (B, 3, 3) pixels of the resized image
     velo_to_cam: torch.Tensor  # (B, T, 4, 4) current velodyne -> camera of frame t
     stereo: torch.Tensor | None  # (B, T, H, W) metres along the ray, inf = no depth (``geometry`` models)
+    # Optional, from ``OccupancyNet.stereo_evidence`` of an earlier pass (used when evidence_key matches):
+    # evidence (B, GEOMETRY_CHANNELS, N), evidence_weights (B, T, N) or None, evidence_key str or None.
 
 
 def channel_matmul(weight: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
@@ -82,34 +85,6 @@ class VoxelContext:
     base: torch.Tensor
     columns: torch.Tensor
     prior: torch.Tensor | None = None
-
-
-class BevNet(nn.Module):
-    """2D network over the bird's-eye view at full, 1/2 and 1/4 resolution with skip connections.
-
-    Shape:
-        (B, cin, X, Y) -> (B, cout, X, Y).
-    """
-
-    def __init__(self, cin: int, channels: int, blocks: int, cout: int, *, groups: int) -> None:
-        super().__init__()
-        self.stem = nn.Sequential(nn.Conv2d(cin, channels, 1, bias=False), nn.GroupNorm(groups, channels), nn.ReLU(inplace=True))
-        self.down = conv_block(channels, channels, stride=2, groups=groups)
-        self.blocks = nn.ModuleList(conv_block(channels, channels, dilation=1 + i % 2, groups=groups) for i in range(blocks))
-        self.down2 = conv_block(channels, channels, stride=2, groups=groups)
-        self.context = conv_block(channels, channels, groups=groups)
-        self.up = conv_block(channels, channels, groups=groups)
-        self.out = nn.Conv2d(channels, cout, 1)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        full = self.stem(x)
-        half = self.down(full)
-        for block in self.blocks:
-            half = half + block(half)
-        quarter = self.context(self.down2(half))
-        half = half + F.interpolate(quarter, size=half.shape[-2:], mode="bilinear", align_corners=False)
-        full = full + F.interpolate(half, size=full.shape[-2:], mode="bilinear", align_corners=False)
-        return self.out(self.up(full))
 
 
 class OccupancyNet(nn.Module):
@@ -196,6 +171,27 @@ class OccupancyNet(nn.Module):
                     "(give the dataset its stereo_root: `reliocc stereo dataset` writes it)"
                 )
 
+    @property
+    def evidence_key(self) -> str:
+        """What the stereo evidence depends on besides the inputs: grid, visibility and fusion settings."""
+        a = self.architecture
+        return f"grid={self.grid.shape}@{self.grid.voxel_size}{tuple(self.grid.origin)} min_depth={a.min_depth_m} fusion={a.fusion}"
+
+    @torch.no_grad()
+    def stereo_evidence(self, inputs: CameraInputs) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The stereo geometry channels (B, GEOMETRY_CHANNELS, N) and the per-frame fusion weights
+        (B, T, N) (None unless ``fusion: surface``): measured evidence, nothing to learn, so a caller
+        may compute it once per sample and pass it back as ``inputs.evidence`` (``evidence_key``)."""
+        if getattr(inputs, "evidence", None) is not None and getattr(inputs, "evidence_key", None) == self.evidence_key:
+            return inputs.evidence, getattr(inputs, "evidence_weights", None)
+        self._check(inputs)
+        h, w = inputs.images.shape[-2:]
+        grid, visible, _ = project_points(self.centres, inputs.intrinsics, inputs.velo_to_cam, (w, h), self.architecture.min_depth_m)
+        s, observed = signed_distances(self.centres, inputs.velo_to_cam, grid, visible, inputs.stereo, self.grid.voxel_size)
+        channels = torch.cat([ray_evidence(s, observed),
+                              point_density(inputs.stereo, inputs.intrinsics, inputs.velo_to_cam, self.grid)], dim=1)
+        return channels, surface_weights(s, observed) if self.architecture.fusion == "surface" else None
+
     def lift(self, inputs: CameraInputs) -> torch.Tensor:
         """Image features pooled over frames at every voxel, the stereo geometry evidence (with
         ``geometry``) and the voxel's position: (B, Cl, N)."""
@@ -209,13 +205,8 @@ class OccupancyNet(nn.Module):
         parts = []
         weights = None
         if a.geometry:
-            with torch.no_grad():  # measured evidence: nothing to learn before the MLP
-                s, observed = signed_distances(self.centres, inputs.velo_to_cam, grid, visible, inputs.stereo,
-                                               self.grid.voxel_size)
-                parts = [ray_evidence(s, observed),
-                         point_density(inputs.stereo, inputs.intrinsics, inputs.velo_to_cam, self.grid)]
-                if a.fusion == "surface":
-                    weights = surface_weights(s, observed)
+            evidence, weights = self.stereo_evidence(inputs)
+            parts = [evidence]
 
         def pooled(frames: slice, count: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
             fmap = self.encoder(images[:, frames].reshape(b * count, 3, h, w))

@@ -19,11 +19,13 @@ from reliocc.report.figures.maps import error_uncertainty_figure
 from reliocc.report.figures.robustness import robustness_figure
 from reliocc.report.figures.training import training_figure
 from reliocc.report.inputs import ReportInputs, gather_inputs, read_samples
+from reliocc.report.intervals import BootstrapSettings, Stats
 from reliocc.report.provenance import collect_provenance
 from reliocc.report.readme import ReadmeContent, render_readme
 from reliocc.report.reading import honest_reading
-from reliocc.report.summary import build_summary
-from reliocc.report.verdicts import Judge, MarginJudge
+from reliocc.report.seeds import seed_folder
+from reliocc.report.summary import build_summary, standard_comparisons
+from reliocc.report.verdicts import BootstrapJudge
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MAP_MODELS = (BASELINE, PROPOSED)
@@ -31,13 +33,13 @@ MAP_MODELS = (BASELINE, PROPOSED)
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ReportSettings:
-    """Values from the ``report`` params section (fractions, not percent) and what was meant to run."""
+    """Values from the ``report`` params section and what was meant to run (``train.seeds``: ``seeds``)."""
 
     figure_dpi: int
-    accuracy_tolerance: float
-    reliability_margin: float
     map_samples: int
     map_condition: str
+    bootstrap: BootstrapSettings = field(default_factory=BootstrapSettings)
+    seeds: tuple[int, ...] = (0,)  # training seeds of every network and calibrator
     online_models: tuple[str, ...] = ()  # trained networks, run under every condition (each has a training log)
     offline_methods: tuple[str, ...] = ()  # calibrators on the frozen network, run under every condition
     references: tuple[str, ...] = ()  # trivial predictors, run on clean only
@@ -46,11 +48,6 @@ class ReportSettings:
     @property
     def roles(self) -> Roles:
         return Roles(online=self.online_models, offline=self.offline_methods, references=self.references)
-
-    @property
-    def judge(self) -> Judge:
-        """The rule behind every verdict of the reading (``reliocc.report.verdicts``)."""
-        return MarginJudge(tolerance=self.accuracy_tolerance, margin=self.reliability_margin)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -66,6 +63,7 @@ class ReportSources:
     timings: Path | None = None  # untracked stage timings (logs/timings), shown in the provenance when present
     calibration: Path | None = None  # the offline calibrators' fitting curves (reports/calibration/<method>.csv)
     stereo: Path | None = None  # stereo diagnostics per condition (reports/stereo/<condition>.json)
+    states: Path | None = None  # every val scan's tallies (artifacts/states/<condition>/seed<k>/<model>.npz)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -80,22 +78,37 @@ class ReportResult:
     reading: dict = field(default_factory=dict)
 
 
+def _expected_file(root: Path, condition: str, model: str, seed: int | None, suffix: str) -> str:
+    folder = root / condition if seed is None else root / condition / seed_folder(seed)
+    return f"`{folder / (model + suffix)}`"
+
+
 def find_missing(inputs: ReportInputs, sources: ReportSources, settings: ReportSettings) -> list[str]:
-    """Human-readable list of the expected inputs that are absent (in a stable order)."""
+    """Human-readable list of the expected inputs that are absent (in a stable order): every seed's metrics and
+    states files of every network and calibrator under every condition, the references' clean ones, the first
+    seed's training logs and map samples, the stereo diagnostics, the preview."""
     missing = []
     if not sources.metrics.is_dir():
         missing.append(f"metrics folder `{sources.metrics}`")
-    expected = [(m, settings.conditions) for m in (*settings.online_models, *settings.offline_methods)]
-    expected += [(m, (CLEAN,)) for m in settings.references]
-    for model, conditions in expected:
+    if sources.states is not None and not sources.states.is_dir():
+        missing.append(f"states folder `{sources.states}` (no intervals)")
+    seeds, first = settings.seeds or (0,), (settings.seeds or (0,))[0]
+    expected = [(m, settings.conditions, seeds) for m in (*settings.online_models, *settings.offline_methods)]
+    expected += [(m, (CLEAN,), (None,)) for m in settings.references]
+    for model, conditions, model_seeds in expected:
         for condition in conditions:
-            if (model, condition) not in inputs.runs:
-                missing.append(f"`{sources.metrics / condition / (model + '.json')}`")
+            found = inputs.seed_runs.get((model, condition), {})
+            states = inputs.state_paths.get((model, condition), {})
+            for seed in model_seeds:
+                if seed not in found:
+                    missing.append(_expected_file(sources.metrics, condition, model, seed, ".json"))
+                elif sources.states is not None and sources.states.is_dir() and seed not in states:
+                    missing.append(_expected_file(sources.states, condition, model, seed, ".npz"))
         if model in settings.online_models and model not in inputs.train_logs:
-            missing.append(f"`{sources.train / (model + '.csv')}`")
+            missing.append(f"`{sources.train / seed_folder(first) / (model + '.csv')}`")
     for model in MAP_MODELS:
         if model in settings.online_models and (model, settings.map_condition) not in inputs.sample_paths:
-            missing.append(f"`{sources.samples / settings.map_condition / (model + '.npz')}`")
+            missing.append(_expected_file(sources.samples, settings.map_condition, model, first, ".npz"))
     if sources.stereo is not None and not sources.stereo.is_dir():
         missing.append(f"stereo diagnostics folder `{sources.stereo}`")
     elif sources.stereo is not None:
@@ -126,7 +139,8 @@ def _copy_preview(preview: Path | None, folder: Path) -> Path | None:
     return target
 
 
-def _draw_figures(inputs: ReportInputs, sources: ReportSources, settings: ReportSettings, folder: Path) -> dict:
+def _draw_figures(inputs: ReportInputs, sources: ReportSources, settings: ReportSettings, folder: Path,
+                  stats: Stats) -> dict:
     dpi = settings.figure_dpi
     online = {m: inputs.train_logs[m] for m in settings.online_models if m in inputs.train_logs}
     offline = {m: inputs.train_logs[m] for m in settings.offline_methods if m in inputs.train_logs}
@@ -135,8 +149,9 @@ def _draw_figures(inputs: ReportInputs, sources: ReportSources, settings: Report
         for m in MAP_MODELS if (m, settings.map_condition) in inputs.sample_paths
     }
     return {
-        "robustness_semantic": robustness_figure(inputs, "sem", folder / "robustness_semantic.png", dpi=dpi),
-        "robustness_geometric": robustness_figure(inputs, "geo", folder / "robustness_geometric.png", dpi=dpi),
+        "robustness_semantic": robustness_figure(inputs, "sem", folder / "robustness_semantic.png", dpi=dpi, stats=stats),
+        "robustness_geometric": robustness_figure(inputs, "geo", folder / "robustness_geometric.png", dpi=dpi,
+                                                  stats=stats),
         "reliability": reliability_figure(inputs, folder / "reliability_diagrams.png", dpi=dpi),
         "rejection": rejection_figure(inputs, folder / "rejection_curves.png", dpi=dpi),
         "maps": error_uncertainty_figure(samples, folder / "error_uncertainty_maps.png", dpi=dpi,
@@ -160,30 +175,37 @@ def build_report(
 ) -> ReportResult:
     """Read every input, then write ``out/figures/``, ``out/summary.json`` and ``out/README.md``."""
     train_dirs = [d for d in (sources.train, sources.calibration) if d is not None]
-    inputs = gather_inputs(sources.metrics, train_dirs, sources.samples, settings.roles, sources.stereo)
+    inputs = gather_inputs(sources.metrics, train_dirs, sources.samples, settings.roles, sources.stereo, sources.states,
+                           seeds=settings.seeds)
     _check_preview(sources.preview)
     missing = find_missing(inputs, sources, settings)
+    stats = Stats(inputs, settings=settings.bootstrap)
     notes = sources.notes.read_text() if sources.notes is not None and sources.notes.is_file() else None
-    written = (out, sources.metrics, sources.samples, *train_dirs, *([sources.stereo] if sources.stereo else []))
+    written = (out, sources.metrics, sources.samples, *train_dirs, *(p for p in (sources.stereo, sources.states) if p))
     exclude = sorted({str(p) for p in written} | {"dvc.lock"})
     provenance = collect_provenance(
         inputs, repo=repo, params_hash=params_hash, params_path=params_path, data=sources.data, timings=sources.timings,
         exclude=[r for r in (_relative(p, repo) for p in exclude) if r is not None],
     )
-    judge = settings.judge
+    judge = BootstrapJudge(stats=stats)
     reading_text, reading_facts = honest_reading(inputs, judge=judge)
     figures_dir = out / "figures"
     with atomic_dir(figures_dir) as tmp:
-        drawn = _draw_figures(inputs, sources, settings, tmp)
+        drawn = _draw_figures(inputs, sources, settings, tmp, stats)
     figures = {k: (f"figures/{p.name}" if p is not None else None) for k, p in drawn.items()}
-    summary = build_summary(inputs, reading=reading_facts, missing=missing, provenance=provenance)
+    for candidate, reference, metric in standard_comparisons(inputs):
+        judge.record(candidate, reference, metric)
+    summary = build_summary(inputs, stats=stats, differences=judge.differences(), reading=reading_facts,
+                            missing=missing, provenance=provenance)
+    missing = missing + stats.problems
+    summary["missing"] = missing
     write_json(out / "summary.json", summary)
     content = ReadmeContent(
         inputs=inputs, figures=figures, reading=reading_text, notes=notes, provenance=provenance,
-        missing=missing, judge=judge.describe(), map_condition=settings.map_condition,
+        missing=missing, judge=judge.describe(), map_condition=settings.map_condition, stats=stats,
         sources={k: str(v) for k, v in (("metrics", sources.metrics), ("train", sources.train),
                                          ("calibration", sources.calibration), ("stereo", sources.stereo),
-                                         ("samples", sources.samples)) if v is not None},
+                                         ("samples", sources.samples), ("states", sources.states)) if v is not None},
     )
     readme = out / "README.md"
     with atomic_file(readme) as tmp:

@@ -1,12 +1,15 @@
 """Read the per-run files the report is built from, checking each against the contract.
 
-- ``<metrics>/<condition>/<model>.json``: ``{"model", "condition", "metrics", "run"}``
-  (``docs/architecture.md``, "Per-run files the report reads").
-- ``<train>/<model>.csv``: one row per epoch, ``epoch, loss, <terms>, lr`` and optional ``val_<metric>`` columns.
-- ``<samples>/<condition>/<model>.npz``: ``labels``, ``pred``, ``confidence`` (S, X, Y, Z), optional ``sigma``.
+- ``<metrics>/<condition>/seed<k>/<model>.json`` (a trivial reference: ``<metrics>/<condition>/<model>.json``):
+  ``{"model", "condition", "metrics", "run"}`` (``docs/architecture.md``, "Per-run files the report reads").
+- ``<train>/seed<k>/<model>.csv``: one row per epoch, ``epoch, loss, <terms>, lr`` and optional ``val_<metric>`` columns.
+- ``<samples>/<condition>/seed<k>/<model>.npz``: ``labels``, ``pred``, ``confidence`` (S, X, Y, Z), optional ``sigma``.
+- ``<states>/<condition>/seed<k>/<model>.npz``: every val scan's metric tallies (``reliocc.metrics.scan_states``),
+  indexed here, read by ``reliocc.report.intervals``.
 - ``<stereo>/<condition>.json``: stereo diagnostics, ``{"condition", "total": {"within_5pct", "coverage",
   "median_relative_error", "pixels"}, "sequences": {...}}``; ``train+calib.json`` is the training frames', not a condition.
 
+The flat single-seed layout (no ``seed<k>`` level) is read too: see ``reliocc.report.seeds``.
 A folder or file that is absent is not an error (the report leaves its cells out and lists it);
 a file that is present but does not parse raises ``DataFormatError`` naming it.
 """
@@ -25,6 +28,7 @@ import numpy as np
 from corruptions.registry import CLEAN
 from reliocc.errors import DataFormatError
 from reliocc.report.catalog import SCALAR_METRICS, Roles, is_condition
+from reliocc.report.seeds import assign_seeds, condition_files, first_seed, log_files, mean_record, seed_of
 
 TRAIN_BOOKKEEPING_COLUMNS = ("epoch", "lr", "wall_time_s")
 """Columns of a training CSV that are neither loss terms nor val metrics (``val_*``)."""
@@ -83,10 +87,18 @@ class SampleSet:
 
 @dataclass(slots=True, kw_only=True)
 class ReportInputs:
-    """Everything found on disk; ``runs`` keyed by (model, condition), ``samples`` by the same."""
+    """Everything found on disk; ``runs`` keyed by (model, condition), ``samples`` by the same.
+
+    ``runs`` holds one record per (model, condition): with several training seeds the mean over them
+    (``seeds.mean_record``), each seed's own in ``seed_runs`` (seed None: a reference, no seed).
+    ``train_logs`` and ``sample_paths`` are the first seed's; ``state_paths`` every seed's.
+    """
 
     roles: Roles = field(default_factory=Roles)
+    seeds: tuple[int, ...] = (0,)
     runs: dict[tuple[str, str], RunRecord] = field(default_factory=dict)
+    seed_runs: dict[tuple[str, str], dict[int | None, RunRecord]] = field(default_factory=dict)
+    state_paths: dict[tuple[str, str], dict[int | None, Path]] = field(default_factory=dict)
     train_logs: dict[str, TrainLog] = field(default_factory=dict)
     sample_paths: dict[tuple[str, str], Path] = field(default_factory=dict)
     stereo: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -130,13 +142,9 @@ def _nan_for_null(value: Any) -> Any:
 
 def layout_key(path: Path) -> tuple[str, str]:
     """(model, condition) that a metrics or samples file's place in the tree says:
-    ``<root>/<condition>/<model>.<ext>`` (one folder per condition, written by ``reliocc evaluate condition``)."""
-    return path.stem, path.parent.name
-
-
-def _tree_files(root: Path, suffix: str) -> list[Path]:
-    """``<root>/<condition>/<model><suffix>``, sorted."""
-    return sorted(root.glob(f"*/*{suffix}"))
+    ``<root>/<condition>/[seed<k>/]<model>.<ext>`` (one folder per condition, written by ``reliocc evaluate condition``)."""
+    folder = path.parent
+    return path.stem, (folder.parent.name if seed_of(folder.name) is not None else folder.name)
 
 
 def read_run(path: Path) -> RunRecord:
@@ -247,22 +255,37 @@ def read_stereo(path: Path) -> dict[str, Any]:
     return doc
 
 
+def _by_run(root: Path | None, suffix: str, roles: Roles, seeds: tuple[int, ...]) -> dict[tuple[str, str], dict]:
+    """(model, condition) -> seed -> path of the tree under ``root`` (``seeds.assign_seeds``)."""
+    found: dict[tuple[str, str], dict[int | None, Path]] = {}
+    if root is not None and root.is_dir():
+        for model, condition, seed, path in condition_files(root, suffix):
+            found.setdefault((model, condition), {})[seed] = path
+    return {run: assign_seeds(paths, seeds, run[0] in roles.references) for run, paths in sorted(found.items())}
+
+
 def gather_inputs(metrics_dir: Path | None, train_dirs: list[Path] | tuple[Path, ...] = (), samples_dir: Path | None = None,
-                  roles: Roles | None = None, stereo_dir: Path | None = None) -> ReportInputs:
-    """Read every metrics file, training log and stereo diagnostics found (in sorted order); index the samples files."""
-    inputs = ReportInputs(roles=roles or Roles())
-    if metrics_dir is not None and metrics_dir.is_dir():
-        for path in _tree_files(metrics_dir, ".json"):
-            record = read_run(path)
-            inputs.runs[(record.model, record.condition)] = record
+                  roles: Roles | None = None, stereo_dir: Path | None = None, states_dir: Path | None = None,
+                  seeds: tuple[int, ...] = (0,)) -> ReportInputs:
+    """Read every metrics file, training log and stereo diagnostics found (in sorted order); index the samples
+    and states files. ``seeds``: the expected training seeds (``train.seeds``), the first standing for a flat file."""
+    roles = roles or Roles()
+    inputs = ReportInputs(roles=roles, seeds=tuple(sorted(seeds)) or (0,))
+    for run, paths in _by_run(metrics_dir, ".json", roles, inputs.seeds).items():
+        records = {seed: read_run(path) for seed, path in paths.items()}
+        inputs.seed_runs[run] = records
+        inputs.runs[run] = mean_record(records, SCALAR_METRICS)
     for train_dir in train_dirs:
-        for path in sorted(train_dir.glob("*.csv")) if train_dir.is_dir() else []:
-            inputs.train_logs[path.stem] = read_train_log(path)
+        logs: dict[str, dict[int | None, Path]] = {}
+        for model, seed, path in log_files(train_dir) if train_dir.is_dir() else []:
+            logs.setdefault(model, {})[seed] = path
+        for model, paths in logs.items():
+            inputs.train_logs[model] = read_train_log(first_seed(assign_seeds(paths, inputs.seeds, False)))
     if stereo_dir is not None and stereo_dir.is_dir():
         for path in sorted(stereo_dir.glob("*.json")):
             doc = read_stereo(path)
             inputs.stereo[doc["condition"]] = doc
-    if samples_dir is not None and samples_dir.is_dir():
-        for path in _tree_files(samples_dir, ".npz"):
-            inputs.sample_paths.setdefault(layout_key(path), path)  # the model's own file wins over a copy
+    for run, paths in _by_run(samples_dir, ".npz", roles, inputs.seeds).items():
+        inputs.sample_paths[run] = first_seed(paths)
+    inputs.state_paths = _by_run(states_dir, ".npz", roles, inputs.seeds)
     return inputs

@@ -13,15 +13,15 @@ from reliocc.report.catalog import (
     condition_order,
 )
 from reliocc.report.inputs import ReportInputs
+from reliocc.report.intervals import Stats
+from reliocc.report.robustness_tables import mrr_table, robustness_tables, stereo_condition_table
 from reliocc.report.tables import (
     empty_share,
     format_percent,
     method_table,
-    mrr_table,
     per_class_table,
-    robustness_tables,
     second_view_table,
-    stereo_condition_table,
+    seed_range_table,
 )
 
 TITLE = "# Benchmark report: accuracy and reliability of camera-based semantic occupancy"
@@ -39,6 +39,7 @@ class ReadmeContent:
     missing: list[str]
     judge: str  # how the verdicts are decided, one sentence (``Judge.describe``)
     map_condition: str
+    stats: Stats  # the intervals of every number (``reliocc.report.intervals``)
     sources: Mapping[str, str] = field(default_factory=dict)
 
 
@@ -64,15 +65,18 @@ def _occupied_note(content: ReadmeContent) -> str:
 def _method_sections(content: ReadmeContent) -> list[str]:
     sections = []
     for spec in METHOD_TABLES:
-        table = method_table(spec, content.inputs)
+        table = method_table(spec, content.inputs, stats=content.stats)
         body = table.render() if table else "_No metrics files for these methods on `clean`._"
         note = _occupied_note(content) if "prr_sem_occupied" in spec.metrics and table else None
-        sections.append(_section(spec.title, spec.caption, note, body))
+        seeds = seed_range_table(spec, content.inputs, stats=content.stats)
+        spread = (f"<details><summary>Range over the training seeds (min \u2013 max)</summary>\n\n{seeds.render()}"
+                  "\n\n</details>") if seeds else None
+        sections.append(_section(spec.title, spec.caption, note, body, spread))
     return sections
 
 
 def _stereo_part(content: ReadmeContent) -> list[str]:
-    table = stereo_condition_table(content.inputs)
+    table = stereo_condition_table(content.inputs, stats=content.stats)
     if table is None:
         return []
     parts = [
@@ -98,7 +102,8 @@ def _stereo_part(content: ReadmeContent) -> list[str]:
 def _robustness_section(content: ReadmeContent) -> str:
     parts = [
         "Every model evaluated under the corruptions. The figures show the change from clean (corrupted \u2212 "
-        "clean, pp) with the prior's level relative to each model's clean value dashed; the tables a value per "
+        f"clean, pp) with its paired {100 * content.stats.settings.level:.0f} % interval as an error bar, and the "
+        "prior's level relative to each model's clean value dashed; the tables a value per "
         "condition, then the mean resilience rate mRR = mean over corrupted conditions of metric(corrupted) / "
         "metric(clean) (RoboBEV style; it may exceed 100 %; for ECE, lower is better, so a rate above 100 % "
         "means calibration got worse).",
@@ -106,12 +111,12 @@ def _robustness_section(content: ReadmeContent) -> str:
         _figure(content, "robustness_geometric", "Geometric robustness: change of IoU, PRR_geo, ECE_geo from clean"),
         *_stereo_part(content),
     ]
-    summary = mrr_table(content.inputs, PAPER_COLUMNS)
+    summary = mrr_table(content.inputs, PAPER_COLUMNS, stats=content.stats)
     if summary is None:
         return _section("Robustness under corruption", *parts, "_No model has both clean and corrupted runs._")
     parts += ["### Mean resilience rate", summary.render()]
     for metric in PAPER_COLUMNS:
-        tables = robustness_tables(content.inputs, metric)
+        tables = robustness_tables(content.inputs, metric, stats=content.stats)
         if tables is None:
             continue
         values, rates = tables
@@ -173,11 +178,36 @@ def _definitions(content: ReadmeContent) -> str:
         "- Stereo diagnostics per condition: `within 5 %` is the share of reference-depth pixels whose stereo "
         "depth is within 5 % of it, `coverage` the share with any stereo estimate, `median rel. error` over "
         "the covered pixels.\n"
-        "- Resilience rate RR = metric(corrupted) / metric(clean); mRR its mean over the corrupted conditions.\n"
+        "- Resilience rate RR = metric(corrupted) / metric(clean); mRR its mean over the corrupted conditions. "
+        "Their intervals are percentile intervals of the paired ratio (the same resampled scans in both "
+        "conditions: the val frames are the same under every condition).\n"
+        f"- Intervals (`reliocc.report.intervals`, `docs/statistics.md`): {100 * content.stats.settings.level:.0f} % "
+        "percentile bootstrap intervals "
+        "from every val scan's metric tallies (`artifacts/states`); differences are paired (the same resampled "
+        "scans for both sides). With several training seeds a number is their mean and its interval that of the "
+        "per-replicate mean over seeds.\n"
         f"- Top views: a column is wrong when any valid voxel in it is; its uncertainty is the maximum over "
         f"the column of 1 - confidence (or of sigma). Condition of the maps: `{content.map_condition}`.\n"
         f"- The honest reading's verdicts (`reliocc.report.verdicts`): {content.judge}.",
     )
+
+
+def _interval_note(content: ReadmeContent) -> str:
+    stats = content.stats
+    settings = stats.settings
+    basis = stats.basis()
+    text = (f"`x \u00b1 h`: the value and its {100 * settings.level:.0f} % bootstrap interval (whole val streets "
+            f"resampled, then scans within them; {settings.replicates} replicates, seed {settings.seed}; {basis}); "
+            "h is the larger distance from x to either end, so x \u00b1 h covers the whole interval (exact ends in "
+            "`summary.json`); a value without `\u00b1 h` has no per-scan states. **Bold**: the best of the compared "
+            "rows, only where its paired interval against every other row excludes 0 (the resolved best); no "
+            "bold where the best is not resolved.")
+    seeds = content.inputs.seeds
+    if len(seeds) > 1:
+        text += (f" {len(seeds)} training seeds ({', '.join(map(str, seeds))}): x is the mean over the seeds, "
+                 "`(sd s)` the sample standard deviation over them (min \u2013 max folded out under each table); "
+                 "bold also needs the seed-level t-interval of the per-seed differences to exclude 0.")
+    return text
 
 
 def render_readme(content: ReadmeContent) -> str:
@@ -188,8 +218,9 @@ def render_readme(content: ReadmeContent) -> str:
     header = "\n\n".join([
         TITLE,
         f"Generated by `reliocc report` from {sources or 'the per-run files'}; rebuild it, do not edit it. "
-        "Values in percent with two decimals; \u2191 higher is better, \u2193 lower is better; **bold**: best of the "
-        "compared rows in its column; \u2013: no file, or the metric is undefined for that run.",
+        "Values in percent with two decimals; \u2191 higher is better, \u2193 lower is better; \u2013: no file, or the "
+        "metric is undefined for that run.",
+        _interval_note(content),
         f"{len(inputs.runs)} metrics files: {len(models)} models ({', '.join(f'`{m}`' for m in models) or 'none'}) "
         f"under {len(conditions)} conditions ({', '.join(f'`{c}`' for c in conditions) or 'none'}).",
         "**Missing inputs:** " + "; ".join(content.missing) if content.missing else "All expected inputs were found.",
@@ -200,18 +231,20 @@ def render_readme(content: ReadmeContent) -> str:
         content.reading,
         f"### Human reading\n\n{content.notes.strip()}" if content.notes else None,
     )
-    second = second_view_table(inputs)
-    per_class = per_class_table(inputs)
+    seeds = inputs.seeds
+    first_seed = f" Training seed {seeds[0]}, the first of {len(seeds)}." if len(seeds) > 1 else ""
+    second = second_view_table(inputs, stats=content.stats)
+    per_class = per_class_table(inputs, stats=content.stats)
     figures = [
         _section("Reliability diagrams", "Under each diagram the voxels per confidence bin (log scale).",
                  _figure(content, "reliability", "Reliability diagrams, clean")),
         _section("Rejection curves", "The compared models overlaid per view, each with its random and oracle "
                  "rejection.", _figure(content, "rejection", "Rejection curves, clean")),
         _section("Error and uncertainty maps", f"Saved val frames of `{content.map_condition}` that differ most "
-                 "(different streets first), with a legend of the classes shown.",
+                 f"(different streets first), with a legend of the classes shown.{first_seed}",
                  _figure(content, "maps", "Error maps beside uncertainty maps")),
         _section("Training curves", "Per-epoch loss terms, then the clean-val metrics logged after the epochs "
-                 "that ran validation (none when `val_every` is 0).",
+                 f"that ran validation (none when `val_every` is 0).{first_seed}",
                  _figure(content, "training_online", "Training curves of the online models"),
                  _figure(content, "training_offline", "Fitting curves of the offline calibrators")
                  if content.figures.get("training_offline") else None),

@@ -94,7 +94,7 @@ def test_all_methods_from_one_pass_are_byte_identical_on_rerun(setup, tmp_path: 
         lines = (logs / f"{name}.csv").read_text().splitlines()
         header = lines[0].split(",")
         assert header[:2] == ["epoch", "loss"] and header[-1] == "lr" and len(lines) == 1 + 3
-        assert ("ru" in header) is (name in ("reliocc_cal", "reliocc_cal_rel"))
+        assert ("ru" in header) is (name in ("reliocc_cal", "reliocc_cal_rel", "reliocc_cal_noaffine"))
     # The same methods fitted one at a time draw the same streams: identical files.
     result = calibrate(setup, "--method", "reliocc_cal", "--method", "metac", "--out-dir", str(second))
     assert result.exit_code == 0, result.output

@@ -57,11 +57,14 @@ def test_bad_report_params_are_rejected(tmp_path: Path) -> None:
 
 
 def test_report_params_validation() -> None:
-    good = dict(figure_dpi=110, accuracy_tolerance_pp=1.0, reliability_margin_pp=0.1, map_samples=2,
-                map_condition="fog-strong")
+    good = dict(figure_dpi=110, map_samples=2, map_condition="fog-strong",
+                bootstrap={"replicates": 1000, "seed": 0, "level": 0.95})
     assert ReportParams(**good).map_condition == "fog-strong"
-    for key, value in [("map_condition", "foggy"), ("figure_dpi", 0), ("accuracy_tolerance_pp", -1), ("map_samples", -1)]:
+    for key, value in [("map_condition", "foggy"), ("figure_dpi", 0), ("map_samples", -1)]:
         with pytest.raises(ValidationError, match=key):
             ReportParams(**{**good, key: value})
+    for bad in ({"replicates": 0, "seed": 0, "level": 0.95}, {"replicates": 1000, "seed": 0, "level": 1.0}):
+        with pytest.raises(ValidationError, match="bootstrap"):
+            ReportParams(**{**good, "bootstrap": bad})
     with pytest.raises(ValidationError, match="extra"):
         ReportParams(**good, colour="red")

@@ -64,7 +64,7 @@ def stereo_of(data: Path) -> Path:
 def trained(tiny_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     work = tmp_path_factory.mktemp("work")
     for name in ("baseline", "mcd", "prior", "empty"):
-        folder = "models/reference" if name in ("prior", "empty") else "models"
+        folder = "models/reference" if name in ("prior", "empty") else "models/seed0"
         result = invoke("train", "--model", name, "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data),
                         "--out", work / f"{folder}/{name}.pt", "--log", work / f"reports/train/{name}.csv")
         assert result.exit_code == 0, result.output
@@ -77,7 +77,7 @@ def test_train_writes_checkpoint_and_log(trained: Path) -> None:
     assert list(rows[0])[:6] == ["epoch", "loss", "ce", "geo_scal", "sem_scal", "lr"]
     assert len(rows) == load_all(TINY).train.epochs
     assert not any("wall" in column for column in rows[0])  # versioned: no timings
-    meta = read_checkpoint(trained / "models/baseline.pt")
+    meta = read_checkpoint(trained / "models/seed0/baseline.pt")
     assert meta["model"] == "baseline" and len(meta["extra"]["class_weights"]) == 20
     assert [c for c in rows[0] if c.startswith("val_")] == ["val_iou", "val_miou", "val_ece_sem"]
     assert all(0 <= float(row["val_iou"]) <= 1 for row in rows)  # the val split after every epoch
@@ -89,7 +89,7 @@ def test_train_is_byte_identical_when_repeated(tiny_data: Path, trained: Path, t
     result = invoke("train", "--model", "baseline", "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data),
                     "--out", tmp_path / "again.pt", "--log", tmp_path / "again.csv")
     assert result.exit_code == 0, result.output
-    assert (tmp_path / "again.pt").read_bytes() == (trained / "models/baseline.pt").read_bytes()
+    assert (tmp_path / "again.pt").read_bytes() == (trained / "models/seed0/baseline.pt").read_bytes()
 
 
 @pytest.mark.slow
@@ -99,7 +99,7 @@ def test_train_is_byte_identical_in_another_process(tiny_data: Path, trained: Pa
            "--log", str(tmp_path / "other.csv")]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert (tmp_path / "other.pt").read_bytes() == (trained / "models/baseline.pt").read_bytes()
+    assert (tmp_path / "other.pt").read_bytes() == (trained / "models/seed0/baseline.pt").read_bytes()
 
 
 @pytest.mark.slow
@@ -107,7 +107,7 @@ def test_train_is_byte_identical_in_another_process(tiny_data: Path, trained: Pa
 def test_evaluate_model_writes_the_contract(name: str, tiny_data: Path, trained: Path) -> None:
     out = trained / f"reports/metrics/{name}/clean.json"
     samples = trained / f"artifacts/samples/{name}/clean.npz"
-    folder = "models/reference" if name in ("prior", "empty") else "models"
+    folder = "models/reference" if name in ("prior", "empty") else "models/seed0"
     result = invoke("evaluate", "model", "--model", name, "--checkpoint", trained / f"{folder}/{name}.pt",
                     "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data), "--condition", "clean",
                     "--out", out, "--samples-out", samples)
@@ -129,11 +129,11 @@ def test_evaluate_model_writes_the_contract(name: str, tiny_data: Path, trained:
 @pytest.mark.slow
 def test_evaluate_with_a_calibrator(tiny_data: Path, trained: Path) -> None:
     cal = trained / "models/temps.pt"
-    result = invoke("calibrate", "--method", "temps", "--checkpoint", trained / "models/baseline.pt",
+    result = invoke("calibrate", "--method", "temps", "--checkpoint", trained / "models/seed0/baseline.pt",
                     "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data), "--out", cal)
     assert result.exit_code == 0, result.output
     out = trained / "reports/metrics/baseline/clean-cal.json"
-    result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", trained / "models/baseline.pt",
+    result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", trained / "models/seed0/baseline.pt",
                     "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data), "--out", out,
                     "--calibrator", f"temps={cal}")
     assert result.exit_code == 0, result.output
@@ -145,12 +145,12 @@ def test_evaluate_with_a_calibrator(tiny_data: Path, trained: Path) -> None:
 
 @pytest.mark.slow
 def test_mismatched_checkpoint_is_one_line(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
-    result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", trained / "models/baseline.pt",
+    result = invoke("evaluate", "model", "--model", "baseline", "--checkpoint", trained / "models/seed0/baseline.pt",
                     "--params", TINY, "--set", "models.architecture.feature_dim=16", "--data", tiny_data,
                     "--stereo", stereo_of(tiny_data), "--out", tmp_path / "x.json")
     assert result.exit_code == 1
     assert "architecture.feature_dim" in result.output and "does not match" in result.output
-    result = invoke("evaluate", "model", "--model", "mcd", "--checkpoint", trained / "models/baseline.pt",
+    result = invoke("evaluate", "model", "--model", "mcd", "--checkpoint", trained / "models/seed0/baseline.pt",
                     "--params", TINY, "--data", tiny_data, "--stereo", stereo_of(tiny_data), "--out", tmp_path / "x.json")
     assert result.exit_code == 1 and "model 'baseline' does not match the expected 'mcd'" in result.output
     assert not (tmp_path / "x.json").exists()
@@ -165,26 +165,31 @@ def test_evaluate_condition_reevaluates_only_what_changed(tiny_data: Path, train
     first = invoke(*args)
     assert first.exit_code == 0, first.output
     assert "4 evaluated, 0 re-used" in first.output  # baseline, mcd, and the references empty and prior under clean
-    assert sorted(p.name for p in (tmp_path / "m").iterdir()) == ["baseline.json", "empty.json", "mcd.json", "prior.json"]
-    states = read_states(tmp_path / "st" / "baseline.npz")  # every scan's tallies: their sum is the document's
-    document = json.loads((tmp_path / "m" / "baseline.json").read_text())
+    m = tmp_path / "m"
+    written = sorted(str(p.relative_to(m)) for p in m.rglob("*.json"))
+    assert written == ["empty.json", "prior.json", "seed0/baseline.json", "seed0/mcd.json"]  # references have no seed
+    states = read_states(tmp_path / "st" / "seed0" / "baseline.npz")  # every scan's tallies: their sum is the document's
+    document = json.loads((m / "seed0" / "baseline.json").read_text())
     assert states.num_scans == document["run"]["num_samples"] and set(states.streets) <= {s.split("/")[0] for s in states.scans}
     assert point_metrics(states)["iou"] == document["metrics"]["iou"]
     assert point_metrics(states)["miou"] == document["metrics"]["miou"]
     # 1000 coarse PRR bins instead of 10000 move PRR by at most max n_b / (N - E) (docs/statistics.md): ~0.3 pp here
     assert point_metrics(states)["prr_sem"] == pytest.approx(document["metrics"]["prr_sem"], abs=5e-3)
-    before = {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()}
+    assert (tmp_path / "st" / "prior.npz").is_file() and (tmp_path / "s" / "seed0" / "mcd.npz").is_file()
+    before = {p: p.read_bytes() for p in m.rglob("*.json")}
     again = invoke(*args)
     assert "0 evaluated, 4 re-used" in again.output
-    assert {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()} == before
+    assert {p: p.read_bytes() for p in m.rglob("*.json")} == before
     (tmp_path / "st" / "prior.npz").unlink()  # an incomplete result is evaluated again
     assert "1 evaluated, 3 re-used" in invoke(*args).output
     changed = invoke(*args, "--set", "models.online.mcd.test_samples=3")  # a test-time setting of one model
     assert "1 evaluated, 3 re-used" in changed.output
-    assert json.loads((tmp_path / "m" / "mcd.json").read_text())["run"]["mc_samples"] == 3
+    assert json.loads((m / "seed0" / "mcd.json").read_text())["run"]["mc_samples"] == 3
     forced = invoke(*args, "--recompute")
     assert "4 evaluated, 0 re-used" in forced.output
-    assert (tmp_path / "m" / "baseline.json").read_bytes() == before["baseline.json"]  # the same bytes when recomputed
+    assert (m / "seed0" / "baseline.json").read_bytes() == before[m / "seed0" / "baseline.json"]  # same bytes recomputed
+    missing = invoke(*args, "--set", "train.seeds=[0, 1]")  # seed 1 was never trained: one line naming the file
+    assert missing.exit_code == 1 and "seed1/baseline.pt" in missing.output
 
 
 def test_unknown_model_is_one_line(tmp_path: Path) -> None:
@@ -213,6 +218,6 @@ def test_torchrun_two_ranks(tiny_data: Path, trained: Path, tmp_path: Path) -> N
            "--stereo", str(stereo_of(tiny_data))]
     done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert (tmp_path / "models/reliocc.pt").is_file()
-    assert read_checkpoint(tmp_path / "models/reliocc.pt")["extra"]["world_size"] == 2
+    assert (tmp_path / "models/seed0/reliocc.pt").is_file()
+    assert read_checkpoint(tmp_path / "models/seed0/reliocc.pt")["extra"]["world_size"] == 2
     assert done.stdout.count("reliocc: ") == 1  # rank 0 alone reports and writes

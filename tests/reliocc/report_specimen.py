@@ -172,3 +172,106 @@ def write_specimen_samples(
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez(path, **arrays)
     return arrays
+
+
+# -------------------------------------------------------------------------------- per-scan states
+STATE_GRID = (8, 8, 4)
+STATE_ECE_BINS = 15
+STATE_FINE_BINS = 200
+STATE_PRR_BINS = 100
+"""Specimen states: SemanticKITTI's 20 classes, the metrics' 15 ECE bins, PRR tallied in 200 fine bins (the
+metrics files' PRR) and coarsened to 100 (the states'), as ``evaluate.states`` does at 10000 -> 1000."""
+
+
+def specimen_scan_tally(rng: np.random.Generator, skill: float, *, sigma: bool = False, scan: int = 0,
+                        grid: tuple[int, int, int] = STATE_GRID, fine_bins: int = STATE_FINE_BINS) -> dict[str, np.ndarray]:
+    """One scan's ``results.as_arrays(Tallies.tensors())`` from ``tally_batch`` on a made-up scan: labels mostly
+    empty, 5 % ignored, the same for every model (drawn from ``scan``, as the val labels are); the prediction
+    right with probability ``skill`` (drawn from ``rng``), confident where right more often."""
+    import torch
+
+    from reliocc.metrics import results
+    from reliocc.metrics.statistics import Tallies, tally_batch
+
+    classes, voxels = len(CLASS_NAMES), int(np.prod(grid))
+    truth = np.random.default_rng([20240601, scan])
+    labels = truth.choice(classes, size=voxels, p=np.r_[0.6, np.full(classes - 1, 0.4 / (classes - 1))])
+    ignored = truth.random(voxels) < 0.05
+    right = rng.random(voxels) < skill
+    pred = np.where(right, labels, rng.integers(0, classes, voxels))
+    logits = rng.normal(size=(voxels, classes))
+    logits[np.arange(voxels), pred] += np.where(right, 3.0, 1.0) + rng.gamma(2.0, 1.0, voxels)
+    probs = np.exp(logits - logits.max(1, keepdims=True))
+    probs /= probs.sum(1, keepdims=True)
+    labels[ignored] = IGNORE
+    p = torch.from_numpy(np.ascontiguousarray(probs.T, dtype=np.float32)).reshape(1, classes, *grid)
+    y = torch.from_numpy(labels.astype(np.uint8)).reshape(1, *grid)
+    s = torch.from_numpy((1.0 - probs.max(1) + 0.05 * rng.random(voxels)).astype(np.float32)).reshape(1, *grid)
+    out = Tallies.zeros(classes, STATE_ECE_BINS, fine_bins)
+    tally_batch(p, y, s if sigma else None, out, tolerance=1e-3)
+    return results.as_arrays(out.tensors())
+
+
+def specimen_scans(streets: int = 2, per_street: int = 3) -> tuple[list[str], list[str]]:
+    """Scan ids ``SS/FFFFFF`` and their streets ``SS``."""
+    scans = [f"{s:02d}/{f * 5:06d}" for s in range(streets) for f in range(per_street)]
+    return scans, [scan.split("/")[0] for scan in scans]
+
+
+def specimen_run(rng: np.random.Generator, skills: Sequence[float], scans: Sequence[str], streets: Sequence[str], *,
+                 sigma: bool = False, fine_bins: int = STATE_FINE_BINS, prr_bins: int = STATE_PRR_BINS,
+                 grid: tuple[int, int, int] = STATE_GRID):
+    """(metrics dict as ``OccupancyMetrics.compute()`` gives it, states) of one (model, condition) whose scan i
+    has skill ``skills[i]``: the metrics from the summed fine tallies, the states coarsened."""
+    from reliocc.metrics import results
+    from reliocc.metrics.scan_states import ScanStates
+
+    tallies = [specimen_scan_tally(rng, skill, sigma=sigma, scan=i, fine_bins=fine_bins, grid=grid)
+               for i, skill in enumerate(skills)]
+    states = ScanStates.from_tallies(tallies, scans, streets, prr_bins=prr_bins)
+    fine = ScanStates.from_tallies(tallies, scans, streets)
+    metrics = results.summarise(fine.summed(), class_names=CLASS_NAMES, ece_bins=STATE_ECE_BINS,
+                                prr_bins=fine_bins, curve_points=11)
+    return metrics, states
+
+
+def write_specimen_run_with_states(
+    metrics_dir: Path, states_dir: Path, model: str, condition: str, metrics: dict, states, seed: int | None = None
+) -> tuple[Path, Path]:
+    """``<metrics>/<condition>/[seed<k>/]<model>.json`` and the states beside, in ``states_dir``."""
+    from reliocc.metrics.scan_states import write_states
+
+    folder = condition if seed is None else f"{condition}/seed{seed}"
+    doc = {"model": model, "condition": condition, "metrics": metrics,
+           "run": {"checkpoint_sha256": "0" * 64, "num_samples": states.num_scans, "device": "cpu", "mc_samples": 1,
+                   "calibrator": None}}
+    json_path, states_path = metrics_dir / folder / f"{model}.json", states_dir / folder / f"{model}.npz"
+    write_json(json_path, doc)
+    states_path.parent.mkdir(parents=True, exist_ok=True)
+    write_states(states_path, states)
+    return json_path, states_path
+
+
+def write_specimen_tree_with_states(
+    metrics_dir: Path, states_dir: Path, skills: dict[str, float], conditions: Sequence[str], rng: np.random.Generator,
+    *, seeds: Sequence[int] | None = None, references: Sequence[str] = (), streets: int = 2, per_street: int = 3,
+    sigma: Sequence[str] = (),
+) -> dict[tuple[str, str, int | None], dict]:
+    """Metrics files and states of every model of ``skills`` (its skill on clean; a corruption lowers it) under
+    every condition, per seed of ``seeds`` (None: the flat layout), and of ``references`` on clean without seed.
+    Scan skill varies around the model's skill. Returns (model, condition, seed) -> metrics written."""
+    scans, street_ids = specimen_scans(streets, per_street)
+    written = {}
+    for model, skill in skills.items():
+        for condition in conditions:
+            for seed in (seeds if seeds is not None else [None]):
+                level = skill * (_strength(condition) if condition != CLEAN else 1.0)
+                scan_skills = np.clip(level + rng.normal(0.0, 0.05, len(scans)), 0.05, 0.98)
+                metrics, states = specimen_run(rng, scan_skills, scans, street_ids, sigma=model in sigma)
+                write_specimen_run_with_states(metrics_dir, states_dir, model, condition, metrics, states, seed)
+                written[(model, condition, seed)] = metrics
+    for reference in references:
+        metrics, states = specimen_run(rng, np.full(len(scans), 0.3), scans, street_ids)
+        write_specimen_run_with_states(metrics_dir, states_dir, reference, CLEAN, metrics, states)
+        written[(reference, CLEAN, None)] = metrics
+    return written

@@ -382,5 +382,6 @@ def test_params_sections_build_every_method(path: str) -> None:
     for method in METHODS:
         config = getattr(sections, CONFIG_SECTIONS[method])
         cal = build_calibrator(method, config, C, D)
-        assert cal.name == method and cal.cfg is config
-        assert build_calibrator(method, dataclasses.asdict(config), C, D).cfg == config  # as stored in a file
+        expected = dataclasses.replace(config, affine=False) if method == "reliocc_cal_noaffine" else config
+        assert cal.name == method and cal.cfg == expected
+        assert build_calibrator(method, dataclasses.asdict(config), C, D).cfg == expected  # as stored in a file

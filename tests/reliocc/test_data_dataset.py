@@ -169,3 +169,28 @@ def test_real_tree_manifest_and_its_errors(tree: Path, tmp_path: Path) -> None:
     (real / "sequences/00/calib.txt").unlink()
     with pytest.raises(DataFormatError, match=r"calib\.txt: calibration file not found"):
         prepare_real_manifest(real, {"train": ["00"], "calib": [], "val": []}, VoxelGrid())
+
+
+def test_cached_stereo_evidence_is_the_networks_own(tree: Path, tmp_path: Path) -> None:
+    from reliocc.engine.train import CachedSamples
+    from tests.reliocc.fake_camera_batch import SMALL_ARCH, small_model
+
+    stereo = tmp_path / "stereo"  # the rendered depth stands in for the stereo depth
+    shutil.copytree(tree / "sequences" / "00" / "depth_2", stereo / "sequences" / "00" / "stereo_2")
+    ds = _dataset(tree, stereo_root=stereo)
+    net = small_model("baseline", grid=ds.model_grid).eval()
+    cached = CachedSamples(ds).use_evidence(net, collate_samples)
+    batch = collate_samples([cached[0], cached[1]])
+    assert batch.evidence_key == net.evidence_key and batch.evidence.shape[:2] == (2, 11)
+    fresh = collate_samples([ds[0], ds[1]])
+    assert fresh.evidence is None
+    channels, weights = net.stereo_evidence(fresh)
+    torch.testing.assert_close(batch.evidence, channels)
+    torch.testing.assert_close(batch.evidence_weights, weights)
+    with torch.no_grad():
+        torch.testing.assert_close(net(batch, with_sigma=False).logits, net(fresh, with_sigma=False).logits)
+    other = small_model("baseline", grid=ds.model_grid, arch={**SMALL_ARCH, "min_depth_m": 5.0}).eval()
+    assert other.evidence_key != net.evidence_key
+    cached.use_evidence(other, collate_samples)  # other geometry settings: computed again, not re-used
+    assert cached[0].evidence_key == other.evidence_key
+    torch.testing.assert_close(cached[0].evidence, other.stereo_evidence(collate_samples([ds[0]]))[0][0])

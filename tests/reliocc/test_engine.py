@@ -21,6 +21,7 @@ from reliocc.models.checkpoint import file_sha256, save_checkpoint
 from tests.reliocc.fake_camera_batch import FakeDataset, collate, small_model
 
 SETTINGS = TrainSettings(
+    seeds=(0,),
     epochs=2, lr=2e-3, weight_decay=1e-4, batch_size=2, grad_clip=5.0, workers=0, threads=1, final_lr_ratio=0.1,
     cache_samples=False, occupancy_loss=OccupancyLossWeights(ce=1.0, geo_scal=1.0, sem_scal=1.0), val_every=0,
 )

@@ -22,7 +22,7 @@ def _worker(rank: int, world: int, folder: str) -> None:
     dist.init_process_group("gloo", init_method=f"file://{folder}/rendezvous", rank=rank, world_size=world)
     try:
         model = small_model("reliocc", seed=0)
-        settings = TrainSettings(
+        settings = TrainSettings(seeds=(0,), 
             epochs=2, lr=2e-3, weight_decay=0.0, batch_size=1, grad_clip=5.0, workers=0, threads=1, final_lr_ratio=1.0,
             cache_samples=True, occupancy_loss=OccupancyLossWeights(ce=1.0, geo_scal=1.0, sem_scal=1.0), val_every=0,
         )

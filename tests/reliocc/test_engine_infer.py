@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from reliocc.classes import IGNORE, NUM_CLASSES
-from reliocc.engine.infer import collect_voxel_outputs, run_evaluation, save_samples_npz
+from reliocc.engine.infer import collect_voxel_outputs, run_evaluation, save_samples_npz, spread_samples
 from reliocc.errors import ConfigError
 from reliocc.metrics.accumulators import OccupancyMetrics
 from reliocc.metrics.bootstrap import point_metrics
@@ -61,15 +61,17 @@ def test_each_calibrator_gets_its_own_metrics() -> None:
 
 def test_saved_samples_follow_the_contract(tmp_path: Path) -> None:
     model = small_model("reliocc").eval()
-    result = run_evaluation(model, LOADER, "cpu", calibrators={"reliocc": None, "same": Softmax()}, save_samples=3, metric_kwargs=METRICS)
+    wanted = spread_samples([("00", 0), ("00", 1), ("01", 5), ("01", 6)], 3)
+    assert wanted == [("00", 0), ("01", 5), ("00", 1)]  # each street's first scan, then their last ones
+    result = run_evaluation(model, LOADER, "cpu", calibrators={"reliocc": None, "same": Softmax()}, save_samples=wanted,
+                            metric_kwargs=METRICS)
     assert result.num_samples == 4
     arrays = result.samples["reliocc"]
-    # the first scan of each sequence: two streets, although three were allowed
-    assert arrays["labels"].shape == (2, *GRID.shape) and arrays["labels"].dtype == np.uint8
+    assert arrays["labels"].shape == (3, *GRID.shape) and arrays["labels"].dtype == np.uint8
     assert arrays["pred"].dtype == np.uint8 and arrays["confidence"].dtype == np.float16
-    assert arrays["sigma"].shape == (2, *GRID.shape) and arrays["sigma"].dtype == np.float16
-    assert list(arrays["sequence"]) == ["00", "01"] and arrays["frame"].tolist() == [0, 5]
-    assert np.array_equal(arrays["labels"][1], LOADER[1].labels[0].numpy().astype(np.uint8))
+    assert arrays["sigma"].shape == (3, *GRID.shape) and arrays["sigma"].dtype == np.float16
+    assert list(arrays["sequence"]) == ["00", "00", "01"] and arrays["frame"].tolist() == [0, 1, 5]  # loader order
+    assert np.array_equal(arrays["labels"][2], LOADER[1].labels[0].numpy().astype(np.uint8))
     assert "sigma" not in result.samples["same"]
     assert float(arrays["confidence"].min()) >= 1.0 / NUM_CLASSES - 1e-3
     path = tmp_path / "s.npz"

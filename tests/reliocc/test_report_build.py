@@ -11,6 +11,7 @@ import pytest
 
 from reliocc.errors import DataFormatError
 from reliocc.report.build import ReportSettings, ReportSources, build_report
+from reliocc.report.intervals import BootstrapSettings
 from reliocc.report.provenance import data_manifest, git_state
 from tests.reliocc.report_specimen import (
     write_specimen_runs,
@@ -26,7 +27,7 @@ CONDITIONS = ("clean", "fog-strong")
 
 def settings(**kwargs) -> ReportSettings:
     base = dict(
-        figure_dpi=40, accuracy_tolerance=0.01, reliability_margin=0.001, map_samples=1, map_condition="clean",
+        figure_dpi=40, map_samples=1, map_condition="clean", bootstrap=BootstrapSettings(replicates=200, seed=0),
         online_models=("baseline", "reliocc"), offline_methods=("reliocc_cal",), references=("empty",),
         conditions=CONDITIONS,
     )
@@ -83,11 +84,13 @@ def test_report_outputs_numbers_and_figures(built: dict) -> None:
         assert f"](figures/{path.name})" in readme
     for (model, condition), doc in tree["runs"].items():
         for key in ("miou", "prr_sem", "ece_geo"):
-            assert summary["metrics"][model][condition][key] == pytest.approx(doc["metrics"][key])
+            assert summary["metrics"][model][condition][key] == {"value": pytest.approx(doc["metrics"][key]),
+                                                                 "low": None, "high": None}  # no states
         rr = doc["metrics"]["iou"] / tree["runs"][(model, "clean")]["metrics"]["iou"]
         if condition != "clean":
-            assert summary["resilience"][model]["rates"][condition]["iou"] == pytest.approx(rr)
-            assert summary["resilience"][model]["mrr"]["iou"] == pytest.approx(rr)
+            assert summary["resilience"][model]["rates"][condition]["iou"]["value"] == pytest.approx(rr)
+            assert summary["resilience"][model]["rates"][condition]["iou"]["verdict"] == "not resolved"
+            assert summary["resilience"][model]["mrr"]["iou"]["value"] == pytest.approx(rr)
     assert f"{100 * tree['runs'][('reliocc', 'clean')]['metrics']['prr_sem']:.2f}" in readme
     assert summary["provenance"]["params"]["hash"] == "0123abcd"
     assert summary["provenance"]["wall_time"] == {"per_kind_s": {"evaluate": 2.0, "train": 32.5}, "total_s": 34.5}
@@ -98,8 +101,10 @@ def test_report_outputs_numbers_and_figures(built: dict) -> None:
     assert "### Per condition: stereo depth beside accuracy and reliability" in readme
     assert f"| fog-strong | {100 * stereo['within_5pct']:.2f} | {100 * stereo['coverage']:.2f} |" in readme
     assert "Training and calibration frames (`train+calib`, not a condition): 35.00 % within 5 %" in readme
-    assert summary["reading"]["judge"] == {"rule": "margin", "accuracy_tolerance": 0.01, "reliability_margin": 0.001,
-                                           "stereo_share": 0.1}
+    assert summary["reading"]["judge"] == {"rule": "paired bootstrap", "replicates": 200, "seed": 0, "level": 0.95,
+                                           "training_seeds": [0], "stereo_share": 0.1}
+    assert summary["bootstrap"]["scan_sets"] == [] and summary["differences"]  # no states: no interval, verdicts kept
+    assert {d["verdict"] for d in summary["differences"]} == {"not resolved"}
     assert "**What the corruptions do to `baseline`**" in readme
     assert "PRR_sem,occ (%) ↑" in readme.split("## Offline calibration")[1].split("##")[0]
 
@@ -122,9 +127,9 @@ def test_missing_inputs_are_listed_not_fatal(tree: dict) -> None:
     (root / "stereo" / "fog-strong.json").unlink()
     result = build(tree, out, preview=None)
     readme = (out / "README.md").read_text()
-    assert f"`{root / 'metrics' / 'fog-strong' / 'reliocc_cal.json'}`" in result.missing
-    assert f"`{root / 'metrics' / 'clean' / 'empty.json'}`" in result.missing
-    assert f"`{root / 'samples' / 'clean' / 'reliocc.npz'}`" in result.missing
+    assert f"`{root / 'metrics' / 'fog-strong' / 'seed0' / 'reliocc_cal.json'}`" in result.missing  # the seed layout
+    assert f"`{root / 'metrics' / 'clean' / 'empty.json'}`" in result.missing  # a reference has no seed
+    assert f"`{root / 'samples' / 'clean' / 'seed0' / 'reliocc.npz'}`" in result.missing
     assert f"`{root / 'stereo' / 'fog-strong.json'}`" in result.missing
     assert "| fog-strong | – | – | – |" in readme  # its stereo cells are dashes, the rest of the row stays
     assert any("preview" in m for m in result.missing)

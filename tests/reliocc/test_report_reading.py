@@ -1,5 +1,5 @@
 """The honest reading says plainly whether the paper's claim held, from the numbers alone, with every verdict
-taken from one swappable judge."""
+taken from one swappable judge (here test judges; the bootstrap judge on real states is in test_report_intervals)."""
 
 from __future__ import annotations
 
@@ -9,14 +9,62 @@ from pathlib import Path
 
 import pytest
 
+from reliocc.metrics.bootstrap import Interval, verdict
+from reliocc.report.catalog import METRICS
+from reliocc.report.estimates import NOT_RESOLVED, Difference
 from reliocc.report.inputs import ReportInputs, RunRecord
+from reliocc.report.intervals import Stats
 from reliocc.report.reading import FALLS_BACK, HOLDS, NOT_ABOVE, TOWARD, check_claim, honest_reading, prior_status
-from reliocc.report.verdicts import BETTER, MISSING, UNCHANGED, WORSE, Comparison, MarginJudge, accuracy_moved
+from reliocc.report.verdicts import (
+    BETTER,
+    MISSING,
+    UNCHANGED,
+    WORSE,
+    BootstrapJudge,
+    Comparison,
+    accuracy_moved,
+)
 from tests.reliocc.report_specimen import SPECIMEN_ROLES
 
 BASE = {"miou": 0.20, "iou": 0.40, "prr_sem": 0.40, "ece_sem": 0.06, "prr_geo": 0.35, "ece_geo": 0.05}
-TOL, MARGIN = 0.01, 0.001
-JUDGE = MarginJudge(tolerance=TOL, margin=MARGIN)
+
+
+@dataclass(frozen=True)
+class WidthJudge:
+    """A test judge: every difference gets the interval change ± ``half_width`` (a stand-in for the bootstrap's),
+    judged with ``metrics.bootstrap.verdict`` as the bootstrap judge does."""
+
+    half_width: float = 0.005
+    unresolved: str = NOT_RESOLVED
+
+    def difference(self, comparison: Comparison) -> Difference | None:
+        if not comparison.defined:
+            return None
+        change, higher = comparison.change, METRICS[comparison.metric].higher_is_better
+        low, high = change - self.half_width, change + self.half_width
+        return Difference(candidate=comparison.candidate, reference=comparison.reference, metric=comparison.metric,
+                          kind="difference", value=change, low=low, high=high, seeds=1, t_low=math.nan,
+                          t_high=math.nan, verdict=verdict(Interval(change, low, high), higher))
+
+    def verdict(self, comparison: Comparison) -> str:
+        found = self.difference(comparison)
+        return MISSING if found is None else found.verdict
+
+    def accuracy_held(self, comparison: Comparison) -> bool | None:
+        found = self.verdict(comparison)
+        return None if found == MISSING else found != WORSE
+
+    def stereo_verdict(self, key: str, reference: float, candidate: float) -> str:
+        return BootstrapJudge(stats=Stats(ReportInputs())).stereo_verdict(key, reference, candidate)
+
+    def describe(self) -> str:
+        return f"every interval is the change \u00b1 {100 * self.half_width:.1f} pp (test judge)"
+
+    def facts(self) -> dict:
+        return {"rule": "width", "half_width": self.half_width}
+
+
+JUDGE = WidthJudge()
 
 
 def inputs_of(runs: dict[tuple[str, str], dict], stereo: dict[str, tuple[float, float, float]] | None = None) -> ReportInputs:
@@ -43,33 +91,35 @@ def comparison(metric: str, reference: float, candidate: float) -> Comparison:
                       reference_value=reference, candidate_value=candidate)
 
 
-def test_margin_judge_verdicts_follow_direction_and_margin() -> None:
+def test_width_judge_verdicts_follow_direction_and_interval() -> None:
     assert JUDGE.verdict(comparison("prr_sem", 0.4, 0.5)) == BETTER
     assert JUDGE.verdict(comparison("ece_sem", 0.04, 0.05)) == WORSE
-    assert JUDGE.verdict(comparison("ece_sem", 0.04, 0.0405)) == UNCHANGED
+    assert JUDGE.verdict(comparison("ece_sem", 0.04, 0.0405)) == NOT_RESOLVED
     assert JUDGE.verdict(comparison("ece_sem", math.nan, 0.05)) == MISSING
-
-
-def test_margin_judge_accuracy_and_stereo() -> None:
-    assert JUDGE.accuracy_held(comparison("miou", 0.20, 0.191)) is True
+    assert JUDGE.accuracy_held(comparison("miou", 0.20, 0.197)) is True
     assert JUDGE.accuracy_held(comparison("miou", 0.20, 0.189)) is False
     assert JUDGE.accuracy_held(comparison("miou", 0.20, math.nan)) is None
-    assert accuracy_moved(JUDGE, comparison("iou", 0.40, 0.415)) is True  # a rise beyond the tolerance moves it too
-    assert accuracy_moved(JUDGE, comparison("iou", 0.40, 0.405)) is False
-    assert JUDGE.stereo_verdict("within_5pct", 0.30, 0.28) == UNCHANGED  # 7 % of its clean value
-    assert JUDGE.stereo_verdict("within_5pct", 0.30, 0.02) == WORSE
-    assert JUDGE.stereo_verdict("median_relative_error", 0.05, 0.08) == WORSE  # lower is better
-    assert JUDGE.stereo_verdict("coverage", math.nan, 0.5) == MISSING
-    assert JUDGE.facts()["rule"] == "margin" and "1.00 pp" in JUDGE.describe()
+    assert accuracy_moved(JUDGE, comparison("iou", 0.40, 0.415)) is True  # a resolved rise moves it too
+    assert accuracy_moved(JUDGE, comparison("iou", 0.40, 0.403)) is False
+
+
+def test_stereo_diagnostics_get_a_plain_description() -> None:
+    judge = BootstrapJudge(stats=Stats(ReportInputs()))
+    assert judge.stereo_verdict("within_5pct", 0.30, 0.28) == UNCHANGED  # 7 % of its clean value
+    assert judge.stereo_verdict("within_5pct", 0.30, 0.02) == WORSE
+    assert judge.stereo_verdict("median_relative_error", 0.05, 0.08) == WORSE  # lower is better
+    assert judge.stereo_verdict("coverage", math.nan, 0.5) == MISSING
+    assert judge.facts()["rule"] == "paired bootstrap" and "10 % of its clean value" in judge.describe()
 
 
 def test_claim_holds_when_every_reliability_metric_improves() -> None:
-    inputs = inputs_of({("baseline", "clean"): BASE, ("reliocc", "clean"): better(miou=0.195)})
+    inputs = inputs_of({("baseline", "clean"): BASE, ("reliocc", "clean"): better(miou=0.197)})
     check = check_claim(inputs, "clean", judge=JUDGE)
     assert check.verdict == "holds" and check.accuracy_held
     text, facts = honest_reading(inputs, judge=JUDGE)
     assert "Clean data: the claim holds." in text
-    assert "PRR_sem 40.00 → 45.00 % (+5.00 pp, better)" in text
+    assert "PRR_sem 40.00 → 45.00 % (+5.00 pp [+4.50, +5.50], better)" in text
+    assert "mIoU 20.00 → 19.70 % (-0.30 pp [-0.80, +0.20], not resolved)" in text
     assert facts["conditions"]["clean"]["verdict"] == "holds" and facts["judge"] == JUDGE.facts()
 
 
@@ -78,14 +128,14 @@ def test_claim_fails_plainly_when_reliability_gets_worse() -> None:
     inputs = inputs_of({("baseline", "clean"): BASE, ("reliocc", "clean"): worse})
     text, facts = honest_reading(inputs, judge=JUDGE)
     assert "the claim does NOT hold" in text and facts["conditions"]["clean"]["verdict"] == "fails"
-    assert "ECE_sem 6.00 → 9.00 % (+3.00 pp, worse)" in text
+    assert "ECE_sem 6.00 → 9.00 % (+3.00 pp [+2.50, +3.50], worse)" in text
 
 
 def test_accuracy_loss_beyond_tolerance_fails_the_claim() -> None:
     inputs = inputs_of({("baseline", "clean"): BASE, ("reliocc", "clean"): better(iou=0.38)})
     check = check_claim(inputs, "clean", judge=JUDGE)
     assert not check.accuracy_held and check.verdict == "fails"
-    assert "IoU 40.00 → 38.00 % (-2.00 pp): NOT held" in honest_reading(inputs, judge=JUDGE)[0]
+    assert "IoU 40.00 → 38.00 % (-2.00 pp [-2.50, -1.50], worse): NOT held" in honest_reading(inputs, judge=JUDGE)[0]
 
 
 def test_partial_improvement_and_corruption_table() -> None:
@@ -98,7 +148,8 @@ def test_partial_improvement_and_corruption_table() -> None:
     assert facts["conditions"]["fog-strong"]["verdict"] == "holds"
     assert facts["conditions"]["rain-weak"]["verdict"] == "missing"
     assert "of 1 corrupted conditions with both models, the claim holds in 1" in text
-    assert "| fog-strong | holds | +5.00 | -3.00 | +7.00 | -2.00 | +0.00 | +0.00 |" in text
+    assert ("| fog-strong | holds | +5.00 [+4.50, +5.50] | -3.00 [-3.50, -2.50] | +7.00 [+6.50, +7.50] | "
+            "-2.00 [-2.50, -1.50] | +0.00 [-0.50, +0.50] | +0.00 [-0.50, +0.50] |") in text
 
 
 def test_missing_models_cannot_be_judged() -> None:
@@ -114,6 +165,9 @@ class Unresolved:
 
     def verdict(self, comparison: Comparison) -> str:
         return self.unresolved if comparison.defined else MISSING
+
+    def difference(self, comparison: Comparison) -> None:
+        return None
 
     def accuracy_held(self, comparison: Comparison) -> bool | None:
         return True if comparison.defined else None
@@ -137,7 +191,7 @@ def test_every_verdict_comes_from_the_judge() -> None:
     assert facts["conditions"]["clean"]["verdict"] == "fails"  # nothing better
     assert "better)" not in text and "worse)" not in text
     assert "no interval excludes 0 (test judge)" in text
-    assert facts["offline"]["raised_ece_sem"] == [] and "ECE_sem unchanged with: TempS" in text
+    assert facts["offline"]["raised_ece_sem"] == [] and "ECE_sem change not resolved with: TempS" in text
     assert facts["corruption"]["conditions"]["fog-strong"]["reading"] == "accuracy held, stereo holds"
     assert "Sanity check FAILED" in text  # the baseline is not judged better than the prior
 
@@ -183,20 +237,23 @@ def test_the_worst_corruption_and_whether_depth_or_appearance_is_lost() -> None:
     assert block["worst"] == {"miou": "frame_drop-strong", "iou": "frame_drop-strong"}
     assert block["conditions"]["frame_drop-strong"]["reading"].startswith("depth lost")
     assert block["conditions"]["rain-strong"]["reading"].startswith("appearance lost")  # stereo holds, mIoU -2 pp
-    assert "the largest mIoU drop is under `frame_drop-strong`: mIoU 20.00 → 17.00 % (-3.00 pp, worse, NOT held)" in text
+    assert ("the largest mIoU drop is under `frame_drop-strong`: mIoU 20.00 → 17.00 % (-3.00 pp [-3.50, -2.50], "
+            "worse, NOT held)") in text
     assert "stereo at 2.00 % within 5 % (clean 35.00 %) and 5.00 % coverage (clean 70.00 %)" in text
-    assert "| rain-strong | -2.00 | -1.00 | 34.50 | 69.00 | appearance lost (stereo holds, accuracy falls) |" in text
+    assert ("| rain-strong | -2.00 [-2.50, -1.50] | -1.00 [-1.50, -0.50] | 34.50 | 69.00 | appearance lost (stereo "
+            "holds, accuracy falls) |") in text
 
 
 def test_a_strong_corruption_that_leaves_miou_held_is_explained_by_stereo() -> None:
     runs, stereo = effects_runs()
     text, facts = honest_reading(inputs_of(runs, stereo), judge=JUDGE)
-    assert ("`fog-strong` moves mIoU by only -0.20 pp: it leaves stereo at 34.00 % within 5 % (clean 35.00 %) "
-            "and 69.00 % coverage (clean 70.00 %).") in text
+    assert ("`fog-strong` moves mIoU by only -0.20 pp [-0.70, +0.30] (not resolved): it leaves stereo at 34.00 % "
+            "within 5 % (clean 35.00 %) and 69.00 % coverage (clean 70.00 %).") in text
     assert "`rain-strong` moves" not in text  # -2 pp is not held
     del stereo["fog-strong"]
     text, _ = honest_reading(inputs_of(runs, stereo), judge=JUDGE)
-    assert "`fog-strong` moves mIoU by only -0.20 pp; it has no stereo diagnostics to say why." in text
+    assert ("`fog-strong` moves mIoU by only -0.20 pp [-0.70, +0.30] (not resolved); it has no stereo diagnostics "
+            "to say why.") in text
 
 
 def test_black_frames_fall_back_to_the_prior() -> None:

@@ -1,4 +1,5 @@
-"""Paper-shaped markdown tables: right numbers, bold on the best, rows and columns left out when empty."""
+"""Paper-shaped markdown tables: right numbers, rows and columns left out when empty; without states no interval
+and no bold (intervals and the resolved-best bold on real states: test_report_intervals)."""
 
 from __future__ import annotations
 
@@ -22,16 +23,14 @@ from reliocc.report.catalog import (
 )
 from reliocc.report.inputs import ReportInputs, RunRecord
 from tests.reliocc.report_specimen import SPECIMEN_ROLES, specimen_metrics
+from reliocc.report.robustness_tables import mrr_table, robustness_tables, stereo_condition_table
 from reliocc.report.tables import (
     best_flags,
     empty_share,
     format_percent,
     method_table,
-    mrr_table,
     per_class_table,
-    robustness_tables,
     second_view_table,
-    stereo_condition_table,
 )
 
 CONDITIONS = ("clean", "fog-weak", "fog-strong", "rain-strong")
@@ -63,7 +62,9 @@ def parse(table) -> tuple[list[str], dict[str, list[str]]]:
 
 
 def number(cell: str) -> float:
-    return math.nan if cell == MISSING_CELL else float(cell.strip("*"))
+    """The value of a cell (``44.72``, ``**44.72 ± 1.20**``, ``44.72 ± 1.20 (sd 0.30)``)."""
+    text = cell.strip("*").split(" ")[0]
+    return math.nan if text == MISSING_CELL else float(text)
 
 
 def test_format_percent() -> None:
@@ -80,7 +81,7 @@ def test_best_flags_direction_ties_and_nan() -> None:
     assert best_flags([0.5, math.nan], True) == [False, False]  # nothing to compare with
 
 
-def test_online_table_numbers_bold_and_references() -> None:
+def test_online_table_numbers_and_references() -> None:
     inputs = make_inputs(["baseline", "hau", "dul", "mcd", "reliocc", "empty", "prior"])
     inputs.runs[("empty", "clean")].metrics["iou"] = 0.999  # a reference is never marked best
     header, rows = parse(method_table(ONLINE_TABLE, inputs))
@@ -93,12 +94,7 @@ def test_online_table_numbers_bold_and_references() -> None:
         values = {m: inputs.runs[(m, "clean")].value(key) for m in rows}
         for model, cells in rows.items():
             assert number(cells[col]) == pytest.approx(round(100 * values[model], 2), abs=1e-9)
-        pick = max if METRICS[key].higher_is_better else min
-        best = round(100 * pick(values[m] for m in compared), 2)
-        for model in compared:
-            is_bold = rows[model][col].startswith("**")
-            assert is_bold == (round(100 * values[model], 2) == best), (key, model)
-        assert not any(rows[m][col].startswith("**") for m in ("empty", "prior"))
+        assert not any("**" in rows[m][col] or "\u00b1" in rows[m][col] for m in rows)  # no states: nothing resolved
     assert rows["empty"][0].startswith("*") and "`empty`" in rows["empty"][0]
 
 
@@ -199,7 +195,7 @@ def test_second_view_and_per_class() -> None:
     car = next(cells for key, cells in rows.items() if key.startswith("car"))
     assert number(car[1]) == round(100 * base.metrics["per_class_iou"]["car"], 2)
     assert number(car[2]) == round(100 * prop.metrics["per_class_iou"]["car"], 2)
-    assert car[1].startswith("**") == (base.metrics["per_class_iou"]["car"] >= prop.metrics["per_class_iou"]["car"])
+    assert not car[1].startswith("**") and not car[2].startswith("**")  # no states: nothing resolved
 
 
 def test_robustness_values_and_resilience_computed_independently() -> None:

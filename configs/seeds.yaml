@@ -1,0 +1,8 @@
+# The seeds profile (an overlay of params.yaml: only the keys it changes; `make repro PROFILE=configs/seeds.yaml`):
+# baseline and ReliOcc trained with 5 seeds each on the default world, calibrated with TempS and ReliOcc's offline
+# calibrator, every condition evaluated, the report giving the mean and spread over seeds beside the bootstrap intervals.
+train:
+  seeds: [0, 1, 2, 3, 4]
+evaluate:
+  models: [baseline, reliocc]
+  calibrators: [temps, reliocc_cal]

@@ -1,0 +1,177 @@
+"""A reported number with its interval, a paired comparison with its verdict, how both are printed, and the
+:class:`Quantity` behind them (point, per-seed values, seed-mean bootstrap replicates).
+
+Values are fractions (the metrics contract); text is percent (rates too: 1.0 prints as 100.00).
+
+- A value prints as ``x ± h`` where h is the larger distance from x to either end of its 95 %
+  interval, so ``x ± h`` always contains the whole (possibly asymmetric) percentile interval; the
+  exact ends are in ``summary.json``. Without an interval (no states) it prints as ``x`` alone.
+  With several training seeds ``x`` is their mean and the sample standard deviation over the seeds
+  follows: ``x ± h (sd s)``.
+- A difference prints as ``x [lo, hi]`` with its exact ends, since its verdict is whether they
+  exclude 0 (a rate: 100 %).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from reliocc.report.catalog import MISSING_CELL
+from reliocc.report.seeds import SeedSpread
+
+BETTER = "better"
+WORSE = "worse"
+NOT_RESOLVED = "not resolved"
+
+
+def _clean(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def _pct(value: float, signed: bool = False) -> str:
+    if not math.isfinite(value):
+        return MISSING_CELL
+    return f"{100.0 * value:+.2f}" if signed else f"{100.0 * value:.2f}"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Estimate:
+    """A number (the metrics files' value, or the mean over seeds), its percentile interval (NaN bounds:
+    none) and its spread over training seeds (None with one seed)."""
+
+    value: float
+    low: float = math.nan
+    high: float = math.nan
+    spread: SeedSpread | None = None
+
+    @property
+    def has_interval(self) -> bool:
+        return math.isfinite(self.low) and math.isfinite(self.high)
+
+    @property
+    def half_width(self) -> float:
+        """max(high - value, value - low): ``value ± half_width`` covers the interval; NaN without one."""
+        if not (self.has_interval and math.isfinite(self.value)):
+            return math.nan
+        return max(self.high - self.value, self.value - self.low, 0.0)
+
+    def text(self) -> str:
+        """``44.72 ± 1.20``, ``44.72 ± 1.20 (sd 0.31)`` with seeds, ``44.72`` without an interval."""
+        if not math.isfinite(self.value):
+            return MISSING_CELL
+        text = _pct(self.value)
+        if self.has_interval:
+            text += f" \u00b1 {_pct(self.half_width)}"
+        if self.spread is not None and math.isfinite(self.spread.sd):
+            text += f" (sd {_pct(self.spread.sd)})"
+        return text
+
+    def as_dict(self) -> dict:
+        out: dict = {"value": _clean(self.value), "low": _clean(self.low), "high": _clean(self.high)}
+        if self.spread is not None:
+            out["seeds"] = self.spread.as_dict()
+        return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Difference:
+    """candidate - reference (or candidate / reference, ``kind="ratio"``) of one metric, each run (model,
+    condition): the points' difference, the paired bootstrap interval of the seed-mean difference, with
+    several seeds the t-interval of the per-seed differences, and the verdict (``combine_verdicts``)."""
+
+    candidate: tuple[str, str]
+    reference: tuple[str, str]
+    metric: str
+    kind: str
+    value: float
+    low: float
+    high: float
+    seeds: int
+    t_low: float
+    t_high: float
+    verdict: str
+
+    @property
+    def has_interval(self) -> bool:
+        return math.isfinite(self.low) and math.isfinite(self.high)
+
+    def text(self) -> str:
+        """``+5.00 [+3.10, +6.90]`` (pp; a ratio: ``96.00 [94.10, 97.90]`` %); ``+5.00`` without an interval."""
+        signed = self.kind != "ratio"
+        text = _pct(self.value, signed)
+        if self.has_interval:
+            text += f" [{_pct(self.low, signed)}, {_pct(self.high, signed)}]"
+        return text
+
+    def as_dict(self) -> dict:
+        out = {"candidate": {"model": self.candidate[0], "condition": self.candidate[1]},
+               "reference": {"model": self.reference[0], "condition": self.reference[1]},
+               "metric": self.metric, "kind": self.kind, "value": _clean(self.value), "low": _clean(self.low),
+               "high": _clean(self.high), "verdict": self.verdict}
+        if self.seeds > 1:
+            out["seeds"] = {"n": self.seeds, "t_low": _clean(self.t_low), "t_high": _clean(self.t_high)}
+        return out
+
+
+def combine_verdicts(verdicts: list[str]) -> str:
+    """BETTER or WORSE only when every rule (the paired bootstrap interval; with several seeds also the
+    seed-level t-interval) says so; otherwise NOT_RESOLVED."""
+    if verdicts and all(v == verdicts[0] for v in verdicts) and verdicts[0] in (BETTER, WORSE):
+        return verdicts[0]
+    return NOT_RESOLVED
+
+
+def subtract(a, b):
+    return a - b
+
+
+def divide(a, b):
+    """a / b, NaN where b is 0 (arrays or floats)."""
+    if isinstance(a, np.ndarray):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(b != 0, a / b, np.nan)
+    return a / b if b != 0 else math.nan
+
+
+@dataclass(frozen=True, slots=True)
+class Quantity:
+    """A number with what its uncertainty needs: the point (with seeds, the seed mean), the per-seed values
+    (seed None: a reference without seed, the same for every seed), and the (R,) seed-mean replicate values
+    with the scan set whose count rows drew them (None without states)."""
+
+    point: float
+    seeds: dict
+    scan_set: tuple | None = None
+    replicates: np.ndarray | None = None
+
+    def combine(self, other: Quantity, op) -> Quantity:
+        """``op(self, other)`` of points, of the per-seed values paired by seed (an unseeded side stands for
+        every seed) and of the replicates (paired: only under the same count rows)."""
+        a, b = self.seeds, other.seeds
+        if None in a or None in b:
+            keys = sorted(k for k in (b if None in a else a) if k is not None) or [None]
+        else:
+            keys = sorted(set(a) & set(b))
+        seeds = {k: op(a.get(k, a.get(None, math.nan)), b.get(k, b.get(None, math.nan))) for k in keys}
+        point = op(self.point, other.point) if math.isfinite(self.point) and math.isfinite(other.point) else math.nan
+        paired = self.replicates is not None and other.replicates is not None and self.scan_set == other.scan_set
+        return Quantity(point, seeds, self.scan_set if paired else None,
+                        op(self.replicates, other.replicates) if paired else None)
+
+    @staticmethod
+    def mean(quantities: Sequence[Quantity], complete: int) -> Quantity:
+        """The mean of ``quantities``; replicates only when all ``complete`` of them are there, paired."""
+        if not quantities:
+            return Quantity(math.nan, {})
+        keys = set.intersection(*(set(q.seeds) for q in quantities))
+        seeds = {k: float(np.mean([q.seeds[k] for q in quantities])) for k in keys}
+        first = quantities[0]
+        paired = len(quantities) == complete and all(q.replicates is not None and q.scan_set == first.scan_set
+                                                     for q in quantities)
+        replicates = np.mean([q.replicates for q in quantities], axis=0) if paired else None
+        return Quantity(float(np.mean([q.point for q in quantities])), seeds, first.scan_set if paired else None,
+                        replicates)
