@@ -206,7 +206,7 @@ calibrate:                  # fitting of every offline calibrator (network froze
     lr: 0.001               # AdamW learning rate (paper: 1e-3)
     weight_decay: 0.0       # decay would pull DiriS's W and ReliOcc's diagonal W to 0, not to the identity
     batch_size: 1024        # voxels per step: 2000 x 1024 ~ 2M voxel visits, 2-10 CPU s per method (docs/calibration.md)
-    log_every: 100          # steps per row of the fitting curve (reports/train/<method>.csv; 'epoch' there = passes so far, fractional)
+    log_every: 100          # steps per row of the fitting curve (reports/calibration/seed<S>/<method>.csv; 'epoch' there = passes so far, fractional)
   scans_per_batch: 2        # scans per forward of the frozen network when collecting the calib outputs
   workers: 0                # DataLoader workers for that pass (results do not depend on it)
   threads: 2                # torch CPU threads of the frozen network's pass over the calib split

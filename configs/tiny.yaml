@@ -206,7 +206,7 @@ calibrate:                  # fitting of every offline calibrator (network froze
     lr: 0.001               # AdamW learning rate (paper: 1e-3)
     weight_decay: 0.0       # decay would pull DiriS's W and ReliOcc's diagonal W to 0, not to the identity
     batch_size: 512         # voxels per step
-    log_every: 20           # steps per row of the fitting curve (reports/train/<method>.csv; 'epoch' there = passes so far, fractional)
+    log_every: 20           # steps per row of the fitting curve (reports/calibration/seed<S>/<method>.csv; 'epoch' there = passes so far, fractional)
   scans_per_batch: 2        # scans per forward of the frozen network when collecting the calib outputs
   workers: 0                # DataLoader workers for that pass (results do not depend on it)
   threads: 2                # torch CPU threads of the frozen network's pass over the calib split
@@ -217,7 +217,7 @@ evaluate:
   # Tiny runs one of each kind of stage, not the full matrix (CI time; params.yaml runs it all):
   # the baseline, ReliOcc (sigma head) and MC dropout (K passes); three offline calibrators (a
   # temperature, MetaC's rejection, ReliOcc's uncertainty-aware one); clean and the strong level
-  # of each corruption. 35 stages instead of 100.
+  # of each corruption. 19 stages instead of 31.
   models: [baseline, reliocc, mcd]
   # Trivial reference predictors, evaluated on clean data only.
   references: [empty, prior]

@@ -1,9 +1,9 @@
 """``reliocc calibrate``: fit offline calibrators on the frozen network's ``calib`` split outputs.
 
-    reliocc calibrate --method temps --checkpoint models/baseline.pt --data data/dataset \\
-        --out models/offline/temps.pt [--log reports/train/temps.csv] [--params P --set k=v ...]
-    reliocc calibrate [--all] --checkpoint models/baseline.pt --data data/dataset --out-dir models/offline \\
-        [--log-dir reports/train]
+    reliocc calibrate --method temps --checkpoint models/seed0/baseline.pt --data data/dataset --stereo data/stereo \\
+        --out models/seed0/offline/temps.pt [--log reports/calibration/seed0/temps.csv] [--params P --set k=v ...]
+    reliocc calibrate [--all] --checkpoint models/seed0/baseline.pt --data data/dataset --stereo data/stereo \\
+        --out-dir models/seed0/offline [--log-dir reports/calibration/seed0]
 
 The network (``evaluate.calibration_base``) runs once over the calib split (never val); every
 method asked for (default: ``evaluate.calibrators``) is fitted on that one pass and written atomically. Each line printed gives the

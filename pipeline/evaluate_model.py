@@ -1,9 +1,9 @@
 """``reliocc evaluate model``: metrics of one trained model (and offline calibrators on it) under one condition.
 
-    reliocc evaluate model --model baseline --checkpoint models/baseline.pt --data data/dataset \\
-        [--images data/corrupted/fog-strong] --condition fog-strong \\
-        --out reports/metrics/baseline/fog-strong.json [--samples-out artifacts/samples/baseline/fog-strong.npz] \\
-        [--calibrator temps=models/offline/temps.pt ...]
+    reliocc evaluate model --model baseline --checkpoint models/seed0/baseline.pt --data data/dataset \\
+        [--images data/conditions/fog-strong --stereo data/conditions/fog-strong] --condition fog-strong \\
+        --out runs/baseline/fog-strong.json [--samples-out runs/baseline/fog-strong.npz] \\
+        [--calibrator temps=models/seed0/offline/temps.pt ...]
 
 Each calibrator NAME writes its own ``<out dir>/../NAME/<out name>`` (and samples likewise), so
 the frozen network runs once for all of them. Prints the headline metrics as a table.

@@ -4,8 +4,9 @@
     reliocc run --model temps --corruption clean
     reliocc run --list
 
-It reads what ``dvc repro`` wrote (``data/dataset``, ``models/<name>.pt``, ``models/offline/<name>.pt``,
-``data/conditions/<condition>``). A missing dataset or checkpoint is an error that names the
+It reads what ``dvc repro`` wrote (``data/dataset``, ``models/seed<S>/<name>.pt``,
+``models/seed<S>/offline/<name>.pt``, ``models/reference/<name>.pt``, ``data/conditions/<condition>``;
+``--seed S``, default the first of ``train.seeds``). A missing dataset or checkpoint is an error that names the
 command producing it; a condition's frames that are missing, or were made with other corruption or
 stereo parameters than the params now hold, are made on the fly in a temporary folder.
 """

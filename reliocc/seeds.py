@@ -5,11 +5,12 @@ A stream is a master seed plus a path of names, e.g. ``(seed, "train", "order", 
 (integers are used as they are), never Python's salted ``hash()``, so a stream depends on its
 name only: not on call order, worker or thread count, or which other streams were drawn.
 
-Streams in use (the second argument onward): ``("train", "init")`` initial weights,
-``("train", "order", epoch)`` sample order, ``("train", "noise", rank)`` eps / pairings / dropout
+Streams in use (the second argument onward): ``("train", "order", epoch)`` sample order, ``("train", "noise", rank)`` eps / pairings / dropout
 masks, ``("train", "loader")`` DataLoader worker seeds, ``("evaluate", "mc_dropout")`` MC-dropout
 test masks, ``("calibrate", method)`` one offline method's fit, ``("synthetic", split, index,
-stream, ...)`` the synthetic world (its layout, each camera's sensor noise of a frame). The corruptions package keeps its
+stream, ...)`` the synthetic world (its layout, each camera's sensor noise of a frame),
+``("bootstrap", ...)`` the report's resampling of the val scans. Initial weights are drawn from
+``torch.Generator().manual_seed(seed)`` (``reliocc.models.factory``). The corruptions package keeps its
 own keyed generators (``corruptions.keys``): it is standalone, and its keys are part of the
 records it replays.
 """

@@ -12,10 +12,12 @@ from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams, ReportParams
 from pipeline.params.models import ModelsParams
 from reliocc.engine.settings import TrainSettings
+from reliocc.stereo.settings import StereoSettings
 
 ALL_SECTIONS: dict[str, Any] = {
     "device": str, "data": DataParams, "corruptions": CorruptionsParams, "models": ModelsParams,
     "train": TrainSettings, "calibrate": CalibrateParams, "evaluate": EvaluateParams, "report": ReportParams,
+    "stereo": StereoSettings,
 }
 
 

@@ -29,6 +29,7 @@ from reliocc.data.dataset import OccupancyDataset
 from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
 from reliocc.engine.infer import save_samples_npz
 from reliocc.engine.train import CachedSamples
+from reliocc.errors import ConfigError
 from reliocc.metrics.scan_states import write_states
 from reliocc.models.checkpoint import file_sha256
 from reliocc.models.config import Architecture, Method

@@ -1,8 +1,8 @@
-"""Per-epoch training logs ``reports/train/<model>.csv``: versioned, so nothing time-dependent.
+"""Per-epoch training logs ``reports/train/seed<S>/<model>.csv``: versioned, so nothing time-dependent.
 
 Columns: ``epoch, loss, <each loss term>, lr`` and, when the run evaluates the val split after
 every epoch, ``val_<metric>`` columns. The same inputs give the same bytes; wall times go to the
-untracked stage timings (``reliocc.timings``).
+untracked stage timings (``logs/timings/``, ``pipeline.options.record_timing``).
 """
 
 from __future__ import annotations

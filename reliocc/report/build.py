@@ -23,7 +23,7 @@ from reliocc.report.intervals import BootstrapSettings, Stats
 from reliocc.report.provenance import collect_provenance
 from reliocc.report.readme import ReadmeContent, render_readme
 from reliocc.report.reading import honest_reading
-from reliocc.report.seeds import seed_folder
+from reliocc.seeds import seed_folder
 from reliocc.report.summary import build_summary, standard_comparisons
 from reliocc.report.verdicts import BootstrapJudge
 

@@ -11,26 +11,21 @@ model stands for the first expected seed, unless that model has seeded files the
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-SEED_FOLDER = re.compile(r"^seed(\d+)$")
+from reliocc.seeds import parse_seed_folder
+
 UNSEEDED = None
 """The seed key of a file without a seed (a trivial reference): the same file stands for every seed."""
 
 
 def seed_of(name: str) -> int | None:
     """``seed12`` -> 12; any other folder name -> None."""
-    match = SEED_FOLDER.match(name)
-    return int(match.group(1)) if match else None
-
-
-def seed_folder(seed: int) -> str:
-    return f"seed{seed}"
+    return parse_seed_folder(name)
 
 
 def condition_files(root: Path, suffix: str) -> list[tuple[str, str, int | None, Path]]:
