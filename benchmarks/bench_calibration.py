@@ -30,28 +30,17 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from pipeline.params import load_params  # noqa: E402
-from reliocc.calibration import CALIBRATORS, CONFIG_SECTIONS, build_calibrator, method_seed  # noqa: E402
+from pipeline.params.calibration import CalibrateParams  # noqa: E402
+from pipeline.params.models import ModelsParams  # noqa: E402
+from reliocc.calibration.fitting import fit_calibrator  # noqa: E402
+from reliocc.calibration.registry import CALIBRATORS, CONFIG_SECTIONS, build_calibrator  # noqa: E402
 from reliocc.models.outputs import VoxelOutputs  # noqa: E402
+from reliocc.seeds import torch_generator  # noqa: E402
+from tests.reliocc.calibration_case import known_temperature_case  # noqa: E402
 
 C = 20
 T_TRUE = 2.0
 SCAN_VOXELS = 128 * 128 * 16
-
-
-def synthetic(n: int, d: int, seed: int = 0) -> tuple[VoxelOutputs, nn.Linear, torch.Tensor]:
-    g = torch.Generator().manual_seed(seed)
-    features = torch.randn(n, d, generator=g)
-    head = nn.Linear(d, C)
-    with torch.no_grad():
-        head.weight.copy_(torch.randn(C, d, generator=g) * 0.5)
-        head.bias.copy_(torch.randn(C, generator=g))
-        u = head(features)
-        labels = torch.multinomial(u.softmax(-1), 1, generator=g).squeeze(1)
-        head.weight.mul_(T_TRUE)
-        head.bias.mul_(T_TRUE)
-        logits = head(features)
-    depth = torch.rand(n, generator=g) * 50.0
-    return VoxelOutputs(logits=logits, features=features, labels=labels, depth=depth), head, u.softmax(-1)
 
 
 def mean_inverse_temperature(cal, outputs: VoxelOutputs) -> float:
@@ -76,17 +65,17 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--params", type=Path, default=ROOT / "params.yaml")
     args = parser.parse_args()
-    p = load_params(args.params)
-    s = p.calibrate
+    p = load_params(args.params, models=ModelsParams, calibrate=CalibrateParams)
+    s = p.calibrate.fit
     d = p.models.architecture.feature_dim
-    torch.set_num_threads(s.fit_threads)
-    outputs, head, true_probs = synthetic(args.voxels, d)
+    torch.set_num_threads(p.calibrate.fit_threads)
+    outputs, head, true_probs = known_temperature_case(args.voxels, T_TRUE, num_classes=C, feature_dim=d, weight_scale=0.5)
     truth = nll(true_probs, outputs.labels)
     raw = nll(outputs.logits.softmax(-1), outputs.labels)
     scan = VoxelOutputs(logits=outputs.logits[:SCAN_VOXELS], features=outputs.features[:SCAN_VOXELS],
                         labels=outputs.labels[:SCAN_VOXELS], depth=outputs.depth[:SCAN_VOXELS])
     print(f"{args.voxels} voxels, C={C}, D={d}, T_true={T_TRUE}; {s.steps} steps x {s.batch_size} voxels, "
-          f"lr {s.lr}, {s.fit_threads} thread(s); uncalibrated NLL gap {raw - truth:+.4f}")
+          f"lr {s.lr}, {p.calibrate.fit_threads} thread(s); uncalibrated NLL gap {raw - truth:+.4f}")
     fit_times: dict[str, list[float]] = {m: [] for m in CALIBRATORS}
     fit_cpu: dict[str, list[float]] = {m: [] for m in CALIBRATORS}
     apply_times: dict[str, list[float]] = {m: [] for m in ["softmax", *CALIBRATORS]}
@@ -96,11 +85,10 @@ def main() -> None:
         torch.softmax(scan.logits, dim=-1)
         apply_times["softmax"].append(time.perf_counter() - t)
         for name in CALIBRATORS:
-            cfg = getattr(p.models.offline, CONFIG_SECTIONS[name]).model_dump()
-            cal = build_calibrator(name, cfg, C, d)
+            cal = build_calibrator(name, getattr(p.models.offline, CONFIG_SECTIONS[name]), C, d)
             t, c = time.perf_counter(), time.process_time()
-            cal.fit(outputs, head=head, epochs=s.steps, max_steps=s.steps, lr=s.lr, batch_size=s.batch_size,
-                    weight_decay=s.weight_decay, generator=torch.Generator().manual_seed(method_seed(s.seed, name)))
+            fit_calibrator(cal, outputs, head=head, epochs=s.steps, max_steps=s.steps, lr=s.lr, batch_size=s.batch_size,
+                           weight_decay=s.weight_decay, generator=torch_generator(s.seed, "calibrate", name))
             fit_times[name].append(time.perf_counter() - t)
             fit_cpu[name].append(time.process_time() - c)
             fitted[name] = cal

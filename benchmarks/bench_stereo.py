@@ -111,6 +111,8 @@ def main() -> None:
     config, small = world_config(args.params)
     full = (config.image_width, config.image_height)
     cv2.setNumThreads(1)
+    print(f"bench_stereo  {time.strftime('%Y-%m-%d %H:%M')}  {os.cpu_count()} shared cores, load average "
+          + " / ".join(f"{x:.2f}" for x in os.getloadavg()) + " (1 / 5 / 15 min)")
     base = StereoSettings()
     data = {}
     for size in (full, small):

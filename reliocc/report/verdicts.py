@@ -135,62 +135,6 @@ class BootstrapJudge:
             return UNCHANGED
         return BETTER if relative > 0 else WORSE
 
-    def describe(self) -> str:
-        """One sentence for the README: how the verdicts are decided."""
-        ...
-
-    def facts(self) -> dict:
-        """The rule and its settings, for ``summary.json``."""
-        ...
-
-
-@dataclass(slots=True, kw_only=True)
-class BootstrapJudge:
-    """Verdicts from paired bootstrap intervals (``reliocc.report.intervals.Stats``): "better" / "worse" only
-    where the interval of the difference excludes 0 (with several training seeds, and the seed-level
-    t-interval of the per-seed differences too), otherwise "not resolved"; accuracy is held unless its
-    drop is resolved ("worse"). Every difference judged is kept (:meth:`differences`) for ``summary.json``.
-
-    Stereo diagnostics have no per-scan states, so they get a plain description, not a test: one
-    changes when it moves by at least ``stereo_share`` of its clean value."""
-
-    stats: Stats
-    stereo_share: float = 0.1
-    unresolved: str = NOT_RESOLVED
-    _asked: dict = field(default_factory=dict)
-
-    def difference(self, comparison: Comparison) -> Difference | None:
-        if not comparison.defined:
-            return None
-        key = (comparison.candidate, comparison.reference, comparison.metric)
-        if key not in self._asked:
-            self._asked[key] = self.stats.difference(*key)
-        return self._asked[key]
-
-    def record(self, candidate: tuple[str, str], reference: tuple[str, str], metric: str) -> None:
-        """Judge and keep candidate - reference of ``metric`` where both values exist (a table's or figure's
-        difference, so that ``summary.json`` has it too)."""
-        a, b = self.stats.quantity(candidate, metric).point, self.stats.quantity(reference, metric).point
-        self.difference(Comparison(metric=metric, reference=reference, candidate=candidate, reference_value=b,
-                                   candidate_value=a))
-
-    def verdict(self, comparison: Comparison) -> str:
-        found = self.difference(comparison)
-        return MISSING if found is None else found.verdict
-
-    def accuracy_held(self, comparison: Comparison) -> bool | None:
-        verdict = self.verdict(comparison)
-        return None if verdict == MISSING else verdict != WORSE
-
-    def stereo_verdict(self, key: str, reference: float, candidate: float) -> str:
-        if not (math.isfinite(reference) and math.isfinite(candidate)) or reference == 0:
-            return MISSING
-        relative = (candidate - reference) / abs(reference)
-        relative = relative if STEREO_COLUMNS[key].higher_is_better else -relative
-        if abs(relative) < self.stereo_share:
-            return UNCHANGED
-        return BETTER if relative > 0 else WORSE
-
     def basis(self) -> str:
         """``3 val streets and 36 scans`` (each set of scans the intervals rest on)."""
         sets = self.stats.scan_sets()

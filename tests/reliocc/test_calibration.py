@@ -22,6 +22,7 @@ from reliocc.calibration.registry import CALIBRATORS, CONFIG_SECTIONS, build_cal
 from reliocc.schema import parse
 from reliocc.errors import CheckpointError, ConfigError
 from reliocc.models.outputs import VoxelOutputs
+from tests.reliocc.calibration_case import known_temperature_case
 
 ROOT = Path(__file__).resolve().parents[2]
 C, D = 20, 24
@@ -38,24 +39,8 @@ def config(method: str, **changes: object) -> dict:
 
 
 def synthetic(n: int, t_true: float, seed: int = 0) -> tuple[VoxelOutputs, nn.Linear, torch.Tensor]:
-    """Labels drawn from softmax(u), u = head0(v); observed logits z = T_true * u = head(v).
-
-    The calibrated answer is known: softmax(z / T_true) is the true distribution. Returns the
-    outputs, the head producing z from v (for L_ru), and the true probabilities.
-    """
-    g = torch.Generator().manual_seed(seed)
-    features = torch.randn(n, D, generator=g)
-    head = nn.Linear(D, C)
-    with torch.no_grad():
-        head.weight.copy_(torch.randn(C, D, generator=g) * 0.6)
-        head.bias.copy_(torch.randn(C, generator=g))
-        u = head(features)
-        labels = torch.multinomial(u.softmax(-1), 1, generator=g).squeeze(1)
-        head.weight.mul_(t_true)
-        head.bias.mul_(t_true)
-        logits = head(features)
-    depth = torch.rand(n, generator=g) * 50.0
-    return VoxelOutputs(logits=logits, features=features, labels=labels, depth=depth), head, u.softmax(-1)
+    """The known-temperature case (``calibration_case``) at this file's C and D."""
+    return known_temperature_case(n, t_true, num_classes=C, feature_dim=D, seed=seed)
 
 
 def fit(method: str, outputs: VoxelOutputs, head: nn.Module, *, seed: int = 1, steps: int = 600,

@@ -193,16 +193,21 @@ def test_mix_gives_the_more_uncertain_voxel_the_larger_share() -> None:
     torch.testing.assert_close(lam, torch.tensor([0.75, 0.25, 0.5]))
 
 
-def test_offline_uncertainty_terms_are_the_online_losses_with_the_papers_target() -> None:
-    """L_au is the online loss without class weights; L_ru twice the online (halved-target) loss:
-    the paper's offline target onehot(y_i) + onehot(y_j) sums to 2."""
-    cal = build_calibrator("reliocc_cal", config("reliocc_cal"), C, D)
+def _reliocc_batch(method: str):
+    """A ReliOcc-family calibrator reset from a seeded generator, a batch of 64 random voxels, a head
+    and the generator (its state after the draws)."""
+    cal = build_calibrator(method, config(method), C, D)
     g = torch.Generator().manual_seed(5)
     cal.reset_parameters(g)
     outputs = VoxelOutputs(logits=torch.randn(64, C, generator=g), features=torch.randn(64, D, generator=g),
                            labels=torch.randint(0, C, (64,), generator=g), depth=torch.ones(64))
-    head = nn.Linear(D, C)
-    batch = cal.take(outputs, torch.arange(64))
+    return cal, cal.take(outputs, torch.arange(64)), nn.Linear(D, C), g
+
+
+def test_offline_uncertainty_terms_are_the_online_losses_with_the_papers_target() -> None:
+    """L_au is the online loss without class weights; L_ru twice the online (halved-target) loss:
+    the paper's offline target onehot(y_i) + onehot(y_j) sums to 2."""
+    cal, batch, head, g = _reliocc_batch("reliocc_cal")
     state = g.get_state()
     got = cal.loss_terms(batch, head=head, generator=g)
     g.set_state(state)
@@ -221,13 +226,7 @@ def test_offline_uncertainty_terms_are_the_online_losses_with_the_papers_target(
     ("reliocc_cal_noaffine", {"calib", "au", "ru"}),
 ])
 def test_reliocc_variants_use_their_terms_with_paper_weights(method: str, terms: set[str]) -> None:
-    cal = build_calibrator(method, config(method), C, D)
-    g = torch.Generator().manual_seed(5)
-    cal.reset_parameters(g)
-    outputs = VoxelOutputs(logits=torch.randn(64, C, generator=g), features=torch.randn(64, D, generator=g),
-                           labels=torch.randint(0, C, (64,), generator=g), depth=torch.ones(64))
-    head = nn.Linear(D, C)
-    batch = cal.take(outputs, torch.arange(64))
+    cal, batch, head, g = _reliocc_batch(method)
     got = cal.loss_terms(batch, head=head, generator=g)
     assert set(got) == terms
     assert cal.loss_weights() == {"calib": 4.0, "au": 1.5, "ru": 1.0}

@@ -4,7 +4,7 @@ taken from one swappable judge (here test judges; the bootstrap judge on real st
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -29,13 +29,13 @@ from tests.reliocc.report_specimen import SPECIMEN_ROLES
 BASE = {"miou": 0.20, "iou": 0.40, "prr_sem": 0.40, "ece_sem": 0.06, "prr_geo": 0.35, "ece_geo": 0.05}
 
 
-@dataclass(frozen=True)
-class WidthJudge:
-    """A test judge: every difference gets the interval change ± ``half_width`` (a stand-in for the bootstrap's),
-    judged with ``metrics.bootstrap.verdict`` as the bootstrap judge does."""
+@dataclass(slots=True, kw_only=True)
+class WidthJudge(BootstrapJudge):
+    """A test judge: the bootstrap judge, except that every difference gets the interval change ±
+    ``half_width`` (a stand-in for the bootstrap's), judged with ``metrics.bootstrap.verdict``."""
 
+    stats: Stats = field(default_factory=lambda: Stats(ReportInputs()))
     half_width: float = 0.005
-    unresolved: str = NOT_RESOLVED
 
     def difference(self, comparison: Comparison) -> Difference | None:
         if not comparison.defined:
@@ -45,17 +45,6 @@ class WidthJudge:
         return Difference(candidate=comparison.candidate, reference=comparison.reference, metric=comparison.metric,
                           kind="difference", value=change, low=low, high=high, seeds=1, t_low=math.nan,
                           t_high=math.nan, verdict=verdict(Interval(change, low, high), higher))
-
-    def verdict(self, comparison: Comparison) -> str:
-        found = self.difference(comparison)
-        return MISSING if found is None else found.verdict
-
-    def accuracy_held(self, comparison: Comparison) -> bool | None:
-        found = self.verdict(comparison)
-        return None if found == MISSING else found != WORSE
-
-    def stereo_verdict(self, key: str, reference: float, candidate: float) -> str:
-        return BootstrapJudge(stats=Stats(ReportInputs())).stereo_verdict(key, reference, candidate)
 
     def describe(self) -> str:
         return f"every interval is the change \u00b1 {100 * self.half_width:.1f} pp (test judge)"

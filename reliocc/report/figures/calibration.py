@@ -20,6 +20,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -200,8 +201,7 @@ def reliability_figure(
     inputs: ReportInputs, path: Path, *, dpi: int, models: Sequence[str] = DEFAULT_MODELS
 ) -> Path | None:
     """Write the reliability diagrams; None when no model has reliability data on clean."""
-    panels = reliability_data(inputs, models)
-    return save_png(draw_reliability(panels), path, dpi) if panels else None
+    return _drawn(reliability_data(inputs, models), draw_reliability, path, dpi)
 
 
 @styled
@@ -209,5 +209,8 @@ def rejection_figure(
     inputs: ReportInputs, path: Path, *, dpi: int, models: Sequence[str] = DEFAULT_MODELS
 ) -> Path | None:
     """Write the rejection curves; None when no model has rejection data on clean."""
-    curves = rejection_data(inputs, models)
-    return save_png(draw_rejection(curves), path, dpi) if curves else None
+    return _drawn(rejection_data(inputs, models), draw_rejection, path, dpi)
+
+
+def _drawn(data: Any, draw: Any, path: Path, dpi: int) -> Path | None:
+    return save_png(draw(data), path, dpi) if data else None
