@@ -19,7 +19,7 @@ def temperature_scale(logits: torch.Tensor, temperature: torch.Tensor) -> torch.
     """z / T: logits (N, C), temperature scalar or (N,) > 0 -> (N, C)."""
     if temperature.ndim == 1:
         temperature = temperature[:, None]
-    return logits / temperature
+    return logits * temperature.reciprocal()  # one (N, C) multiplication: faster than dividing
 
 
 class TemperatureScaling(Calibrator):

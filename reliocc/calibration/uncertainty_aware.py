@@ -87,8 +87,9 @@ class UncertaintyAwareCalibration(Calibrator):
 
     def sigma(self, features: torch.Tensor) -> torch.Tensor:
         """Per-voxel uncertainty (N,) > 0 from the voxel features (N, D)."""
-        x = (features - self.feature_mean) / self.feature_std
-        hidden = F.relu(F.linear(x, self.w1, self.b1))
+        # The standardisation (x - mean) / std folded into the first layer (two (N, D) passes fewer).
+        w1 = self.w1 / self.feature_std
+        hidden = F.relu(F.linear(features, w1, self.b1 - w1 @ self.feature_mean))
         return F.softplus(F.linear(hidden, self.w2, self.b2)).squeeze(-1) + SIGMA_FLOOR
 
     def temperature(self, sigma: torch.Tensor) -> torch.Tensor:
@@ -97,7 +98,7 @@ class UncertaintyAwareCalibration(Calibrator):
 
     def _affine(self, logits: torch.Tensor, sigma: torch.Tensor) -> torch.Tensor:
         """(w * z + b) / T_sigma, (N, C)."""
-        return (self.diag_weight * logits + self.bias) / self.temperature(sigma)[:, None]
+        return torch.addcmul(self.bias, self.diag_weight, logits) * self.temperature(sigma).reciprocal()[:, None]
 
     def scaled_logits(self, logits, *, features=None, depth=None):  # type: ignore[override]
         return self._affine(logits, self.sigma(features))
