@@ -177,42 +177,50 @@ def prior_status(inputs: ReportInputs, model: str, condition: str, metric: str, 
     return TOWARD, kept
 
 
-def prior_paragraph(inputs: ReportInputs, judge: Judge, facts: dict) -> str | None:
+def prior_paragraph(inputs: ReportInputs, judge: Judge, facts: dict, shown: int = 2) -> str | None:
+    """Every model judged against the prior under every corruption (``facts["prior"]`` keeps each
+    status); the text is one table row per condition: who falls back, how many move toward the prior,
+    and how much of their clean lead the first ``shown`` models keep."""
     prior = inputs.reference_run(PRIOR, CLEAN)
     models = [m for m in inputs.roles.order(inputs.models) if m not in inputs.roles.references and (m, CLEAN) in inputs.runs]
     conditions = [c for c in condition_order(inputs.conditions) if c != CLEAN]
     if prior is None or not models or not conditions:
         return None
     block: dict = {}
-    quiet = []
-    sentences = []
-    for condition in conditions:  # every model judged under every corruption (the facts keep each status)
-        groups: dict[str, list[str]] = {FALLS_BACK: [], TOWARD: []}
-        for model in [m for m in models if (m, condition) in inputs.runs]:
+    rows = []
+    for condition in conditions:
+        judged = [m for m in models if (m, condition) in inputs.runs]
+        if not judged:
+            continue
+        fallen, toward, kept_cells = [], 0, {}
+        for model in judged:
+            statuses = {}
             for metric in ACCURACY_METRICS:
                 status, kept = prior_status(inputs, model, condition, metric, judge)
                 block.setdefault(condition, {}).setdefault(model, {})[metric] = {"status": status, "kept": kept}
-                if status in groups:
-                    value = inputs.runs[(model, condition)].value(metric)
-                    kept_text = f", keeps {100 * kept:.0f} % of its clean lead" if math.isfinite(kept) else ""
-                    groups[status].append(f"`{model}` {METRICS[metric].label} {pct(value)}{kept_text}")
-        if condition not in block:
-            continue
-        parts = [f"{status}: " + ", ".join(items) for status, items in groups.items() if items]
-        if parts:
-            sentences.append(f"Under `{condition}`, " + "; ".join(parts) + ".")
-        else:
-            quiet.append(f"`{condition}`")
+                statuses[metric] = (status, kept)
+            low = [f"{METRICS[k].label} {pct(inputs.runs[(model, condition)].value(k))}"
+                   for k, (status, _) in statuses.items() if status == FALLS_BACK]
+            if low:
+                fallen.append(f"`{model}` ({', '.join(low)})")
+            elif any(status == TOWARD for status, _ in statuses.values()):
+                toward += 1
+            kept_cells[model] = " / ".join(f"{100 * kept:.0f} %" if math.isfinite(kept) else "–" for _, kept in statuses.values())
+        rows.append(f"| {condition} | {'; '.join(fallen) or '–'} | {toward} of {len(judged)} | "
+                    + " | ".join(kept_cells.get(m, "–") for m in models[:shown]) + " |")
     facts["prior"] = block
+    labels = " / ".join(METRICS[k].label for k in ACCURACY_METRICS)
     text = [f"**Against the prior** (per-voxel training class frequencies; it reads no image, so its clean "
-            f"mIoU {pct(prior.value('miou'))} and IoU {pct(prior.value('iou'))} hold for every condition)."]
+            f"mIoU {pct(prior.value('miou'))} and IoU {pct(prior.value('iou'))} hold for every condition). A model "
+            f"*falls back* when its drop is resolved and it ends level with or below the prior, or keeps under "
+            f"{100 * FALL_BACK_KEPT:.0f} % of its clean lead over it; it *moves toward* the prior for the other "
+            f"resolved drops; *lead kept* = (run - prior) / (clean - prior) for {labels}."]
     lagging = [f"`{m}` ({', '.join(ks)})" for m in models if (ks := [
         METRICS[k].label for k in ACCURACY_METRICS if judge.verdict(compare(inputs, k, (PRIOR, CLEAN), (m, CLEAN))) != BETTER
     ])]
     if lagging:
         text.append("Not above the prior even on clean: " + ", ".join(lagging) + ".")
-    text += sentences
-    if quiet:
-        listed = ", ".join(quiet[:-1]) + f" and {quiet[-1]}" if len(quiet) > 1 else quiet[0]
-        text.append(f"Under {listed}, no model falls back to or moves toward the prior.")
-    return " ".join(text)
+    head = " | ".join(f"lead kept, `{m}`" for m in models[:shown])
+    table = [f"| Condition | falls back to (or below) the prior | moves toward it (models) | {head} |",
+             "|:---|:---|---:|" + "---:|" * min(shown, len(models))]
+    return " ".join(text) + "\n\n" + "\n".join(table + rows)

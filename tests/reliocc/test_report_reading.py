@@ -261,10 +261,10 @@ def test_black_frames_fall_back_to_the_prior() -> None:
     assert prior_status(inputs, "mcd", "rain-weak", "iou", JUDGE)[0] == MISSING
     text, facts = honest_reading(inputs, judge=JUDGE)
     assert facts["prior"]["frame_drop-strong"]["baseline"]["miou"]["status"] == FALLS_BACK
-    assert ("Under `frame_drop-strong`, falls back to (or below) the prior: `baseline` mIoU 11.00 %, keeps 10 % of "
-            "its clean lead") in text
+    assert ("| frame_drop-strong | `baseline` (mIoU 11.00 %, IoU 26.00 %); `mcd` (IoU 15.00 %) | 0 of 2 | 10 % / 7 % | "
+            "100 % / – |") in text  # mcd's IoU has no clean lead to keep
     assert "Not above the prior even on clean: `mcd` (IoU)." in text
-    assert "Under `rain-weak`, moves toward the prior: `baseline` mIoU 18.00 %, keeps 80 % of its clean lead." in text
+    assert "| rain-weak | – | 1 of 1 | 80 % / 100 % | – |" in text  # mcd has no rain-weak run
     inputs.runs.pop(("baseline", "clean"))
     assert prior_status(inputs, "baseline", "rain-weak", "miou", JUDGE)[0] == MISSING
     assert NOT_ABOVE == prior_status(inputs_of({**runs, ("mcd", "rain-weak"): dict(BASE, iou=0.20)}),
