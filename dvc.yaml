@@ -3,7 +3,11 @@
 # -> report. Which models and conditions run is set in params.yaml (`evaluate:`). Every stage runs a
 # thin `reliocc` command (pipeline/) that calls the library (reliocc/, corruptions/); its deps are
 # every file that command can import (tests/test_dvc_deps.py walks the imports and fails when one is
-# missing) and the data it reads, and its params the keys whose values reach its outputs.
+# missing) and the data it reads, and its params the keys whose values reach its outputs. A stage that
+# reads the dataset depends on data/dataset/manifest.json, whose content hash covers every file of the
+# tree (reliocc.data.manifest): DVC then hashes one file instead of walking 3,081 per stage (a no-op
+# `dvc repro` spent most of its time there); a changed tree file still shows as the data stage's
+# changed output.
 stages:
   data:
     cmd: reliocc data prepare --params params.yaml --out data/dataset
@@ -34,7 +38,7 @@ stages:
       reliocc stereo dataset --params params.yaml --data data/dataset --split train --split calib
       --out data/stereo --diagnostics reports/stereo/train+calib.json
     deps:
-      - data/dataset
+      - data/dataset/manifest.json
       - pipeline/__init__.py
       - pipeline/cli.py
       - pipeline/options.py
@@ -65,7 +69,7 @@ stages:
         reliocc corrupt dataset --params params.yaml --condition ${key} --data data/dataset
         --out data/conditions/${key} --diagnostics reports/stereo/${key}.json
       deps:
-        - data/dataset
+        - data/dataset/manifest.json
         - corruptions
         - pipeline/__init__.py
         - pipeline/cli.py
@@ -102,7 +106,7 @@ stages:
       --stereo data/stereo --val-images data/conditions/clean --val-stereo data/conditions/clean
       --out models/seed${item.seed}/${item.model}.pt --log reports/train/seed${item.seed}/${item.model}.csv
     deps:
-      - data/dataset
+      - data/dataset/manifest.json
       - data/stereo
       - data/conditions/clean
       - pipeline/__init__.py
@@ -152,7 +156,7 @@ stages:
     do:
       cmd: reliocc train --params params.yaml --model ${item} --data data/dataset --out models/reference/${item}.pt
       deps:
-        - data/dataset
+        - data/dataset/manifest.json
         - pipeline/__init__.py
         - pipeline/cli.py
         - pipeline/options.py
@@ -189,7 +193,7 @@ stages:
         --data data/dataset --stereo data/stereo --out-dir models/seed${item}/offline
         --log-dir reports/calibration/seed${item}
       deps:
-        - data/dataset
+        - data/dataset/manifest.json
         - data/stereo
         - models/seed${item}/${evaluate.calibration_base}.pt
         - corruptions
@@ -238,7 +242,7 @@ stages:
         --images data/conditions/${key} --stereo data/conditions/${key} --models-dir models
         --out-dir reports/metrics/${key} --samples-dir artifacts/samples/${key} --states-dir artifacts/states/${key}
       deps:
-        - data/dataset
+        - data/dataset/manifest.json
         - data/conditions/${key}
         - models
         - corruptions
@@ -295,7 +299,7 @@ stages:
       - reports/stereo
       - artifacts/samples
       - artifacts/states
-      - data/dataset
+      - data/dataset/manifest.json
       - corruptions
       - pipeline/__init__.py
       - pipeline/cli.py
