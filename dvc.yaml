@@ -286,7 +286,7 @@ stages:
   report:
     cmd: >-
       reliocc corrupt preview data/dataset reports/figures/corruption_preview.png --params params.yaml
-      --panel-width 400 --model-zoom 2
+      --panel-width 400 --frames 2 --model-zoom 2
       && reliocc report --params params.yaml --metrics reports/metrics --train-logs reports/train
       --calibration-logs reports/calibration --stereo reports/stereo --samples artifacts/samples
       --states artifacts/states --data data/dataset --preview reports/figures/corruption_preview.png

@@ -17,7 +17,7 @@ all valid voxels (``sem``), semantic over GT-occupied voxels (``sem_occupied``),
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -212,5 +212,6 @@ def rejection_figure(
     return _drawn(rejection_data(inputs, models), draw_rejection, path, dpi)
 
 
-def _drawn(data: Any, draw: Any, path: Path, dpi: int) -> Path | None:
+def _drawn(data: Any, draw: Callable[[Any], Figure], path: Path, dpi: int) -> Path | None:
+    """``draw(data)`` written to ``path``; None (nothing written) when ``data`` is empty."""
     return save_png(draw(data), path, dpi) if data else None
