@@ -19,6 +19,7 @@ stages:
       - pipeline/params
       - reliocc/__init__.py
       - reliocc/atomic.py
+      - reliocc/outputs.py
       - reliocc/classes.py
       - reliocc/errors.py
       - reliocc/schema.py
@@ -46,6 +47,7 @@ stages:
       - pipeline/params
       - reliocc/__init__.py
       - reliocc/atomic.py
+      - reliocc/outputs.py
       - reliocc/classes.py
       - reliocc/errors.py
       - reliocc/schema.py
@@ -55,7 +57,6 @@ stages:
       - stereo
     outs:
       - data/stereo
-    metrics:
       - reports/stereo/train+calib.json:
           cache: false
 
@@ -77,7 +78,9 @@ stages:
         - pipeline/corrupt.py
         - pipeline/params
         - reliocc/__init__.py
+        - reliocc/conditions
         - reliocc/atomic.py
+        - reliocc/outputs.py
         - reliocc/classes.py
         - reliocc/errors.py
         - reliocc/schema.py
@@ -92,7 +95,6 @@ stages:
         - stereo
       outs:
         - data/conditions/${key}
-      metrics:
         - reports/stereo/${key}.json:
             cache: false
 
@@ -116,6 +118,7 @@ stages:
       - pipeline/params
       - reliocc/__init__.py
       - reliocc/atomic.py
+      - reliocc/outputs.py
       - reliocc/classes.py
       - reliocc/errors.py
       - reliocc/schema.py
@@ -164,6 +167,7 @@ stages:
         - pipeline/params
         - reliocc/__init__.py
         - reliocc/atomic.py
+        - reliocc/outputs.py
         - reliocc/classes.py
         - reliocc/errors.py
         - reliocc/schema.py
@@ -204,6 +208,7 @@ stages:
         - pipeline/params
         - reliocc/__init__.py
         - reliocc/atomic.py
+        - reliocc/outputs.py
         - reliocc/classes.py
         - reliocc/errors.py
         - reliocc/schema.py
@@ -255,6 +260,7 @@ stages:
         - pipeline/params
         - reliocc/__init__.py
         - reliocc/atomic.py
+        - reliocc/outputs.py
         - reliocc/classes.py
         - reliocc/errors.py
         - reliocc/schema.py
@@ -285,11 +291,11 @@ stages:
 
   report:
     cmd: >-
-      reliocc corrupt preview data/dataset reports/figures/corruption_preview.png --params params.yaml
+      reliocc corrupt preview data/dataset artifacts/corruption_preview.png --params params.yaml
       --panel-width 400 --frames 2 --model-zoom 2
       && reliocc report --params params.yaml --metrics reports/metrics --train-logs reports/train
       --calibration-logs reports/calibration --stereo reports/stereo --samples artifacts/samples
-      --states artifacts/states --data data/dataset --preview reports/figures/corruption_preview.png
+      --states artifacts/states --data data/dataset --preview artifacts/corruption_preview.png
       --notes docs/reading.md --out reports
     deps:
       - docs/reading.md
@@ -309,12 +315,14 @@ stages:
       - pipeline/params
       - reliocc/__init__.py
       - reliocc/atomic.py
+      - reliocc/outputs.py
       - reliocc/classes.py
       - reliocc/errors.py
       - reliocc/schema.py
       - reliocc/seeds.py
       - reliocc/calibration/__init__.py
       - reliocc/calibration/config.py
+      - reliocc/conditions
       - reliocc/data
       - reliocc/metrics
       - reliocc/models/__init__.py
@@ -328,12 +336,17 @@ stages:
       - data.image_size
       - train.seeds
     outs:
+      - artifacts/corruption_preview.png
       - reports/README.md:
           cache: false
       - reports/figures:
           cache: false
-    metrics:
       - reports/summary.json:
+          cache: false
+    # `dvc metrics show` / `dvc metrics diff`: one small flat file per (condition, head), the paper's six
+    # columns in percent with their intervals (reliocc/report/headline.py); everything else is a plain output.
+    metrics:
+      - reports/headline:
           cache: false
 
 # `dvc plots show` / `dvc plots diff`: the report's PNGs, so the page needs no network (DVC's vega

@@ -7,7 +7,7 @@ random order each round, on ONE thread (OpenCV and torch):
 
 - ``corrupt``: both cameras' records drawn (``corruptions.sample_rig``) and applied to the decoded
   frames of ``image_2`` and ``image_3`` with their own depth and intrinsics (K2 / K3), with the
-  backend of ``corruptions.backend``, as ``reliocc.data.corrupted.corrupt_window`` does per chunk;
+  backend of ``corruptions.backend``, as ``reliocc.conditions.frames.corrupt_window`` does per chunk;
   the stage copies the ``clean`` frames' files instead (its cost is the I/O line);
 - ``stereo``: ``stereo_depth`` of the corrupted pair with params.yaml's ``stereo`` settings (the
   stereo-depth docs give ~15 ms per 610x185 pair on one idle core);
@@ -45,7 +45,7 @@ from pipeline.params import load_params  # noqa: E402
 from pipeline.params.corruptions import CorruptionsParams  # noqa: E402
 from pipeline.params.data import DataParams  # noqa: E402
 from reliocc.data import semantickitti as sk  # noqa: E402
-from reliocc.data.corrupted import val_frames  # noqa: E402
+from reliocc.conditions.tree import val_frames  # noqa: E402
 from reliocc.stereo.depth import stereo_depth  # noqa: E402
 from reliocc.stereo.settings import StereoSettings  # noqa: E402
 

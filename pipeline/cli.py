@@ -8,6 +8,8 @@ Command modules are imported only when their command runs (``LazyCommands``), so
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 from typing import Any
 
 import typer
@@ -71,6 +73,16 @@ app = typer.Typer(
 @app.callback()
 def _root() -> None:
     """Accuracy and reliability benchmark for camera-based 3D semantic occupancy."""
+    quiet_opencv()
+
+
+def quiet_opencv() -> None:
+    """Silence OpenCV's own log lines (``[ WARN:0@...] imread_(...)``, PNG decoder errors): a bad file is
+    reported once, by our one-line error. ``OPENCV_LOG_LEVEL`` set by the user is kept."""
+    os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
+    cv2 = sys.modules.get("cv2")  # already imported (in-process callers): set the level directly
+    if cv2 is not None and os.environ["OPENCV_LOG_LEVEL"] == "SILENT":
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
 
 
 def main() -> None:

@@ -1,14 +1,19 @@
 """``reliocc corrupt``: corrupt an image, a folder of frames, a dataset sequence, or a dataset's val split.
 
-    reliocc corrupt INPUT OUTPUT --corruption fog --severity strong [--seed 0] [--depth PATH]
+    reliocc corrupt INPUT OUTPUT --corruption fog --severity strong [--seed 0] [--depth PATH] [--backend kornia]
+    reliocc corrupt INPUT OUTPUT -c fog-strong                 # a condition name works as well
     reliocc corrupt preview INPUT OUTPUT.png
     reliocc corrupt list [--json]
     reliocc corrupt dataset --params P --condition fog-strong --data DATASET_DIR --out DIR
 
 INPUT is an image, a folder of images, or a SemanticKITTI sequence folder (``sequences/SS`` with
-``image_2/``; ``depth_2/`` and ``calib.txt`` are used when present). Every output is written
-atomically, with the sampled parameter record beside it (``records.json``, or ``OUTPUT.json`` for
-one image), from which ``corruptions.apply`` replays the output byte for byte.
+``image_2/``; ``image_3/``, ``depth_2/``, ``depth_3/`` and ``calib.txt`` are used when present). Every
+output is checked before any work (never an input, inside one or holding one; never a folder
+reliocc did not write, unless ``--force``; writable) and written atomically, with the sampled
+parameter record beside it (``records.json``, or ``OUTPUT.json`` for one image ``OUTPUT.png``), from
+which ``corruptions.apply`` replays the output byte for byte. Fog and rain need depth: the input's
+own, ``--depth``, the clean stereo pair's, or (only with ``--flat-road-depth``) the depth-free model;
+the records say which (``reliocc.conditions.depth``).
 """
 
 from __future__ import annotations
@@ -22,16 +27,21 @@ import numpy as np
 import typer
 
 import corruptions
+from corruptions.api import check_backend
 from corruptions.base import to_jsonable
 from corruptions.preview import BACKGROUND, GAP_PX, contact_sheet
 from pipeline.cli import DefaultApplyGroup
-from pipeline.options import DataDir, ParamsPath, SetOverrides, fail, load, record_timing, reports_errors, resolve_device
+from pipeline.options import DataDir, Force, ParamsPath, SetOverrides, load, record_timing, reports_errors, resolve_device
 from pipeline.params.corruptions import CorruptionsParams
 from pipeline.params.data import DataParams
 from reliocc.stereo.settings import StereoSettings
 from reliocc.atomic import atomic_dir, write_json
-from reliocc.data import corrupted as io
+from reliocc.conditions import frames as io
+from reliocc.conditions.sources import discover, sequence_sources
+from reliocc.conditions.tree import records_with_depth, write_condition
+from reliocc.data.manifest import resolve_tree
 from reliocc.data.preview import model_input_view
+from reliocc.outputs import check_output
 
 
 app = typer.Typer(
@@ -44,9 +54,21 @@ Input = Annotated[Path, typer.Argument(help="An image, a folder of images, or a 
 Seed = Annotated[int | None, typer.Option("--seed", help="Corruption seed (default: corruptions.seed of the params).")]
 Depth = Annotated[
     Path | None,
-    typer.Option("--depth", help="Depth for INPUT: a file (.png uint16 mm or .npy metres) or a folder of them by frame name."),
+    typer.Option("--depth", help="Depth for INPUT: a file (.png uint16 mm or .npy metres) for one image; a folder of "
+                 "them by frame name; for a sequence a folder with depth_2/ (and depth_3/)."),
 ]
+FlatRoad = Annotated[bool, typer.Option("--flat-road-depth", help="Where no depth can be had, use the corruptions' "
+                                        "depth-free model (flat road, horizon and above at a fixed distance).")]
 SequenceId = Annotated[str | None, typer.Option("--sequence", help="Sequence id in the random key (default: folder name).")]
+Backend = Annotated[str | None, typer.Option("--backend", help="opencv (numpy reference) or kornia (torch; default: "
+                                             "corruptions.backend of the params).")]
+
+
+def condition_options(p: Any, corruption: str, severity: str | None) -> tuple[str, str, Any]:
+    """(corruption, severity name, table) from ``-c`` and ``-s``; ``-c`` may be a condition name (``fog-strong``)."""
+    if severity is None and "-" in corruption:
+        return p.corruptions.condition(corruption)
+    return (corruption, *p.corruptions.severity(corruption, severity))
 
 
 @app.command("apply")
@@ -54,31 +76,44 @@ SequenceId = Annotated[str | None, typer.Option("--sequence", help="Sequence id 
 def apply_command(
     input_path: Input,
     output: Annotated[Path, typer.Argument(help="Output image (for one image) or folder (replaced).")],
-    corruption: Annotated[str, typer.Option("--corruption", "-c", help="frame_drop, sunlight, fog, rain or clean.")],
+    corruption: Annotated[str, typer.Option("--corruption", "-c", help="frame_drop, sunlight, fog, rain or clean; or a "
+                                            "condition such as fog-strong.")],
     severity: Annotated[str | None, typer.Option("--severity", "-s", help="A level of the params, e.g. weak, strong.")] = None,
     seed: Seed = None,
     depth: Depth = None,
+    flat_road: FlatRoad = False,
     sequence: SequenceId = None,
+    backend: Backend = None,
+    force: Force = False,
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
 ) -> None:
     """Corrupt INPUT into OUTPUT and write the parameter record beside it (a sequence: every camera)."""
-    p = load(params, sets, device=str, corruptions=CorruptionsParams)
-    severity_name, table = p.corruptions.severity(corruption, severity)
-    source = io.discover(input_path, depth=depth, sequence=sequence)
+    p = load(params, sets, device=str, corruptions=CorruptionsParams, stereo=StereoSettings)
+    corruption, severity_name, table = condition_options(p, corruption, severity)
+    condition = corruptions.condition_name(corruption, severity_name)
     seed = p.corruptions.seed if seed is None else seed
-    backend, device = p.corruptions.backend, corruption_device(p.corruptions.backend, p.device)
+    backend = backend or p.corruptions.backend
+    check_backend(backend, None)
+    device = corruption_device(backend, p.device)
+    needs_depth = corruptions.get(corruption).uses_depth
+    source = discover(input_path, depth=depth, sequence=sequence, needs_depth=needs_depth, flat_road=flat_road,
+                      stereo=p.stereo)
     frames = sorted(source.images)
     if source.kind == "image":
+        io.check_single_output(output)
+        for target in (output, io.record_path(output)):
+            check_output(target, inputs=[input_path, depth], folder=False)
         out, record = io.corrupt_window(source, frames, corruption, severity_name, table, seed, backend=backend, device=device)
         doc = corruptions.records_document(corruption, severity_name, table, seed, {source.sequence: record})
-        io.write_single(output, out[0], doc)
-        typer.echo(f"{corruptions.condition_name(corruption, severity_name)}: wrote 1 frame to {output}")
+        io.write_single(output, out[0], records_with_depth({**doc, "backend": backend}, {source.sequence: {source.camera: source}}))
+        typer.echo(f"{condition}: wrote 1 frame to {output} ({backend}; depth: {source.depth_source.kind})")
         return
-    if output.exists() and not output.is_dir():
-        raise fail(f"{output}: exists and is not a folder; a folder INPUT needs a folder OUTPUT")
-    sources = io.rig_sources(source.path, sequence=source.sequence) if source.kind == "sequence" else {source.camera: source}
-    with atomic_dir(output) as tmp:
+    check_output(output, inputs=[input_path, source.path, depth], folder=True, force=force)
+    sources = (sequence_sources(source.path, sequence=source.sequence, depth=depth, needs_depth=needs_depth,
+                                flat_road=flat_road, stereo=p.stereo)
+               if source.kind == "sequence" else {source.camera: source})
+    with atomic_dir(output, force=force) as tmp:
         records = {
             camera: io.corrupt_frames(
                 camera_source, sorted(camera_source.images), corruption, severity_name, table, seed, backend=backend,
@@ -86,9 +121,11 @@ def apply_command(
             )
             for camera, camera_source in sources.items()
         }
-        write_json(tmp / "records.json", corruptions.records_document(corruption, severity_name, table, seed, {source.sequence: records}))
-    typer.echo(f"{corruptions.condition_name(corruption, severity_name)}: wrote {len(frames)} frame(s) x "
-               f"{len(sources)} camera(s) to {output}")
+        doc = corruptions.records_document(corruption, severity_name, table, seed, {source.sequence: records})
+        write_json(tmp / "records.json", records_with_depth({**doc, "backend": backend}, {source.sequence: sources}))
+    depth_kinds = ", ".join(f"{camera} {s.depth_source.kind}" for camera, s in sources.items())
+    typer.echo(f"{condition}: wrote {len(frames)} frame(s) x {len(sources)} camera(s) to {output} "
+               f"({backend}; depth: {depth_kinds})")
 
 
 @app.command("preview")
@@ -103,19 +140,22 @@ def preview_command(
                                             "neighbour; 0: leave it out.")] = 0,
     seed: Seed = None,
     depth: Depth = None,
+    flat_road: FlatRoad = False,
     sequence: SequenceId = None,
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
 ) -> None:
     """Write one labelled grid PNG: clean and every condition of the params on the same frames (with
     ``--model-zoom``, each row ending with its last frame as the models see it)."""
-    p = load(params, sets, corruptions=CorruptionsParams, data=DataParams)
-    source = io.discover(input_path, depth=depth, sequence=sequence)
+    p = load(params, sets, corruptions=CorruptionsParams, data=DataParams, stereo=StereoSettings)
+    conditions = [p.corruptions.condition(c) for c in p.corruptions.conditions()]
+    source = discover(input_path, depth=depth, sequence=sequence, needs_depth=any(corruptions.get(c).uses_depth for c, _, _ in conditions),
+                      flat_road=flat_road, stereo=p.stereo)
+    check_output(output, inputs=[input_path, source.path, depth], folder=False)
     seed = p.corruptions.seed if seed is None else seed
     shown = sorted(source.images)[-frames:]
     rows = []
-    for condition in p.corruptions.conditions():
-        name, severity_name, table = p.corruptions.condition(condition)
+    for condition, (name, severity_name, table) in zip(p.corruptions.conditions(), conditions):
         out, record = io.corrupt_window(source, shown, name, severity_name, table, seed)
         labels = [f"#{f}" + ("  LOST" if lost else "") for f, lost in zip(shown, record.dropped())]
         rows.append((condition, out, labels))
@@ -191,17 +231,22 @@ def dataset_command(
     out: Annotated[Path, typer.Option("--out", help="Output tree (replaced): sequences/SS/image_2|image_3|stereo_2/, records.json.")],
     diagnostics: Annotated[Path | None, typer.Option("--diagnostics", help="Stereo diagnostics JSON of the corrupted pairs.")] = None,
     seed: Seed = None,
+    force: Force = False,
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
 ) -> None:
     """Corrupt both cameras of every frame the val split's samples read, then their stereo depth."""
     p = load(params, sets, device=str, data=DataParams, corruptions=CorruptionsParams, stereo=StereoSettings)
     corruption, severity_name, table = p.corruptions.condition(condition)
+    root, _ = resolve_tree(data)
+    check_output(out, inputs=[data, root], folder=True, force=force)
+    if diagnostics is not None:
+        check_output(diagnostics, inputs=[data, root, out], folder=False)
     start = time.perf_counter()
-    frames, stereo = io.write_condition(
+    frames, stereo = write_condition(
         data, out, corruption=corruption, severity_name=severity_name, severity=table,
         seed=p.corruptions.seed if seed is None else seed, window=p.data.window, stereo=p.stereo,
-        backend=p.corruptions.backend, device=corruption_device(p.corruptions.backend, p.device),
+        backend=p.corruptions.backend, device=corruption_device(p.corruptions.backend, p.device), force=force,
     )
     wall = time.perf_counter() - start
     document = stereo.document(condition, p.stereo)

@@ -24,7 +24,9 @@ def _group() -> None:
 
 def _generate(data: DataParams, out: Path) -> dict[str, Any]:
     from reliocc.data.synthetic.writer import generate_dataset
+    from reliocc.outputs import check_output
 
+    check_output(out, folder=True)
     config = data.synthetic
     started = time.perf_counter()
     if progress_enabled():
@@ -73,11 +75,13 @@ def prepare(out: Annotated[Path, typer.Option("--out", help="Dataset folder to w
     from reliocc.atomic import atomic_dir
     from reliocc.data.grid import VoxelGrid
     from reliocc.data.manifest import prepare_real_manifest, write_manifest
+    from reliocc.outputs import check_output
 
     p = load(params, sets, data=DataParams)
     if p.data.root is None:
         _generate(p.data, out)
         return
+    check_output(out, inputs=[p.data.root], folder=True)
     manifest = prepare_real_manifest(Path(p.data.root), p.data.splits.model_dump(), VoxelGrid())
     with atomic_dir(out) as tmp:
         write_manifest(tmp, manifest)
@@ -153,10 +157,12 @@ def preview(path: Annotated[Path | None, typer.Argument(help="Dataset folder (de
     from reliocc.data.preview import preview_figure
     from reliocc.data.semantickitti import frame_name, list_labelled_frames, read_image, read_voxels, sequence_dir
     from reliocc.errors import DataFormatError
+    from reliocc.outputs import check_output
 
     if path is None:
         path = Path(load(params, sets, data=DataParams).data.synthetic_dir)
     root, manifest = resolve_tree(path)
+    check_output(out, inputs=[path, root], folder=False)
     grid = grid_from_manifest(manifest)
     candidates = [(seq, f) for seq in splits_for(root, manifest, split) for f in list_labelled_frames(root, seq)]
     if not candidates:

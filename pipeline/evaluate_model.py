@@ -73,11 +73,17 @@ def model_command(
     from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
     from reliocc.engine.infer import save_samples_npz
     from reliocc.models.config import TRIVIAL_MODELS, is_trivial
+    from reliocc.outputs import check_output
 
     p = load(params, sets, device=str, data=DataParams, models=ModelsParams, evaluate=EvaluateParams, train=TrainSettings)
     if not is_trivial(model) and model not in p.models.online:
         raise ParamsError(f"models.online: no model {model!r} (known: {', '.join([*p.models.online, *TRIVIAL_MODELS])})")
     calibrators = parse_calibrators(calibrator)
+    for name in (model, *calibrators):
+        for target in (out, samples_out):
+            if target is not None:
+                check_output(target if name == model else sibling(target, name),
+                             inputs=[data, stereo, images, checkpoint, *calibrators.values()], folder=False)
     torch.set_num_threads(p.evaluate.threads)
     dataset, fingerprint = open_split(data, split, window=p.data.window, image_size=p.data.image_size,
                                       grid_downsample=p.data.grid_downsample, stereo_root=stereo, image_root=images)

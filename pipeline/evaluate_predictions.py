@@ -33,6 +33,7 @@ from reliocc.errors import ConfigError, DataFormatError
 from reliocc.metrics.accumulators import OccupancyMetrics
 from reliocc.metrics.results import headline_rows
 from reliocc.metrics.external import PredictionFile, evaluate_prediction_files, plan_predictions
+from reliocc.outputs import check_output
 
 SPLITS = ("train", "calib", "val")
 
@@ -115,6 +116,7 @@ def predictions(
     p = load(params, sets, device=str, data=DataParams, evaluate=EvaluateParams)
     device = resolve_device(p.device)
     root, grid, sequences, manifest = _label_tree(data, split, p)
+    check_output(out, inputs=[pred_dir, data, root], folder=False)
     target = grid.downsampled(grid_downsample)
     frames = {seq: list_labelled_frames(root, seq) for seq in sequences}
     files = plan_predictions(pred_dir, frames, num_classes=NUM_CLASSES, grid_shape=target.shape)

@@ -27,6 +27,8 @@ SetOverrides = Annotated[
     typer.Option("--set", help="Override one value, e.g. --set train.epochs=2 (repeatable)."),
 ]
 DataDir = Annotated[Path, typer.Option("--data", help="Dataset folder (holds manifest.json).")]
+Force = Annotated[bool, typer.Option("--force", help="Replace the output folder even if reliocc did not write it "
+                                     "(it has no .reliocc-output marker); it is still never an input or inside one.")]
 StereoDir = Annotated[
     Path | None,
     typer.Option("--stereo", help="Stereo depth tree (sequences/SS/stereo_2/) of the frames read: `reliocc stereo dataset` "
@@ -38,8 +40,10 @@ EXPECTED_ERRORS = (ReliOccError, ParamsError)
 imported the corruptions package (only then can it be raised: importing it here for the ``except``
 would make every stage depend on the corruptions code)."""
 TIMINGS_DIR = Path("logs/timings")
-"""Where stages record how long they took: untracked (git-ignored, no DVC output), so that the
-versioned results of an identical run are byte-identical; the report shows them when present."""
+"""Where stages record how long they took, relative to the DVC project (``$DVC_ROOT``): untracked
+(git-ignored, no DVC output), so that the versioned results of an identical run are byte-identical;
+the report shows them when present. Written only inside ``dvc repro`` (``$DVC_STAGE`` set), never
+into the folder a user runs a command from."""
 
 
 def fail(message: str) -> typer.Exit:
@@ -91,10 +95,16 @@ def progress_enabled() -> bool:
 
 
 def record_timing(kind: str, name: str, seconds: float, **info: Any) -> None:
-    """Write ``logs/timings/<kind>/<name>.json`` (seconds and what was timed); never fails a stage."""
+    """Under ``dvc repro``, write ``$DVC_ROOT/logs/timings/<kind>/<name>.json`` (seconds and what was timed);
+    outside it nothing. Never fails a stage."""
+    import os
+
     from reliocc.atomic import write_json
 
+    if not os.environ.get("DVC_STAGE") or not os.environ.get("DVC_ROOT"):
+        return
     try:
-        write_json(TIMINGS_DIR / kind / f"{name}.json", {"kind": kind, "name": name, "wall_time_s": round(seconds, 3), **info})
+        write_json(Path(os.environ["DVC_ROOT"]) / TIMINGS_DIR / kind / f"{name}.json",
+                   {"kind": kind, "name": name, "wall_time_s": round(seconds, 3), **info})
     except OSError:
         pass

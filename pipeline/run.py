@@ -47,7 +47,7 @@ def _stale(images: Path, p: Any, condition: str) -> bool:
     from dataclasses import asdict
 
     from corruptions.base import to_jsonable
-    from reliocc.data.corrupted import STEREO_SETTINGS_FILE
+    from reliocc.conditions.tree import STEREO_SETTINGS_FILE
 
     try:
         document = json.loads((images / "records.json").read_text())
@@ -107,9 +107,10 @@ def run(
     """Evaluate one model under one condition and print its metric table."""
     import corruptions
     from reliocc.atomic import write_json
-    from reliocc.data.corrupted import write_condition
+    from reliocc.conditions.tree import write_condition
     from reliocc.data.dataset import open_split
     from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
+    from reliocc.outputs import check_output
 
     p = load(params, sets, device=str, data=DataParams, corruptions=CorruptionsParams, models=ModelsParams,
              evaluate=EvaluateParams, stereo=StereoSettings, train=TrainSettings)
@@ -139,6 +140,7 @@ def run(
     if kind == "offline" and not calibrators[model].is_file():
         raise ParamsError(f"{calibrators[model]}: missing; run `dvc repro calibrate@{seed}`")
     out = out or Path("runs") / model / f"{condition}.json"
+    check_output(out, inputs=[data, models_dir, conditions_dir], folder=False)
     e = p.evaluate
     settings = EvaluationSettings(batch_size=e.batch_size, workers=e.workers, ece_bins=e.metrics.ece_bins,
                                   prr_bins=e.metrics.prr_bins, save_samples=0, seed=seed)

@@ -21,7 +21,7 @@ from typing import Annotated
 import typer
 
 from pipeline.cli import DefaultApplyGroup
-from pipeline.options import DataDir, ParamsPath, SetOverrides, fail, load, record_timing, reports_errors
+from pipeline.options import DataDir, Force, ParamsPath, SetOverrides, load, record_timing, reports_errors
 from reliocc.stereo.settings import StereoSettings
 
 app = typer.Typer(
@@ -31,21 +31,18 @@ app = typer.Typer(
 )
 
 
-def _frames_of(input_path: Path) -> tuple[Path, str, list[int]]:
-    """(tree root, sequence name, frames) of a sequence folder or of one ``image_2`` frame in it."""
+def _frames_of(input_path: Path) -> tuple[Path, list[int]]:
+    """(sequence folder, frames) of a sequence folder or of one ``image_2`` frame in it (the folder given is read)."""
     from reliocc.data import semantickitti as sk
     from reliocc.errors import DataFormatError
 
     if input_path.is_file():
         if input_path.parent.name != "image_2" or not input_path.stem.isdigit():
             raise DataFormatError(f"{input_path}: expected a frame sequences/SS/image_2/FFFFFF.png of a stereo sequence")
-        folder, frames = input_path.parent.parent, [int(input_path.stem)]
-    elif (input_path / "image_2").is_dir():
-        folder = input_path
-        frames = sk.list_frames(folder.parent.parent, folder.name)
-    else:
-        raise DataFormatError(f"{input_path}: neither a sequence folder (with image_2/) nor an image_2 frame")
-    return folder.parent.parent, folder.name, frames
+        return input_path.parent.parent, [int(input_path.stem)]
+    if (input_path / "image_2").is_dir():
+        return input_path, sk.folder_frames(input_path)
+    raise DataFormatError(f"{input_path}: neither a sequence folder (with image_2/) nor an image_2 frame")
 
 
 @app.command("apply")
@@ -53,32 +50,34 @@ def _frames_of(input_path: Path) -> tuple[Path, str, list[int]]:
 def apply_command(
     input_path: Annotated[Path, typer.Argument(help="A sequence folder (sequences/SS) or one image_2/FFFFFF.png of it.")],
     output: Annotated[Path, typer.Argument(help="Output folder (replaced): stereo_2/ and preview/.")],
+    force: Force = False,
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
 ) -> None:
     """Stereo depth of every pair of INPUT, with a coloured preview per frame."""
     from reliocc.atomic import atomic_dir
     from reliocc.data import semantickitti as sk
+    from reliocc.outputs import check_output
     from reliocc.stereo.depth import stereo_depth
     from reliocc.stereo.preview import depth_preview
 
     p = load(params, sets, stereo=StereoSettings)
-    root, sequence, frames = _frames_of(input_path)
-    sk.check_stereo_sequence(root, sequence, frames)
-    calib = sk.read_calib(sk.sequence_dir(root, sequence) / "calib.txt")
-    if output.exists() and not output.is_dir():
-        raise fail(f"{output}: exists and is not a folder")
+    folder, frames = _frames_of(input_path)
+    sk.check_stereo_folder(folder, frames)
+    calib = sk.read_calib(folder / "calib.txt")
+    check_output(output, inputs=[input_path, folder], folder=True, force=force)
     start = time.perf_counter()
-    with atomic_dir(output) as tmp:
+    with atomic_dir(output, force=force) as tmp:
         for frame in frames:
-            left = sk.read_image(sk.image_path(root, sequence, frame))
-            right = sk.read_image(sk.image_path(root, sequence, frame, "image_3"))
+            name = f"{sk.frame_name(frame)}.png"
+            left = sk.read_image(folder / "image_2" / name)
+            right = sk.read_image(folder / "image_3" / name)
             depth, valid = stereo_depth(left, right, calib.K2, calib.stereo_baseline_m, p.stereo)
-            sk.write_depth(tmp / "stereo_2" / f"{sk.frame_name(frame)}.png", depth)
-            preview = tmp / "preview" / f"{sk.frame_name(frame)}.png"
+            sk.write_depth(tmp / "stereo_2" / name, depth)
+            preview = tmp / "preview" / name
             preview.parent.mkdir(parents=True, exist_ok=True)
             sk.write_image(preview, depth_preview(depth, valid, p.stereo.max_depth_m))
-    typer.echo(f"stereo: {len(frames)} pair(s) of {sequence} in {time.perf_counter() - start:.1f} s -> {output}")
+    typer.echo(f"stereo: {len(frames)} pair(s) of {folder.name} in {time.perf_counter() - start:.1f} s -> {output}")
 
 
 @app.command("dataset")
@@ -88,6 +87,7 @@ def dataset_command(
     out: Annotated[Path, typer.Option("--out", help="Output tree (replaced): OUT/sequences/SS/stereo_2/FFFFFF.png.")],
     diagnostics: Annotated[Path | None, typer.Option("--diagnostics", help="Diagnostics JSON (coverage, errors).")] = None,
     split: Annotated[list[str] | None, typer.Option("--split", help="Split to compute (repeatable; default: every split).")] = None,
+    force: Force = False,
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
 ) -> None:
@@ -95,16 +95,18 @@ def dataset_command(
     from reliocc.atomic import atomic_dir, write_json
     from reliocc.data import semantickitti as sk
     from reliocc.data.manifest import grid_from_manifest, resolve_tree, splits_for
+    from reliocc.outputs import check_output
     from reliocc.stereo.tree import write_stereo_tree
 
     p = load(params, sets, stereo=StereoSettings)
     root, manifest = resolve_tree(data)
     splits = split or list(manifest["splits"])
     frames = {seq: sk.list_frames(root, seq) for name in splits for seq in splits_for(root, manifest, name)}
-    if out.exists() and not out.is_dir():
-        raise fail(f"{out}: exists and is not a folder")
+    check_output(out, inputs=[data, root], folder=True, force=force)
+    if diagnostics is not None:
+        check_output(diagnostics, inputs=[data, root, out], folder=False)
     start = time.perf_counter()
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, force=force) as tmp:
         stereo = write_stereo_tree(root, root, frames, tmp, p.stereo, grid=grid_from_manifest(manifest))
     wall = time.perf_counter() - start
     document = stereo.document("+".join(splits), p.stereo)

@@ -46,7 +46,7 @@ def train(
     from reliocc.data.dataset import open_split
     from reliocc.engine.training import epoch_validation, join_process_group, leave_process_group, train_to_files
     from reliocc.models.config import TRIVIAL_MODELS, is_trivial
-
+    from reliocc.outputs import check_output
     from reliocc.seeds import seed_folder
 
     p = load(params, sets, device=str, data=DataParams, models=ModelsParams, train=TrainSettings)
@@ -56,6 +56,9 @@ def train(
     folder = "reference" if is_trivial(model) else seed_folder(seed)
     out = out or Path("models") / folder / f"{model}.pt"
     log = None if is_trivial(model) else log or Path("reports/train") / folder / f"{model}.csv"
+    for target in (out, log):
+        if target is not None:
+            check_output(target, inputs=[data, stereo, val_images, val_stereo], folder=False)
     world, local_rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("LOCAL_RANK", "0"))
     device = join_process_group(resolve_device(p.device), world, local_rank)
     torch.set_num_threads(p.train.threads)

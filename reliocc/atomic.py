@@ -4,6 +4,8 @@ Everything is first written under a temporary name in the destination's folder
 (``.NAME.<pid>.<random>.tmp``) and renamed into place only when complete; on an exception the
 temporary is removed and the old output is kept. A process killed half-way (``kill -9``) cannot
 clean up: the next write of the same output removes the temporaries of processes that no longer run.
+A folder written by :func:`atomic_dir` holds ``reliocc.outputs.OWNER_MARKER``; an existing folder
+without it is never replaced (``reliocc.outputs.check_replaceable``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+from reliocc.outputs import check_replaceable, mark_owned
 
 
 def _alive(pid: int) -> bool:
@@ -71,15 +75,22 @@ def atomic_file(path: str | os.PathLike[str]) -> Iterator[Path]:
 
 
 @contextlib.contextmanager
-def atomic_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield an empty temporary folder beside ``path``; it replaces ``path`` on success."""
+def atomic_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[Path]:
+    """Yield an empty temporary folder beside ``path``; it replaces ``path`` on success, marked as reliocc's.
+
+    Raises:
+        OutputError: before anything is written, when ``path`` is a file or a non-empty folder that
+            reliocc did not write (unless ``force``).
+    """
     path = Path(path)
+    check_replaceable(path, force=force)
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(path)
     tmp = Path(tempfile.mkdtemp(prefix=_prefix(path), suffix=".tmp", dir=path.parent))
     os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700
     try:
         yield tmp
+        mark_owned(tmp)
         if path.exists():
             old = path.with_name(f".{path.name}.old-{os.getpid()}")
             os.replace(path, old)

@@ -5,7 +5,9 @@
     │   └── GridMismatchError           a voxel grid differs from the one the caller expected
     ├── ConfigError(ValueError)         a value handed to the library is out of its domain
     ├── CheckpointError(ValueError)     a checkpoint does not match the model config or the data
-    └── MetricInputError(ValueError)    NaN/inf, unnormalised probabilities, bad labels or shapes
+    ├── MetricInputError(ValueError)    NaN/inf, unnormalised probabilities, bad labels or shapes
+    └── OutputError(ValueError)         an output that would overwrite an input or a folder reliocc did not
+                                        write, or that cannot be written
 
 Each message names the file, key or value and says what was expected. The command line turns
 any of them into one line on stderr and exit code 1.
@@ -36,3 +38,8 @@ class CheckpointError(ReliOccError, ValueError):
 
 class MetricInputError(ReliOccError, ValueError):
     """Inputs to a metric are malformed (non-finite, unnormalised, out-of-range labels, shapes)."""
+
+
+class OutputError(ReliOccError, ValueError):
+    """An output path that is (or lies inside, or holds) an input, would replace a folder reliocc did
+    not write, or cannot be written; raised before any work is done."""

@@ -2,16 +2,25 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+from typing import Any
+
+from pydantic import Field, field_validator
 
 from pipeline.params.base import StrictModel
 from reliocc.data.synthetic.config import SyntheticConfig
 
 
 class SplitSequences(StrictModel):
+    """Sequence ids per split; one id alone (``--set data.splits.val=08``) is a list of one."""
+
     train: list[str]
     calib: list[str]
     val: list[str]
+
+    @field_validator("train", "calib", "val", mode="before")
+    @classmethod
+    def _one_id_is_a_list(cls, value: Any) -> Any:
+        return [value] if isinstance(value, str) else value
 
 
 class DataParams(StrictModel):

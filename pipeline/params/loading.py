@@ -6,6 +6,7 @@ import difflib
 import functools
 import hashlib
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -22,15 +23,38 @@ class ParamsError(Exception):
     """The params file is unreadable, or a key or value in it (or in an override) is invalid."""
 
 
+class ParamsLoader(yaml.SafeLoader):
+    """YAML as params files and ``--set`` values are read: a number written with a leading zero (``00``,
+    ``08``, a KITTI sequence id) stays the string it looks like, never the integer 0 or 8."""
+
+    def construct_yaml_int(self, node: yaml.Node) -> Any:  # type: ignore[override]
+        text = self.construct_scalar(node)
+        if isinstance(text, str) and re.fullmatch(r"[-+]?0[0-9_]+", text):
+            return text
+        return super().construct_yaml_int(node)
+
+
+ParamsLoader.add_constructor("tag:yaml.org,2002:int", ParamsLoader.construct_yaml_int)
+
+
+def yaml_error(where: str, exc: yaml.YAMLError) -> str:
+    """One line for a YAML syntax error: ``WHERE:LINE:COLUMN: <problem>`` (1-based, as editors count)."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or exc.__class__.__name__
+    context = getattr(exc, "context", None)
+    position = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
+    return f"{where}{position}: not valid YAML: {problem}" + (f" ({context})" if context else "")
+
+
 def parse_override(text: str) -> tuple[list[str], Any]:
     """Split ``"a.b.c=value"`` into (["a", "b", "c"], value parsed as YAML)."""
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
         raise ParamsError(f"--set {text!r}: expected key.path=value")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
+        value = yaml.load(raw, Loader=ParamsLoader) if raw.strip() else ""
     except yaml.YAMLError as exc:
-        raise ParamsError(f"--set {text!r}: value is not valid YAML ({exc.__class__.__name__})") from None
+        raise ParamsError(yaml_error(f"--set {text!r}: value", exc)) from None
     return key.strip().split("."), value
 
 
@@ -54,10 +78,12 @@ def read_tree(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> 
     """The file as a mapping, overrides applied, top-level keys checked (ParamsError otherwise)."""
     path = Path(path)
     try:
-        tree = yaml.safe_load(path.read_text())
+        tree = yaml.load(path.read_text(), Loader=ParamsLoader)
     except FileNotFoundError:
         raise ParamsError(f"{path}: params file not found") from None
-    except (OSError, yaml.YAMLError) as exc:
+    except yaml.YAMLError as exc:
+        raise ParamsError(yaml_error(str(path), exc)) from None
+    except (OSError, UnicodeDecodeError) as exc:
         raise ParamsError(f"{path}: cannot read params file ({exc.__class__.__name__}: {exc})".splitlines()[0]) from None
     if not isinstance(tree, dict):
         raise ParamsError(f"{path}: expected a mapping of sections at the top level")

@@ -34,6 +34,7 @@ from reliocc.data.semantickitti import (
     list_frames, list_labelled_frames, read_calib, read_poses, sequence_cameras, sequence_dir,
 )
 from reliocc.errors import DataFormatError
+from reliocc.outputs import OWNER_MARKER
 
 __all__ = [
     "MANIFEST_NAME", "MANIFEST_VERSION", "resolve_tree", "read_manifest", "write_manifest", "grid_from_manifest",
@@ -67,12 +68,12 @@ def histogram_to_json(counts: np.ndarray) -> dict[str, int]:
 
 
 def tree_files(root: Path) -> list[str]:
-    """Relative paths (POSIX) of every file under ``root`` except the manifest, sorted."""
+    """Relative paths (POSIX) of every file under ``root`` except the manifest and reliocc's owner marker, sorted."""
     files = []
     for dirpath, _, names in os.walk(root):
         for name in names:
             rel = (Path(dirpath) / name).relative_to(root).as_posix()
-            if rel != MANIFEST_NAME:
+            if rel not in (MANIFEST_NAME, OWNER_MARKER):
                 files.append(rel)
     return sorted(files)
 

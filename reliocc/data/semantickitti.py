@@ -382,20 +382,35 @@ def stereo_path(root: str | os.PathLike[str], sequence: str, frame: int) -> Path
 
 def list_frames(root: str | os.PathLike[str], sequence: str, camera: str = "image_2") -> list[int]:
     """Sorted frame numbers of ``<camera>/*.png`` of one sequence (``image_2`` or ``image_3``)."""
-    return _list_numbered(sequence_dir(root, sequence) / _camera(camera), ".png")
+    return folder_frames(sequence_dir(root, sequence), camera)
+
+
+def folder_frames(sequence_folder: str | os.PathLike[str], camera: str = "image_2") -> list[int]:
+    """:func:`list_frames` of a sequence folder given by its own path (wherever it lies)."""
+    return _list_numbered(Path(sequence_folder) / _camera(camera), ".png")
 
 
 def sequence_cameras(root: str | os.PathLike[str], sequence: str) -> list[str]:
     """The cameras of ``CAMERAS`` a sequence has: ``image_2`` when it has frames, then each other camera
     whose folder holds exactly the frames of ``image_2`` (names only; ``check_stereo_sequence`` checks sizes).
     """
-    seq = sequence_dir(root, sequence)
+    return folder_cameras(sequence_dir(root, sequence))
+
+
+def folder_cameras(sequence_folder: str | os.PathLike[str]) -> list[str]:
+    """:func:`sequence_cameras` of a sequence folder given by its own path (wherever it lies)."""
+    seq = Path(sequence_folder)
     if not (seq / "image_2").is_dir():
         return []
-    left = list_frames(root, sequence)
+    left = folder_frames(seq)
     if not left:
         return []
-    return ["image_2"] + [c for c in CAMERAS[1:] if (seq / c).is_dir() and list_frames(root, sequence, c) == left]
+    return ["image_2"] + [c for c in CAMERAS[1:] if (seq / c).is_dir() and folder_frames(seq, c) == left]
+
+
+def depth_folder(camera: str) -> str:
+    """The folder of a camera's rendered depth inside a sequence folder (``depth_2`` / ``depth_3``, this project)."""
+    return _DEPTH_FOLDER[_camera(camera)]
 
 
 def check_stereo_sequence(root: str | os.PathLike[str], sequence: str, frames: Sequence[int] | None = None) -> None:
@@ -405,7 +420,12 @@ def check_stereo_sequence(root: str | os.PathLike[str], sequence: str, frames: S
     Raises:
         DataFormatError: one line naming the folder or file and what was expected.
     """
-    seq = sequence_dir(root, sequence)
+    check_stereo_folder(sequence_dir(root, sequence), frames)
+
+
+def check_stereo_folder(sequence_folder: str | os.PathLike[str], frames: Sequence[int] | None = None) -> None:
+    """:func:`check_stereo_sequence` of a sequence folder given by its own path (wherever it lies)."""
+    seq = Path(sequence_folder)
     if not seq.is_dir():
         raise DataFormatError(f"{seq}: sequence folder not found")
     right = seq / "image_3"
@@ -413,9 +433,10 @@ def check_stereo_sequence(root: str | os.PathLike[str], sequence: str, frames: S
         raise DataFormatError(f"{right}: folder not found (expected the right camera's frames, image_3/FFFFFF.png "
                               "beside image_2/, as in KITTI odometry's colour download)")
     read_calib(seq / "calib.txt").stereo_baseline_m  # raises when P2 and P3 are not a rectified pair
-    for frame in list_frames(root, sequence) if frames is None else frames:
-        left_size = read_image_size(image_path(root, sequence, frame))
-        path = image_path(root, sequence, frame, "image_3")
+    for frame in folder_frames(seq) if frames is None else frames:
+        name = f"{frame_name(frame)}.png"
+        left_size = read_image_size(seq / "image_2" / name)
+        path = right / name
         if not path.is_file():
             raise DataFormatError(f"{path}: image not found (expected camera 3's frame beside image_2/{path.name})")
         size = read_image_size(path)

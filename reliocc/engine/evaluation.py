@@ -124,6 +124,7 @@ def evaluate_checkpoint(
             "base_checkpoint_sha256": model_sha,
             "split": split,
             "images": None if images is None else str(images),
+            "data_fingerprint": fingerprint,
         }
         documents[head] = {"model": head, "condition": condition, "metrics": metrics, "run": run}
     return HeadResults(documents=documents, samples=result.samples, num_samples=result.num_samples,

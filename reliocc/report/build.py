@@ -7,6 +7,7 @@ a file that does not parse raises ``DataFormatError`` naming it.
 
 from __future__ import annotations
 
+import re
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,9 +19,10 @@ from reliocc.report.figures.calibration import rejection_figure, reliability_fig
 from reliocc.report.figures.maps import error_uncertainty_figure
 from reliocc.report.figures.robustness import robustness_figure
 from reliocc.report.figures.training import training_figure
-from reliocc.report.inputs import ReportInputs, gather_inputs, read_samples
+from reliocc.report.headline import headline_files
+from reliocc.report.inputs import ReportInputs, check_one_run, gather_inputs, read_samples
 from reliocc.report.intervals import BootstrapSettings, Stats
-from reliocc.report.provenance import collect_provenance
+from reliocc.report.provenance import collect_provenance, data_manifest
 from reliocc.report.readme import ReadmeContent, render_readme
 from reliocc.report.reading import honest_reading
 from reliocc.seeds import seed_folder
@@ -28,6 +30,8 @@ from reliocc.report.summary import build_summary, standard_comparisons
 from reliocc.report.verdicts import BootstrapJudge
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+HEADLINE_DIR = "headline"
+"""``<out>/headline/<condition>/<head>.json``: the metrics files DVC shows (``reliocc.report.headline``)."""
 MAP_MODELS = (BASELINE, PROPOSED)
 
 
@@ -124,6 +128,38 @@ def find_missing(inputs: ReportInputs, sources: ReportSources, settings: ReportS
     return missing
 
 
+NOTES_FOR = re.compile(r"<!--\s*reading of the run on data (sha256:[0-9a-f]+)\s*-->")
+"""The line that ties a hand-written reading to the run it reads: ``<!-- reading of the run on data sha256:... -->``."""
+
+
+def dataset_fingerprint(data: Path | None) -> str | None:
+    """The content hash of ``--data`` (a dataset folder or its manifest.json, ``reliocc.data.manifest``), which
+    evaluation records as ``run.data_fingerprint``; None when not given or absent."""
+    return data_manifest(data).get("content_hash")
+
+
+def _runs_fingerprint(inputs: ReportInputs) -> str | None:
+    values = {r.run.get("data_fingerprint") for records in inputs.seed_runs.values() for r in records.values()}
+    values.discard(None)
+    return next(iter(values)) if len(values) == 1 else None
+
+
+def read_notes(path: Path | None, fingerprint: str | None) -> tuple[str | None, str | None]:
+    """(the hand-written reading, or None; why it was left out, or None). A reading is included only when
+    its ``NOTES_FOR`` line names the data this report's runs were evaluated on: a reading of another
+    run (another profile or world) is not shown under these numbers."""
+    if path is None or not path.is_file():
+        return None, None
+    text = path.read_text()
+    match = NOTES_FOR.search(text)
+    if match is None:
+        return None, f"human reading `{path}` left out: it does not say which run it reads (a line `<!-- reading of the run on data sha256:... -->`)"
+    if fingerprint is None or match.group(1) != fingerprint:
+        return None, (f"human reading `{path}` left out: it reads the run on data {match.group(1)[:19]}..., "
+                      f"these metrics are of {'unknown data' if fingerprint is None else fingerprint[:19] + '...'}")
+    return NOTES_FOR.sub("", text, count=1).lstrip("\n"), None
+
+
 def _check_preview(preview: Path | None) -> None:
     if preview is not None and preview.is_file():
         with preview.open("rb") as handle:
@@ -176,11 +212,16 @@ def build_report(
     """Read every input, then write ``out/figures/``, ``out/summary.json`` and ``out/README.md``."""
     train_dirs = [d for d in (sources.train, sources.calibration) if d is not None]
     inputs = gather_inputs(sources.metrics, train_dirs, sources.samples, settings.roles, sources.stereo, sources.states,
-                           seeds=settings.seeds)
+                           seeds=settings.seeds, conditions=settings.conditions)
+    fingerprint = dataset_fingerprint(sources.data)
+    unverified = check_one_run(inputs, fingerprint)
     _check_preview(sources.preview)
     missing = find_missing(inputs, sources, settings)
+    missing += [f"data fingerprint of `{p}` (an older metrics file: not checked against the others)" for p in unverified]
     stats = Stats(inputs, settings=settings.bootstrap)
-    notes = sources.notes.read_text() if sources.notes is not None and sources.notes.is_file() else None
+    notes, note_problem = read_notes(sources.notes, fingerprint or _runs_fingerprint(inputs))
+    if note_problem:
+        missing.append(note_problem)
     written = (out, sources.metrics, sources.samples, *train_dirs, *(p for p in (sources.stereo, sources.states) if p))
     exclude = sorted({str(p) for p in written} | {"dvc.lock"})
     provenance = collect_provenance(
@@ -200,6 +241,9 @@ def build_report(
     missing = missing + stats.problems
     summary["missing"] = missing
     write_json(out / "summary.json", summary)
+    with atomic_dir(out / HEADLINE_DIR) as tmp:
+        for name, values in headline_files(summary).items():
+            write_json(tmp / name, values)
     content = ReadmeContent(
         inputs=inputs, figures=figures, reading=reading_text, notes=notes, provenance=provenance,
         missing=missing, judge=judge.describe(), map_condition=settings.map_condition, stats=stats,

@@ -255,37 +255,84 @@ def read_stereo(path: Path) -> dict[str, Any]:
     return doc
 
 
-def _by_run(root: Path | None, suffix: str, roles: Roles, seeds: tuple[int, ...]) -> dict[tuple[str, str], dict]:
-    """(model, condition) -> seed -> path of the tree under ``root`` (``seeds.assign_seeds``)."""
+def _by_run(root: Path | None, suffix: str, roles: Roles, seeds: tuple[int, ...],
+            conditions: tuple[str, ...] = ()) -> dict[tuple[str, str], dict]:
+    """(model, condition) -> seed -> path of the tree under ``root`` (``seeds.assign_seeds``); with ``conditions``
+    (and roles), only the runs the params ask for: a file of another profile or an older run is not read."""
     found: dict[tuple[str, str], dict[int | None, Path]] = {}
+    wanted = set(roles.online) | set(roles.offline) | set(roles.references)
     if root is not None and root.is_dir():
         for model, condition, seed, path in condition_files(root, suffix):
+            if conditions and wanted and (model not in wanted or condition not in conditions):
+                continue
             found.setdefault((model, condition), {})[seed] = path
     return {run: assign_seeds(paths, seeds, run[0] in roles.references) for run, paths in sorted(found.items())}
 
 
 def gather_inputs(metrics_dir: Path | None, train_dirs: list[Path] | tuple[Path, ...] = (), samples_dir: Path | None = None,
                   roles: Roles | None = None, stereo_dir: Path | None = None, states_dir: Path | None = None,
-                  seeds: tuple[int, ...] = (0,)) -> ReportInputs:
-    """Read every metrics file, training log and stereo diagnostics found (in sorted order); index the samples
-    and states files. ``seeds``: the expected training seeds (``train.seeds``), the first standing for a flat file."""
+                  seeds: tuple[int, ...] = (0,), conditions: tuple[str, ...] = ()) -> ReportInputs:
+    """Read the metrics files, training logs and stereo diagnostics found (in sorted order); index the samples
+    and states files. ``seeds``: the expected training seeds (``train.seeds``), the first standing for a flat file.
+    With ``conditions`` and ``roles`` (what the params ask for), only their files are read: the models of the
+    roles under those conditions, their logs, the conditions' stereo diagnostics (and ``train+calib``)."""
     roles = roles or Roles()
     inputs = ReportInputs(roles=roles, seeds=tuple(sorted(seeds)) or (0,))
-    for run, paths in _by_run(metrics_dir, ".json", roles, inputs.seeds).items():
+    selective = bool(conditions) and bool(roles.online or roles.offline or roles.references)
+    for run, paths in _by_run(metrics_dir, ".json", roles, inputs.seeds, conditions).items():
         records = {seed: read_run(path) for seed, path in paths.items()}
         inputs.seed_runs[run] = records
         inputs.runs[run] = mean_record(records, SCALAR_METRICS)
+    models = set(roles.online) | set(roles.offline)
     for train_dir in train_dirs:
         logs: dict[str, dict[int | None, Path]] = {}
         for model, seed, path in log_files(train_dir) if train_dir.is_dir() else []:
-            logs.setdefault(model, {})[seed] = path
+            if not selective or model in models:
+                logs.setdefault(model, {})[seed] = path
         for model, paths in logs.items():
             inputs.train_logs[model] = read_train_log(first_seed(assign_seeds(paths, inputs.seeds, False)))
     if stereo_dir is not None and stereo_dir.is_dir():
         for path in sorted(stereo_dir.glob("*.json")):
+            if selective and is_condition(path.stem) and path.stem not in conditions:
+                continue
             doc = read_stereo(path)
             inputs.stereo[doc["condition"]] = doc
-    for run, paths in _by_run(samples_dir, ".npz", roles, inputs.seeds).items():
+    for run, paths in _by_run(samples_dir, ".npz", roles, inputs.seeds, conditions).items():
         inputs.sample_paths[run] = first_seed(paths)
-    inputs.state_paths = _by_run(states_dir, ".npz", roles, inputs.seeds)
+    inputs.state_paths = _by_run(states_dir, ".npz", roles, inputs.seeds, conditions)
     return inputs
+
+
+RUN_IDENTITY = ("data_fingerprint", "num_samples")
+"""What every metrics file of one report must agree on: the dataset evaluated and the number of val scans."""
+
+
+def check_one_run(inputs: ReportInputs, data_fingerprint: str | None = None) -> list[Path]:
+    """Every metrics file read must come from the same dataset (``run.data_fingerprint``, and the dataset
+    of ``--data`` when given) and count the same val scans (``run.num_samples``).
+
+    Returns:
+        The files that record no data fingerprint (older files; the report lists them as unverified).
+
+    Raises:
+        DataFormatError: the first file that disagrees with the others, naming both values.
+    """
+    reference: dict[str, tuple[Any, Path | str]] = {}
+    if data_fingerprint is not None:
+        reference["data_fingerprint"] = (data_fingerprint, "the dataset given with --data")
+    unverified = []
+    for _, records in sorted(inputs.seed_runs.items()):
+        for record in records.values():
+            for key in RUN_IDENTITY:
+                value = record.run.get(key)
+                if value is None:
+                    if key == "data_fingerprint":
+                        unverified.append(record.path)
+                    continue
+                if key not in reference:
+                    reference[key] = (value, record.path)
+                elif reference[key][0] != value:
+                    raise _fail(record.path, f"run.{key} is {value!r} but {reference[key][1]} has {reference[key][0]!r}: "
+                                             "the metrics come from different runs (another profile or dataset); "
+                                             "re-run the evaluation or remove the stale files")
+    return unverified

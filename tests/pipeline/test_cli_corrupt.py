@@ -10,7 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 import corruptions
-from reliocc.data import corrupted as corrupt_io
+from reliocc.conditions import frames as corrupt_io
+from reliocc.conditions.sources import discover
 from pipeline.cli import app
 from reliocc.data import semantickitti as sk
 from reliocc.data.manifest import write_manifest
@@ -77,13 +78,16 @@ def test_apply_one_image_is_the_default_command_and_replays(tmp_path: Path) -> N
     frames, _, _ = street_sequence(1, H, W)
     image = tmp_path / "in" / "000012.png"
     sk.write_image(image, frames[0])
-    default = run(str(image), str(tmp_path / "a.png"), "--corruption", "rain", "--severity", "strong", "--seed", "3")
-    explicit = run("apply", str(image), str(tmp_path / "b.png"), "-c", "rain", "-s", "strong", "--seed", "3")
+    default = run(str(image), str(tmp_path / "a.png"), "--corruption", "rain", "--severity", "strong", "--seed", "3",
+                  "--flat-road-depth")
+    explicit = run("apply", str(image), str(tmp_path / "b.png"), "-c", "rain-strong", "--seed", "3", "--flat-road-depth")
     assert default.exit_code == 0 and explicit.exit_code == 0, default.output + explicit.output
+    assert "depth: flat_road" in default.output and "opencv" in default.output
     out = sk.read_image(tmp_path / "a.png")
     assert np.array_equal(out, sk.read_image(tmp_path / "b.png")) and not np.array_equal(out, frames[0])
-    records = corruptions.records_from_document(json.loads((tmp_path / "a.json").read_text()))
-    record = records["in"]
+    document = json.loads((tmp_path / "a.json").read_text())
+    assert document["depth"] == {"in": {"image_2": {"source": "flat_road"}}} and document["backend"] == "opencv"
+    record = corruptions.records_from_document(document)["in"]
     assert record.frames == (12,) and record.seed == 3
     assert np.array_equal(corruptions.apply(frames, record), out[None])
 
@@ -122,7 +126,7 @@ def test_stale_frames_across_chunks_match_the_whole_sequence(sequence_tree, tmp_
     seq, frames, depth, k = sequence_tree
     monkeypatch.setattr(corrupt_io, "CHUNK_FRAMES", 2)
     table = corruptions.FrameDropSeverity(probability=0.5, mode="stale")
-    source = corrupt_io.discover(seq, depth=None, sequence=None)
+    source = discover(seq, depth=None, sequence=None)
     written: dict[int, np.ndarray] = {}
     record = corrupt_io.corrupt_frames(source, range(7), "frame_drop", "half", table, 0, write=written.__setitem__)
     expected, whole = corruptions.corrupt(frames, "frame_drop", "half", table, seed=0, sequence="08")
@@ -213,7 +217,7 @@ def test_unreadable_image_and_bad_depth_write_nothing(tmp_path: Path) -> None:
     folder = tmp_path / "frames"
     sk.write_image(folder / "000000.png", frames[0])
     (folder / "000001.png").write_bytes(b"not a png")
-    line = error_line(run(str(folder), str(tmp_path / "out"), "-c", "fog", "-s", "weak"))
+    line = error_line(run(str(folder), str(tmp_path / "out"), "-c", "fog", "-s", "weak", "--flat-road-depth"))
     assert "000001.png" in line
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out*"))
     sk.write_image(folder / "000001.png", frames[1])
@@ -236,7 +240,7 @@ def test_bad_inputs_and_outputs(tmp_path: Path) -> None:
     import cv2
 
     cv2.imwrite(str(grey), np.zeros((8, 8), np.uint8))
-    assert "RGB" in error_line(run(str(grey), str(tmp_path / "g.png"), "-c", "fog", "-s", "weak"))
+    assert "RGB" in error_line(run(str(grey), str(tmp_path / "g.png"), "-c", "sunlight", "-s", "weak"))
     assert "depth" in error_line(run(str(tmp_path / "x.png"), str(tmp_path / "o.png"), "-c", "fog", "-s", "weak", "--depth", str(tmp_path)))
 
 

@@ -82,7 +82,7 @@ def test_prepare_real_tree_writes_only_a_manifest(generated: Path, tmp_path: Pat
             "--set", "data.splits.val=['08']"]
     result = _run("data", "prepare", "--params", TINY, "--out", str(out), *sets)
     assert result.exit_code == 0, result.output
-    assert [p.name for p in out.iterdir()] == ["manifest.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".reliocc-output", "manifest.json"]
     info = json.loads(_run("data", "info", str(out), "--json").output)
     assert info["kind"] == "real" and info["root"] == str(real.resolve()) and info["splits"]["val"]["frames"] == 6
 

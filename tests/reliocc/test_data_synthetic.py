@@ -220,7 +220,7 @@ def test_manifest_records_grid_splits_and_histograms(tree: Path) -> None:
     hist = m["splits"]["val"]["class_histogram"]
     assert sum(hist.values()) == 2 * 64 * 64 * 8 and hist["road"] > 0 and hist["ignore"] > 0
     assert m["generator"]["seed"] == 3 and "workers" not in m["generator"]
-    assert m["num_files"] == len([p for p in tree.rglob("*") if p.is_file()]) - 1
+    assert m["num_files"] == len([p for p in tree.rglob("*") if p.is_file()]) - 2  # the manifest and the owner marker
     assert m["cameras"] == {"00": ["image_2", "image_3"], "01": ["image_2", "image_3"]}
     for seq in ("00", "01"):
         for folder in ("image_2", "depth_2", "image_3", "depth_3"):

@@ -53,12 +53,12 @@ def test_preview_command_adds_the_model_view_when_asked(tmp_path: Path) -> None:
     params = ROOT / "configs" / "tiny.yaml"  # data.image_size: [320, 96]
     out = tmp_path / "preview.png"
     result = CliRunner().invoke(app, ["corrupt", "preview", str(images), str(out), "--frames", "1", "--panel-width",
-                                      "400", "--model-zoom", "2", "--params", str(params)])
+                                      "400", "--model-zoom", "2", "--flat-road-depth", "--params", str(params)])
     assert result.exit_code == 0, result.output
     sheet = sk.read_image(out)
     assert sheet.shape[1] == 400 + 4 + 640
     clean = sheet[22:22 + 192, 404:404 + 640]  # the first row is clean: the stored frame as the model sees it
     assert np.array_equal(clean[::2, ::2], cv2.resize(stack[-1], (320, 96), interpolation=cv2.INTER_AREA))
     plain = CliRunner().invoke(app, ["corrupt", "preview", str(images), str(tmp_path / "plain.png"), "--frames", "1",
-                                     "--panel-width", "400", "--params", str(params)])
+                                     "--panel-width", "400", "--flat-road-depth", "--params", str(params)])
     assert plain.exit_code == 0 and sk.read_image(tmp_path / "plain.png").shape[1] == 400  # off by default
