@@ -28,6 +28,7 @@ import typer
 
 import corruptions
 from corruptions.api import check_backend
+from corruptions.errors import BadParameter
 from corruptions.base import to_jsonable
 from corruptions.preview import BACKGROUND, GAP_PX, contact_sheet
 from pipeline.cli import DefaultApplyGroup
@@ -263,3 +264,121 @@ def dataset_command(
 def corruption_device(backend: str, device: str) -> str | None:
     """The torch device of the kornia backend (``device`` of the params, ``auto`` resolved); None for opencv."""
     return resolve_device(device) if backend == "kornia" else None
+
+
+Jobs = Annotated[int, typer.Option("--jobs", min=1, help="Processes sharing the frames (the bytes do not depend on it).")]
+RootArg = Annotated[Path, typer.Option("--root", help="The clean SemanticKITTI tree (holds sequences/) the records were made from.")]
+
+
+def _tree_root(path: Path) -> Path:
+    """A SemanticKITTI root (``sequences/``) or a dataset folder (its manifest's tree)."""
+    if (path / "manifest.json").is_file():
+        return resolve_tree(path)[0]
+    if not (path / "sequences").is_dir():
+        from reliocc.errors import DataFormatError
+
+        raise DataFormatError(f"{path}: not a SemanticKITTI tree (no sequences/ folder) nor a dataset folder (manifest.json)")
+    return path
+
+
+def _default_sequences(root: Path, given: Path, p: Any) -> list[str]:
+    """The val sequences: of the manifest when ``given`` is a dataset folder, else ``data.splits.val`` (08)."""
+    from reliocc.data.manifest import splits_for
+
+    if (given / "manifest.json").is_file():
+        return splits_for(root, resolve_tree(given)[1], "val")
+    return list(p.data.splits.val)
+
+
+@app.command("tree")
+@reports_errors
+def tree_command(
+    root: Annotated[Path, typer.Argument(help="A SemanticKITTI tree (holds sequences/) or a dataset folder.")],
+    out: Annotated[Path, typer.Argument(help="Gets one drop-in SemanticKITTI root per condition: OUT/<condition>/.")],
+    condition: Annotated[list[str] | None, typer.Option("--condition", help="A condition (repeatable; default: every "
+                                                        "condition of evaluate.conditions, clean included).")] = None,
+    sequences: Annotated[list[str] | None, typer.Option("--sequences", help="A sequence (repeatable; default: the val "
+                                                        "sequences, 08 on a real tree).")] = None,
+    jobs: Jobs = 1,
+    backend: Backend = None,
+    cameras: Annotated[list[int] | None, typer.Option("--cameras", help="2 and 3 (default: both; stereo models and "
+                                                      "the stereo depth need both), or 2 alone.")] = None,
+    force: Force = False,
+    params: ParamsPath = Path("params.yaml"),
+    sets: SetOverrides = None,
+) -> None:
+    """SemanticKITTI-C: every frame of the chosen sequences, both cameras, under every condition, in the
+    original layout (labels linked), with records that replay and verify it (docs/semantickitti-c.md)."""
+    from pipeline.params import read_tree
+    from reliocc.conditions.tree import Condition, write_trees
+    from reliocc.data import semantickitti as sk
+    from reliocc.outputs import check_separate
+
+    p = load(params, sets, device=str, data=DataParams, corruptions=CorruptionsParams, stereo=StereoSettings)
+    tree = _tree_root(root)
+    names = condition or list((read_tree(params, sets or []).get("evaluate") or {}).get("conditions") or {})
+    chosen = [Condition(name=corruptions.condition_name(c, s), corruption=c, severity_name=s, table=t)
+              for c, s, t in (p.corruptions.condition(name) for name in names)]
+    camera_ids = cameras or [2, 3]
+    if sorted(set(camera_ids)) not in ([2], [2, 3]):
+        raise BadParameter(f"--cameras must be 2 and 3, or 2 alone; got {camera_ids}")
+    camera_names = [sk.CAMERAS[0]] if camera_ids == [2] else list(sk.CAMERAS)
+    seqs = sequences or _default_sequences(tree, root, p)
+    frames = {s: sk.folder_frames(sk.sequence_dir(tree, s)) for s in seqs if sk.sequence_dir(tree, s).is_dir()}
+    missing = [s for s in seqs if s not in frames]
+    if missing:
+        from reliocc.errors import DataFormatError
+
+        raise DataFormatError(f"{sk.sequence_dir(tree, missing[0])}: sequence {missing[0]} not found in {tree}")
+    backend = backend or p.corruptions.backend
+    check_backend(backend, None)
+    check_separate(out, [root, tree])
+    outs = {c.name: out / c.name for c in chosen}
+    for folder in outs.values():
+        check_output(folder, inputs=[root, tree], folder=True, force=force)
+    start = time.perf_counter()
+    write_trees(tree, outs, chosen, frames, seed=p.corruptions.seed, backend=backend,
+                device=corruption_device(backend, p.device), stereo=p.stereo, cameras=camera_names, jobs=jobs, force=force)
+    wall = time.perf_counter() - start
+    count = sum(len(f) for f in frames.values())
+    typer.echo(f"{len(chosen)} condition(s) x {count} frames x {len(camera_names)} camera(s) of {', '.join(frames)} "
+               f"({backend}, {jobs} job(s)) in {wall:.1f} s -> {out}/{{{','.join(outs)}}}")
+
+
+@app.command("replay")
+@reports_errors
+def replay_command(
+    records: Annotated[Path, typer.Argument(help="A corrupted tree's records.json (or the tree).")],
+    root: RootArg,
+    out: Annotated[Path, typer.Option("--out", help="Where to rebuild the tree (replaced).")],
+    jobs: Jobs = 1,
+    force: Force = False,
+) -> None:
+    """Rebuild a corrupted tree from its records and the clean tree, byte for byte."""
+    from reliocc.conditions.replay import read_tree_records, replay_tree
+
+    tree = _tree_root(root)
+    stored = read_tree_records(records)
+    check_output(out, inputs=[root, tree, stored.path.parent], folder=True, force=force)
+    start = time.perf_counter()
+    replay_tree(stored.path, tree, out, jobs=jobs, force=force)
+    count = sum(len(f) for f in stored.frames.values())
+    typer.echo(f"{stored.condition.name}: {count} frames x {len(stored.cameras)} camera(s) rebuilt from {stored.path} "
+               f"in {time.perf_counter() - start:.1f} s -> {out}; every image matches its record")
+
+
+@app.command("verify")
+@reports_errors
+def verify_command(
+    folder: Annotated[Path, typer.Argument(help="A corrupted tree (OUT/<condition>) written by `corrupt tree` or `replay`.")],
+    root: RootArg,
+    jobs: Jobs = 1,
+) -> None:
+    """Check a corrupted tree against its records and the clean tree (exit 1 naming the first problem)."""
+    from reliocc.conditions.replay import verify_tree
+
+    start = time.perf_counter()
+    stored = verify_tree(folder, _tree_root(root), jobs=jobs)
+    count = sum(len(f) for f in stored.frames.values())
+    typer.echo(f"{stored.condition.name}: verified {count} frames x {len(stored.cameras)} camera(s) of {folder} "
+               f"(hashes, regenerated bytes, not clean) in {time.perf_counter() - start:.1f} s")

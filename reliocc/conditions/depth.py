@@ -50,11 +50,15 @@ class DepthSource:
         if self.kind not in DEPTH_KINDS:
             raise ValueError(f"depth source must be one of {', '.join(DEPTH_KINDS)}; got {self.kind!r}")
 
-    def to_json(self) -> dict[str, Any]:
-        """What a records document says of it: ``{"source": kind}`` plus the folder or the stereo settings."""
+    def to_json(self, relative_to: Path | None = None) -> dict[str, Any]:
+        """What a records document says of it: ``{"source": kind}`` plus the folder (relative to
+        ``relative_to`` when it lies inside, e.g. ``depth_2`` of a sequence) or the stereo settings."""
         out: dict[str, Any] = {"source": self.kind}
         if self.folder is not None:
-            out["folder"] = str(self.folder)
+            folder = Path(self.folder)
+            if relative_to is not None and folder.is_relative_to(relative_to):
+                folder = folder.relative_to(relative_to)
+            out["folder"] = str(folder)
         if self.kind == "stereo" and self.settings is not None:
             out.update(view="right (mirrored pair)" if self.right else "left", baseline_m=self.baseline_m,
                        settings=asdict(self.settings), holes="farther matched neighbour in the row; rows without one: sky")

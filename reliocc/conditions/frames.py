@@ -7,6 +7,7 @@ frame's output is what a whole-sequence call would give.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -16,11 +17,11 @@ import numpy as np
 import corruptions
 from corruptions.errors import BadImage
 from reliocc.atomic import write_json
-from reliocc.conditions.depth import pair_depth
+from reliocc.conditions.depth import DepthSource, pair_depth
 from reliocc.conditions.sources import FrameSource
 from reliocc.data import semantickitti as sk
 
-__all__ = ["CHUNK_FRAMES", "read_frames", "corrupt_window", "corrupt_frames", "write_image", "write_single", "record_path",
+__all__ = ["CHUNK_FRAMES", "read_frames", "apply_chunk", "corrupt_window", "corrupt_frames", "write_image", "write_single", "record_path",
            "check_single_output"]
 
 CHUNK_FRAMES = 32
@@ -83,27 +84,58 @@ def read_frames(source: FrameSource, frames: Sequence[int]) -> tuple[np.ndarray,
     return np.stack(images), np.stack(depths)
 
 
+def _stale_sources(record: corruptions.Record, frames: Sequence[int]) -> list[int]:
+    """Frames outside ``frames`` that a stale frame-drop frame of ``record`` repeats (sorted)."""
+    sources = {getattr(p, "source", None) for p in record.frame_params} - {None} - set(frames)
+    return sorted(sources)  # type: ignore[arg-type]
+
+
+def apply_chunk(
+    source: FrameSource, frames: Sequence[int], images: np.ndarray, depth: np.ndarray | None, record: corruptions.Record,
+    *, window_record: Callable[[Sequence[int]], corruptions.Record], backend: str = "opencv", device: str | None = None,
+) -> np.ndarray:
+    """Apply ``record`` (of exactly ``frames``) to already read ``images`` / ``depth`` of those frames.
+
+    A stale frame-drop frame whose source lies outside ``frames`` has that source read from ``source``
+    and the record of the wider window taken from ``window_record(window)`` (the same draws: records
+    are keyed by frame), so the output is what a whole-sequence call would give.
+
+    Returns:
+        (T, H, W, 3) uint8, one per frame of ``frames``.
+    """
+    extra = _stale_sources(record, frames)
+    missing = [f for f in extra if f not in source.images]
+    if missing:
+        raise BadImage(f"{source.path}: a stale frame_drop frame repeats frame {missing[0]}, which the input "
+                       "lacks; give the earlier frames too")
+    if not extra:
+        return corruptions.apply(images, record, depth=depth, intrinsics=source.intrinsics, backend=backend, device=device)
+    window = sorted(set(frames) | set(extra))  # only frame drop repeats frames, and it reads no depth
+    more = read_frames(dataclasses.replace(source, depth_source=DepthSource(kind="none")), extra)[0]
+    if more.shape[1:] != images.shape[1:]:
+        raise BadImage(f"{source.images[extra[0]]}: size {more.shape[2]}x{more.shape[1]} differs from "
+                       f"{images.shape[2]}x{images.shape[1]} of the other frames")
+    by_frame, at = {f: i for i, f in enumerate(frames)}, {f: i for i, f in enumerate(extra)}
+    stacked = np.stack([images[by_frame[f]] if f in by_frame else more[at[f]] for f in window])
+    out = corruptions.apply(stacked, window_record(window), intrinsics=source.intrinsics, backend=backend, device=device)
+    position = {f: i for i, f in enumerate(window)}
+    return out[[position[f] for f in frames]]
+
+
 def corrupt_window(
     source: FrameSource, frames: Sequence[int], corruption: str, severity_name: str, table: Any, seed: int,
     *, backend: str = "opencv", device: str | None = None,
 ) -> tuple[np.ndarray, corruptions.Record]:
     """Corrupt some frames of a source (its camera's record): (T, H, W, 3) uint8 outputs and the record."""
     frames = list(frames)
-    record = corruptions.sample(corruption, severity_name, table, seed=seed, sequence=source.sequence, frames=frames,
-                                camera=source.camera)
-    sources = {getattr(p, "source", None) for p in record.frame_params} - {None} - set(frames)
-    missing = sorted(sources - set(source.images))  # type: ignore[operator]
-    if missing:
-        raise BadImage(f"{source.path}: a stale frame_drop frame repeats frame {missing[0]}, which the input "
-                       "lacks; give the earlier frames too")
-    window = sorted(set(frames) | sources)  # type: ignore[arg-type]
-    full = record if not sources else corruptions.sample(
-        corruption, severity_name, table, seed=seed, sequence=source.sequence, frames=window, camera=source.camera
-    )
-    images, depth = read_frames(source, window)
-    out = corruptions.apply(images, full, depth=depth, intrinsics=source.intrinsics, backend=backend, device=device)
-    position = {f: i for i, f in enumerate(window)}
-    return out[[position[f] for f in frames]], record
+
+    def draw(window: Sequence[int]) -> corruptions.Record:
+        return corruptions.sample(corruption, severity_name, table, seed=seed, sequence=source.sequence,
+                                  frames=list(window), camera=source.camera)
+
+    record = draw(frames)
+    images, depth = read_frames(source, frames)
+    return apply_chunk(source, frames, images, depth, record, window_record=draw, backend=backend, device=device), record
 
 
 def corrupt_frames(

@@ -41,8 +41,9 @@ def hashes(folder: Path) -> dict[str, str]:
             for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
-def write_tree(root: Path, *, depth: bool = True, right: bool = True, frames: int = 7) -> Path:
-    """``root/sequences/08``: a stereo street (image_2, image_3, depth_2/3 when ``depth``), calib, poses, labels."""
+def write_tree(root: Path, *, depth: bool = True, right: bool = True, frames: int = 7, labels: tuple[int, ...] = ()) -> Path:
+    """``root/sequences/08``: a stereo street (image_2, image_3, depth_2/3 when ``depth``), calib, poses, and
+    voxel labels at frames 0 and 5: empty placeholder files, or real ones at SemanticKITTI's grid ``labels``."""
     rig = stereo_street(frames, H, W)
     _, _, k = rig["image_2"]
     seq = root / "sequences" / "08"
@@ -55,7 +56,12 @@ def write_tree(root: Path, *, depth: bool = True, right: bool = True, frames: in
                 sk.write_depth(sk.depth_path(root, "08", i, camera), d)
     (seq / "voxels").mkdir(parents=True)
     for i in (0, 5):
-        (seq / "voxels" / f"{i:06d}.label").write_bytes(b"")
+        if labels:
+            raw = np.zeros(labels, np.uint16)
+            raw[: labels[0] // 2, :, 0] = 40  # road ahead
+            sk.write_voxels(seq / "voxels" / f"{i:06d}", raw, np.zeros(labels, bool), occupancy=raw > 0)
+        else:
+            (seq / "voxels" / f"{i:06d}.label").write_bytes(b"")
     sk.write_calib(seq / "calib.txt", calib_with(k))
     sk.write_poses(seq / "poses.txt", np.repeat(np.eye(4)[None], frames, axis=0))
     return seq
@@ -243,7 +249,7 @@ def test_condition_records_say_rendered_depth(world: Path, tmp_path: Path) -> No
     result = run("corrupt", "dataset", "--condition", "fog-strong", "--data", str(world), "--out", str(tmp_path / "c"))
     assert result.exit_code == 0, result.output
     doc = json.loads((tmp_path / "c" / "records.json").read_text())
-    assert doc["depth"]["08"]["image_3"] == {"source": "rendered", "folder": str(world / "sequences" / "08" / "depth_3")}
+    assert doc["depth"]["08"]["image_3"] == {"source": "rendered", "folder": "depth_3"}
     assert doc["backend"] == "opencv"
     corruptions.rig_records_from_document(doc)  # still a valid records document
 
