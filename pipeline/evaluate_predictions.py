@@ -2,9 +2,14 @@
 
     reliocc evaluate predictions PRED_DIR --data DATA_ROOT --split val --out metrics.json
 
-reads ``PRED_DIR/sequences/SS/predictions/FFFFFF.npz`` (``logits`` or ``probs``, (C, X, Y, Z),
-float16/float32) for every labelled frame of the split, the labels from the SemanticKITTI tree,
-prints a table (percent) and writes the per-run JSON atomically.
+reads, for every labelled frame of the split, either the official SemanticKITTI prediction
+``PRED_DIR/sequences/SS/predictions/FFFFFF.label`` (uint16 raw ids at the label grid, as VoxFormer's
+and SGN's ``save_pred`` write; with ``FFFFFF.conf.npz`` beside it for PRR and ECE:
+``reliocc.metrics.label_predictions``) or ``FFFFFF.npz`` (``logits`` or ``probs``, (C, X, Y, Z),
+float16/float32: ``reliocc.metrics.external``), the labels from the SemanticKITTI tree, prints a
+table (percent) and writes the per-run JSON atomically. For ``.label`` predictions the JSON also
+holds ``semantickitti``: the official ``scores.txt`` numbers, computed as ``evaluate_completion.py``
+computes them.
 """
 
 from __future__ import annotations
@@ -32,7 +37,8 @@ from reliocc.data.semantickitti import frame_name, list_labelled_frames, read_vo
 from reliocc.errors import ConfigError, DataFormatError
 from reliocc.metrics.accumulators import OccupancyMetrics
 from reliocc.metrics.results import headline_rows
-from reliocc.metrics.external import PredictionFile, evaluate_prediction_files, plan_predictions
+from reliocc.metrics.external import evaluate_prediction_files, plan_predictions, prediction_format
+from reliocc.metrics.label_predictions import NO_CONFIDENCE_REASON, evaluate_label_files, plan_label_predictions, semantickitti_scores
 
 SPLITS = ("train", "calib", "val")
 
@@ -94,15 +100,24 @@ def print_tables(result: dict[str, Any], console: Console) -> None:
     console.print(per_class)
 
 
+def _stream(evaluate: Any, files: list[Any], **kwargs: Any) -> Any:
+    """Run ``evaluate(files, ..., progress=...)`` with a progress bar on a terminal."""
+    if not progress_enabled():
+        return evaluate(files, **kwargs)
+    with Progress(transient=True) as bar:
+        task = bar.add_task("evaluating", total=len(files))
+        return evaluate(files, progress=lambda _: bar.advance(task), **kwargs)
+
+
 @app.command("predictions")
 @reports_errors
 def predictions(
-    pred_dir: Annotated[Path, typer.Argument(help="Folder holding sequences/SS/predictions/FFFFFF.npz.")],
+    pred_dir: Annotated[Path, typer.Argument(help="Folder holding sequences/SS/predictions/FFFFFF.label (+ .conf.npz) or FFFFFF.npz.")],
     data: Annotated[Path, typer.Option("--data", help="Our dataset folder (data/dataset) or a SemanticKITTI dataset/ folder.")],
     out: Annotated[Path, typer.Option("--out", help="Metrics JSON to write.")],
     split: Annotated[str, typer.Option("--split", help="train, calib or val.")] = "val",
     grid_downsample: Annotated[
-        int, typer.Option("--grid-downsample", min=1, help="Predictions are at the 1:N grid; labels are downsampled to it.")
+        int, typer.Option("--grid-downsample", min=1, help="npz predictions are at the 1:N grid; labels are downsampled to it.")
     ] = 1,
     name: Annotated[str | None, typer.Option("--name", help="Model name written in the JSON (default: PRED_DIR's name).")] = None,
     condition: Annotated[str, typer.Option("--condition", help="Condition name written in the JSON.")] = "clean",
@@ -115,25 +130,32 @@ def predictions(
     p = load(params, sets, device=str, data=DataParams, evaluate=EvaluateParams)
     device = resolve_device(p.device)
     root, grid, sequences, manifest = _label_tree(data, split, p)
+    kind = prediction_format(pred_dir, sequences)
+    if kind == "label" and grid_downsample != 1:
+        raise ConfigError(f"--grid-downsample {grid_downsample}: .label predictions are at the label grid "
+                          f"({'x'.join(map(str, grid.shape))}, the official format); the option is for npz predictions")
     target = grid.downsampled(grid_downsample)
     frames = {seq: list_labelled_frames(root, seq) for seq in sequences}
-    files = plan_predictions(pred_dir, frames, num_classes=NUM_CLASSES, grid_shape=target.shape)
-
     metrics = OccupancyMetrics(NUM_CLASSES, p.evaluate.metrics.ece_bins, p.evaluate.metrics.prr_bins)
     start = time.perf_counter()
     read_labels = _label_reader(root, grid, grid_downsample)
-    if progress_enabled():
-        with Progress(transient=True) as bar:
-            task = bar.add_task("evaluating", total=len(files))
-
-            def advance(_: PredictionFile) -> None:
-                bar.advance(task)
-
-            evaluate_prediction_files(files, read_labels, metrics, device=device, progress=advance)
+    official = None
+    if kind == "label":
+        files: list[Any] = plan_label_predictions(pred_dir, frames, grid_shape=target.shape)
+        evaluation = _stream(evaluate_label_files, files, read_labels=read_labels, metrics=metrics,
+                             grid_shape=target.shape, device=device)
+        result = evaluation.result()
+        official = semantickitti_scores(evaluation.confusion)
+        with_confidence = evaluation.with_confidence
+        inputs = ["label", "conf"] if with_confidence else ["label"]
+        uncertainty = any(f.has_uncertainty for f in files)
     else:
-        evaluate_prediction_files(files, read_labels, metrics, device=device)
-    result = metrics.compute()
-    keys = sorted({f.key for f in files})
+        files = plan_predictions(pred_dir, frames, num_classes=NUM_CLASSES, grid_shape=target.shape)
+        _stream(evaluate_prediction_files, files, read_labels=read_labels, metrics=metrics, device=device)
+        result = metrics.compute()
+        with_confidence = True
+        inputs = sorted({f.key for f in files})
+        uncertainty = any(f.has_uncertainty for f in files)
     record = {
         "model": name or Path(pred_dir).resolve().name,
         "condition": condition,
@@ -145,6 +167,7 @@ def predictions(
             "mc_samples": 1,
             "calibrator": None,
             "source": "predictions",
+            "format": kind,
             "pred_dir": str(pred_dir),
             "data": str(data),
             "tree": str(root),
@@ -153,12 +176,19 @@ def predictions(
             "sequences": sequences,
             "grid": list(target.shape),
             "grid_downsample": grid_downsample,
-            "inputs": keys,
-            "uncertainty": any(f.has_uncertainty for f in files),
+            "inputs": inputs,
+            "confidence": with_confidence,
+            "uncertainty": uncertainty,
             "metric_params": p.evaluate.metrics.model_dump(),
             "params_hash": params_hash(p.evaluate.metrics),
         },
     }
+    if official is not None:
+        record["semantickitti"] = official
     write_json(out, record)
     print_tables(result, Console())
+    if official is not None:
+        typer.echo(f"official scores.txt: iou_completion {official['iou_completion']!r}, iou_mean {official['iou_mean']!r}")
+    if not with_confidence:
+        typer.echo(f"PRR and ECE not computed: {NO_CONFIDENCE_REASON}")
     typer.echo(f"{len(files)} scans in {time.perf_counter() - start:.1f} s -> {out}")

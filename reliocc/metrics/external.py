@@ -1,6 +1,10 @@
 """Predictions made elsewhere (MonoScene, VoxFormer, SGN, ...): find, check and evaluate them.
 
-Layout: one file per labelled frame, ``PRED_DIR/sequences/SS/predictions/FFFFFF.npz``, holding
+Two formats (``prediction_format`` tells which a folder holds): the official SemanticKITTI
+``FFFFFF.label`` (+ ``FFFFFF.conf.npz``), read by ``reliocc.metrics.label_predictions``, and the
+npz of full scores below.
+
+Layout of the npz format: one file per labelled frame, ``PRED_DIR/sequences/SS/predictions/FFFFFF.npz``, holding
 exactly one of ``logits`` or ``probs`` of shape (C, X, Y, Z), float16 or float32, and optionally
 ``uncertainty`` (X, Y, Z) float16/float32 sigma > 0 (then PRR is also ranked by it; give it in every
 file or in none). Other arrays in the file are ignored. Files are read with ``allow_pickle=False``.
@@ -28,6 +32,7 @@ PREDICTION_KEYS = ("logits", "probs")
 UNCERTAINTY_KEY = "uncertainty"
 ALLOWED_DTYPES = (np.dtype(np.float16), np.dtype(np.float32))
 _FRAME_FILE = re.compile(r"^(\d{6})\.npz$")
+_LABEL_FILE = re.compile(r"^(\d{6})\.label$")
 _MAX_LISTED = 10
 
 
@@ -45,6 +50,33 @@ class PredictionFile:
 def prediction_path(pred_dir: str | os.PathLike[str], sequence: str, frame: int) -> Path:
     """``PRED_DIR/sequences/SS/predictions/FFFFFF.npz``."""
     return Path(pred_dir) / "sequences" / sequence / "predictions" / f"{frame:06d}.npz"
+
+
+def prediction_format(pred_dir: str | os.PathLike[str], sequences: Iterable[str]) -> str:
+    """``"label"`` when the split's ``predictions/`` folders hold ``FFFFFF.label`` files (the official
+    format), ``"npz"`` when they hold ``FFFFFF.npz`` (``FFFFFF.conf.npz`` files do not count).
+
+    Raises:
+        DataFormatError: both kinds, or neither (naming the layouts expected).
+    """
+    pred_dir, sequences = Path(pred_dir), list(sequences)
+    if not (pred_dir / "sequences").is_dir():
+        raise DataFormatError(f"{pred_dir}: no 'sequences' folder; expected {pred_dir}/sequences/SS/predictions/"
+                              "FFFFFF.label (+ FFFFFF.conf.npz) or FFFFFF.npz")
+    found = {"npz": 0, "label": 0}
+    for sequence in sequences:
+        folder = pred_dir / "sequences" / sequence / "predictions"
+        if folder.is_dir():
+            for entry in os.listdir(folder):
+                found["npz"] += bool(_FRAME_FILE.match(entry))
+                found["label"] += bool(_LABEL_FILE.match(entry))
+    if found["npz"] and found["label"]:
+        raise DataFormatError(f"{pred_dir}: holds {found['label']} FFFFFF.label and {found['npz']} FFFFFF.npz "
+                              "prediction files; expected one format")
+    if not (found["npz"] or found["label"]):
+        raise DataFormatError(f"{pred_dir}: no prediction files for sequences {', '.join(sequences) or '(none)'}; "
+                              "expected sequences/SS/predictions/FFFFFF.label (+ FFFFFF.conf.npz) or FFFFFF.npz")
+    return "label" if found["label"] else "npz"
 
 
 def read_npz_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
