@@ -41,8 +41,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from reliocc.classes import CLASS_NAMES, EMPTY, IGNORE, LEARNING_MAP, NUM_CLASSES, UNLABELED_RAW
-from reliocc.errors import DataFormatError, MetricInputError
+from reliocc.atomic import atomic_file
+from reliocc.classes import CLASS_NAMES, EMPTY, IGNORE, LEARNING_MAP, NUM_CLASSES, RAW_ID, UNLABELED_RAW
+from reliocc.errors import ConfigError, DataFormatError, MetricInputError
 from reliocc.metrics.accumulators import OccupancyMetrics
 from reliocc.metrics.external import read_npz_headers
 
@@ -50,7 +51,8 @@ __all__ = [
     "LABEL_SUFFIX", "CONFIDENCE_SUFFIX", "CONFIDENCE_KEY", "P_EMPTY_KEY", "UNCERTAINTY_KEY", "PREDICTABLE_RAW_IDS",
     "LabelPredictionFile", "LabelPrediction", "label_prediction_path", "confidence_path", "raw_to_classes",
     "plan_label_predictions", "read_label_prediction", "prediction_probabilities", "confusion_of",
-    "semantickitti_scores", "without_confidence", "evaluate_label_files", "LabelEvaluation",
+    "semantickitti_scores", "without_confidence", "evaluate_label_files", "LabelEvaluation", "RAW_OF_CLASS",
+    "write_label_prediction",
 ]
 
 LABEL_SUFFIX = ".label"
@@ -71,6 +73,8 @@ PREDICTABLE_RAW_IDS: tuple[int, ...] = tuple(
 _CLASS_OF_RAW = np.full(1 << 16, IGNORE, dtype=np.uint8)
 for _raw in PREDICTABLE_RAW_IDS:
     _CLASS_OF_RAW[_raw] = LEARNING_MAP[_raw]
+RAW_OF_CLASS = np.array([RAW_ID[name] for name in CLASS_NAMES], dtype=np.uint16)
+"""Training id -> raw id written in a .label: semantic-kitti.yaml's ``learning_map_inv``."""
 _IGNORED_RAW = tuple(sorted(raw for raw, train in LEARNING_MAP.items() if train == EMPTY and raw != UNLABELED_RAW))
 _LEARNING_ONLY = tuple(sorted(set(range(NUM_CLASSES)) - set(PREDICTABLE_RAW_IDS)))
 _LABEL_FILE = re.compile(r"^(\d{6})\.label$")
@@ -388,6 +392,41 @@ def prediction_probabilities(prediction: LabelPrediction, num_classes: int = NUM
     probs[EMPTY] = np.where(occupied, p_empty, confidence)
     probs[flat, index] = confidence
     return probs.reshape(shape)
+
+
+def write_label_prediction(
+    pred_dir: str | os.PathLike[str],
+    sequence: str,
+    frame: int,
+    probs: np.ndarray | torch.Tensor,
+    *,
+    dtype: type = np.float16,
+    uncertainty: np.ndarray | torch.Tensor | None = None,
+) -> tuple[Path, Path]:
+    """Write one frame's ``FFFFFF.label`` (argmax as raw ids) and ``FFFFFF.conf.npz`` (its probability and
+    p_empty) from (C, X, Y, Z) probabilities, each atomically; returns both paths.
+
+    Args:
+        probs: (20, X, Y, Z) class probabilities in our voxel order (x, y, z), e.g. a softmax.
+        dtype: of the confidence arrays, float16 (half the disk) or float32 (exact).
+        uncertainty: optional (X, Y, Z) sigma > 0 stored as ``uncertainty``, float32 (PRR ranked by it).
+    """
+    p = probs.detach().float().cpu().numpy() if isinstance(probs, torch.Tensor) else np.asarray(probs, np.float32)
+    if p.ndim != 4 or p.shape[0] != NUM_CLASSES:
+        raise ConfigError(f"probs must be ({NUM_CLASSES}, X, Y, Z); got {p.shape}")
+    if np.dtype(dtype) not in ALLOWED_DTYPES:
+        raise ConfigError(f"dtype must be float16 or float32; got {np.dtype(dtype)}")
+    classes = p.argmax(0)
+    arrays = {CONFIDENCE_KEY: p.max(0).astype(dtype), P_EMPTY_KEY: p[EMPTY].astype(dtype)}
+    if uncertainty is not None:
+        sigma = uncertainty.detach().float().cpu().numpy() if isinstance(uncertainty, torch.Tensor) else uncertainty
+        arrays[UNCERTAINTY_KEY] = np.asarray(sigma, np.float32).reshape(classes.shape)  # float32: a float16 sigma can round to 0
+    label, conf = label_prediction_path(pred_dir, sequence, frame), confidence_path(pred_dir, sequence, frame)
+    with atomic_file(label) as tmp:
+        RAW_OF_CLASS[classes].astype("<u2").tofile(tmp)
+    with atomic_file(conf) as tmp, open(tmp, "wb") as handle:
+        np.savez_compressed(handle, **arrays)
+    return label, conf
 
 
 # ----------------------------------------------------------------------------- the official scores

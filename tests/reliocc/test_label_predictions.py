@@ -350,3 +350,29 @@ def test_mixed_formats_and_grid_downsample_are_refused(tmp_path: Path) -> None:
     result = _run(tmp_path / "only", tree["data"], tmp_path / "m.json", "--grid-downsample", "2")
     assert result.exit_code == 1 and ".label predictions are at the label grid" in result.output
     assert not (tmp_path / "m.json").exists()
+
+
+def test_raw_of_class_is_learning_map_inv() -> None:
+    from reliocc.metrics.label_predictions import RAW_OF_CLASS
+    assert RAW_OF_CLASS.tolist() == OFFICIAL_INV
+
+
+def test_the_writer_round_trips_through_the_reader(tmp_path: Path) -> None:
+    from reliocc.metrics.label_predictions import LabelPredictionFile, read_label_prediction, write_label_prediction
+    rng = np.random.default_rng(6)
+    p = _probs(rng, GRID.shape)
+    sigma = rng.lognormal(size=GRID.shape).astype(np.float32)
+    label, conf = write_label_prediction(tmp_path, "08", 5, torch.from_numpy(p), dtype=np.float32, uncertainty=sigma)
+    assert label.name == "000005.label" and conf.name == "000005.conf.npz"
+    item = LabelPredictionFile(sequence="08", frame=5, path=label, confidence_path=conf, has_uncertainty=True)
+    back = read_label_prediction(item, GRID.shape)
+    np.testing.assert_array_equal(back.classes, p.argmax(0))
+    np.testing.assert_array_equal(back.confidence, p.max(0))
+    np.testing.assert_array_equal(back.p_empty, p[0])
+    np.testing.assert_array_equal(back.uncertainty, sigma)
+    np.testing.assert_array_equal(np.fromfile(label, "<u2"), np.asarray(OFFICIAL_INV)[p.argmax(0)].reshape(-1))
+    write_label_prediction(tmp_path, "08", 10, p)  # float16: still consistent with its .label
+    half = read_label_prediction(LabelPredictionFile(sequence="08", frame=10, path=label.with_name("000010.label"),
+                                                     confidence_path=conf.with_name("000010.conf.npz"),
+                                                     has_uncertainty=False), GRID.shape)
+    assert np.abs(half.confidence - p.max(0)).max() < 1e-3
