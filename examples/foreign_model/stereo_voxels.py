@@ -1,4 +1,4 @@
-"""A deliberately simple stereo-voxel SSC method: SGBM depth -> 3D points -> hit / free-space counts per voxel.
+"""A deliberately simple stereo-voxel SSC method: SGBM depth -> 3D points -> hits and misses per voxel.
 
 For the current frame t and up to ``history`` previous frames s (fused through ``poses.txt``):
 
@@ -6,13 +6,15 @@ For the current frame t and up to ``history`` previous frames s (fused through `
 2. Depth along camera 2's optical axis ``Z = fx B / d``, ``B = (P2[0,3] - P3[0,3]) / fx``; pixel (u, v)
    back-projects to ``X2 = Z K^-1 (u, v, 1)`` in camera 2, ``X0 = X2 - K^-1 P2[:, 3]`` in camera 0, and
    ``inv(Tr) X0`` in frame s's velodyne frame, then ``inv(Tr) inv(pose_t) pose_s Tr`` into frame t's.
-3. Every point counts one *hit* in its voxel; every ray counts one *free pass* in each voxel it crosses
-   before the point (sampled every voxel length, from the camera to one voxel short of the point).
-4. Per voxel, with h hits and f free passes: ``p_occ = (h + 1) / (h + f + 3)`` (a Beta(1, 2) prior: an
-   unseen voxel is occupied with probability 1/3).
-5. Each hit votes for a class by its height above the ground (the mode of the points' heights) and its
+3. Per fused frame, a voxel holding one of its points is a *hit*; a voxel that one of its rays (every
+   ``ray_stride``-th point) crosses at least a voxel short of its point, sampled every half voxel, is a
+   *miss* (a hit of the same frame wins).
+4. Per voxel, with h frames hitting and m missing it, OctoMap's log-odds update from a prior of 1/3:
+   ``L = log(1/2) + h log(0.7/0.3) + m log(0.4/0.6)``, clamped to [logit 0.12, logit 0.97],
+   ``p_occ = 1 / (1 + exp(-L))``.
+5. Each point votes for a class by its height above the ground (the mode of the points' heights) and its
    colour: near the ground green -> terrain, else road; above it green -> vegetation, below
-   ``CAR_HEIGHT_M`` -> car, else building. ``q_k = (votes_k + 1/2) / (h + 5/2)``.
+   ``CAR_HEIGHT_M`` -> car, else building. ``q_k = (votes_k + 0.1) / (votes + 0.5)``.
 6. The class distribution is ``p_empty = 1 - p_occ`` and ``p_k = p_occ q_k``; the voxel is labelled with
    its argmax (empty when ``p_empty >= max_k p_k``), ``confidence`` = that probability.
 
