@@ -1,5 +1,10 @@
 """What the documentation shows of the library works: every ``python`` code block in ``docs/`` and the
-README runs, and every library name in backticks (``reliocc.metrics.OccupancyMetrics``) imports."""
+README runs, and every library name in backticks (``reliocc.metrics.OccupancyMetrics``) imports.
+
+The python blocks of one document are one program: they run in order in one process, each seeing
+what the blocks before it defined (as a reader follows them). A block fenced ```` ```py ```` is an
+excerpt of another project's code (a patch to MonoScene's writer, say): it is not run, and it must
+not use this library (what the library offers is shown in runnable blocks)."""
 
 from __future__ import annotations
 
@@ -15,15 +20,31 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = sorted((ROOT / "docs").glob("*.md")) + [ROOT / "README.md"]
 FENCE = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
+EXCERPT = re.compile(r"^```py\n(.*?)^```", re.S | re.M)
 NAME = re.compile(r"`((?:reliocc|corruptions)(?:\.[A-Za-z_][A-Za-z0-9_]*)+)(?:\([^`]*\))?`")
 
 
-def blocks() -> list[tuple[str, str]]:
+def blocks() -> list[tuple[str, list[str]]]:
+    """(document, its python blocks in order) for every document that has any."""
     found = []
     for doc in DOCS:
-        for i, match in enumerate(FENCE.finditer(doc.read_text())):
-            found.append((f"{doc.relative_to(ROOT)}#{i + 1}", match.group(1)))
+        code = [match.group(1) for match in FENCE.finditer(doc.read_text())]
+        if code:
+            found.append((str(doc.relative_to(ROOT)), code))
     return found
+
+
+RUNNER = """
+import sys, traceback
+blocks = {blocks!r}
+namespace = {{"__name__": "__main__"}}
+for i, code in enumerate(blocks, start=1):
+    try:
+        exec(compile(code, f"{where} block {{i}}", "exec"), namespace)
+    except Exception:
+        traceback.print_exc()
+        sys.exit(f"{where}: block {{i}} fails")
+"""
 
 
 def _params_paths() -> set[str]:
@@ -56,9 +77,16 @@ def test_the_docs_show_code_and_names_at_all() -> None:
 
 
 @pytest.mark.parametrize("where, code", blocks(), ids=[b[0] for b in blocks()])
-def test_code_block_runs(where: str, code: str, tmp_path: Path) -> None:
-    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, f"{where} fails:\n{done.stderr[-2000:]}"
+def test_code_blocks_run(where: str, code: list[str], tmp_path: Path) -> None:
+    program = RUNNER.format(blocks=code, where=where)
+    done = subprocess.run([sys.executable, "-c", program], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, f"{where} fails:\n{done.stderr[-3000:]}"
+
+
+def test_excerpts_of_other_code_do_not_call_the_library() -> None:
+    for doc in DOCS:
+        for match in EXCERPT.finditer(doc.read_text()):
+            assert not re.search(r"\b(import|from)\s+(reliocc|corruptions)\b|\breliocc\.", match.group(1)), doc
 
 
 @pytest.mark.parametrize("name, where", names(), ids=[n[0] for n in names()])
