@@ -25,7 +25,8 @@ data:
 
 # ---------------------------------------------------------------- corruptions (issue: corruptions)
 corruptions:               # the same levels as params.yaml: corrupting costs little, and tiny runs exercise the defaults
-  # Four out-of-domain conditions (the paper, after Dong et al. CVPR 2023), each a mapping of
+  # The paper's four out-of-domain conditions (after Dong et al. CVPR 2023) and snow (ours: defined
+  # here, not in evaluate.conditions, so the default run keeps the paper's four), each a mapping of
   # severity name -> level; add levels freely (names: lowercase, digits, '_'). Conditions are
   # `clean` and `<corruption>-<severity>`. Rule for the defaults: weak = level 2 and strong =
   # level 5 of the 5-level anchor tables (RoboBEV's easy / hard); docs/corruptions.md has the reasons.
@@ -109,6 +110,39 @@ corruptions:               # the same levels as params.yaml: corrupting costs li
       streak_brightness: 0.78
       blur_sigma: 0.0015    # ~2 px at 1220 px width
       layer_distances_m: [1.5, 4.0, 10.0]
+      fallback_camera_height_m: 1.65
+      fallback_max_distance_m: 80.0
+  snow:                     # snowfall veil (extinction, flat light) + defocused flakes at several depths (not in evaluate.conditions)
+    weak:
+      visibility_m: 1000.0  # light-moderate snow: FMH-1 light >= 3/4 mi (1.2 km), heavy <= 1/4 mi (0.4 km); beta = 3/V = 3e-3 /m
+      sensor_noise: true    # re-add the frame's own noise level after the optics (docs/corruptions.md, sensor noise)
+      airlight: [0.78, 0.88]  # bright snow veil / overcast sky grey (0..1), per sequence: brighter than rain's
+      contrast: 0.75        # flat light: c t at 20 m = 0.71, imagecorruptions' snow blend at level 2 (0.7)
+      flake_density: 2000.0 # flakes per megapixel, shared equally by the layers (~930 on 1241x376, ~230 on 610x185)
+      flake_diameter_mm: 3.0  # a small aggregate (Locatelli & Hobbs 1974: aggregates of a few mm)
+      aperture_mm: 2.0      # entrance pupil: KITTI's 4 mm lens at an assumed f/2; defocuses the near flakes
+      flake_alpha: 0.9      # an in-focus flake is nearly opaque
+      flake_brightness: 0.95  # white flakes, lit by the overcast sky
+      fall_speed_m_s: 1.0   # aggregates fall at ~1 m/s (Locatelli & Hobbs 1974)
+      exposure_ms: 2.0      # KITTI's maximum shutter time (Geiger et al. 2013): short trails
+      angle_deg: 15.0       # wind drift: fall within +-15 deg of vertical, one angle per sequence
+      layer_distances_m: [0.5, 1.0, 2.0, 4.0]  # flake layers; hidden where the scene is nearer
+      fallback_camera_height_m: 1.65
+      fallback_max_distance_m: 80.0
+    strong:
+      visibility_m: 300.0   # heavy snow (FMH-1: <= 1/4 mi = 400 m); beta = 1e-2 /m (t = 0.61 at 50 m)
+      sensor_noise: true    # re-add the frame's own noise level after the optics (docs/corruptions.md, sensor noise)
+      airlight: [0.82, 0.92]  # denser snowfall scatters more: a brighter veil
+      contrast: 0.67        # c t at 20 m = 0.55, imagecorruptions' snow blend at level 5 (0.55)
+      flake_density: 6000.0 # 3x weak, as rain's streaks
+      flake_diameter_mm: 6.0  # large wet aggregates of heavy snow
+      aperture_mm: 2.0
+      flake_alpha: 0.9
+      flake_brightness: 0.95
+      fall_speed_m_s: 1.0
+      exposure_ms: 2.0
+      angle_deg: 30.0       # gusty wind of a snowstorm
+      layer_distances_m: [0.5, 1.0, 2.0, 4.0]
       fallback_camera_height_m: 1.65
       fallback_max_distance_m: 80.0
 

@@ -24,88 +24,71 @@ True
 >>> int(np.abs(kornia_out.astype(int) - out).max()) <= 2
 True
 
-This package imports neither ``reliocc`` nor ``pipeline``.
+This package imports neither ``reliocc`` nor ``pipeline``. Importing it loads only the names
+grammar (:mod:`corruptions.naming`) and the errors; everything else (numpy, OpenCV, the corruption
+modules) is imported on first use of a name, so ``corruptions.parse_condition`` costs nothing.
+A corruption's severity dataclass is found by its class name (``corruptions.SnowSeverity``)
+without an entry here.
 """
 
-from corruptions import preview
-from corruptions.api import (
-    BACKENDS,
-    STEREO_CAMERAS,
-    apply,
-    apply_torch,
-    corrupt,
-    record_from_json,
-    records_document,
-    records_from_document,
-    rig_records_from_document,
-    sample,
-    sample_rig,
-)
-from corruptions.base import PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window
-from corruptions.clean import CleanSeverity
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from typing import Any
+
 from corruptions.errors import BadImage, BadParameter, BadRecord, BadSeverity, CorruptionError, UnknownCorruption
-from corruptions.fog import FogSeverity
-from corruptions.frame_drop import FrameDropSeverity
-from corruptions.keys import DEFAULT_CAMERA, Keys, rng_for, torch_generator_for
-from corruptions.rain import RainSeverity
-from corruptions.registry import (
-    CLEAN,
-    REGISTRY,
-    condition_name,
-    get,
-    names,
-    parse_condition,
-    pick_severity,
-    severity_from_mapping,
-)
-from corruptions.rig import check_rig, check_rig_agreement, rig_groups
-from corruptions.sensor import estimate_sigma
-from corruptions.sunlight import SunlightSeverity
+from corruptions.naming import CLEAN, condition_name, names, parse_condition
+
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(
+        ("BACKENDS", "STEREO_CAMERAS", "apply", "apply_torch", "corrupt", "record_from_json", "records_document",
+         "records_from_document", "rig_records_from_document", "sample", "sample_rig"),
+        "corruptions.api",
+    ),
+    **dict.fromkeys(("PER_CAMERA", "SHARED", "CorruptionSpec", "Record", "RigGroup", "Window"), "corruptions.base"),
+    **dict.fromkeys(("DEFAULT_CAMERA", "Keys", "rng_for", "torch_generator_for"), "corruptions.keys"),
+    **dict.fromkeys(("REGISTRY", "get", "pick_severity", "severity_from_mapping"), "corruptions.registry"),
+    **dict.fromkeys(("check_rig", "check_rig_agreement", "rig_groups"), "corruptions.rig"),
+    "estimate_sigma": "corruptions.sensor",
+}
+"""Public name -> the module that defines it, imported on first use."""
+_SUBMODULES = ("preview",)  # listed in __all__; any other module of the package is imported on first use too
+
+
+def _severity_type(name: str) -> type | None:
+    """The severity dataclass of a registered corruption whose class is called ``name``, if any."""
+    if not name.endswith("Severity"):
+        return None
+    from corruptions.registry import CLEAN_SPEC, REGISTRY
+
+    for spec in (CLEAN_SPEC, *REGISTRY.values()):
+        if spec.severity_type.__name__ == name:
+            return spec.severity_type
+    return None
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+    elif name in _SUBMODULES or (not name.startswith("_") and importlib.util.find_spec(f"corruptions.{name}") is not None):
+        value = importlib.import_module(f"corruptions.{name}")
+    else:
+        value = _severity_type(name)
+        if value is None:
+            raise AttributeError(f"module 'corruptions' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    from corruptions.registry import REGISTRY
+
+    severities = [spec.severity_type.__name__ for spec in REGISTRY.values()]
+    return sorted({*globals(), *_LAZY, *_SUBMODULES, "CleanSeverity", *severities})
+
 
 __all__ = [
-    "BACKENDS",
-    "CLEAN",
-    "DEFAULT_CAMERA",
-    "PER_CAMERA",
-    "REGISTRY",
-    "SHARED",
-    "STEREO_CAMERAS",
-    "BadImage",
-    "BadParameter",
-    "BadRecord",
-    "BadSeverity",
-    "CleanSeverity",
-    "CorruptionError",
-    "CorruptionSpec",
-    "FogSeverity",
-    "FrameDropSeverity",
-    "Keys",
-    "RainSeverity",
-    "Record",
-    "RigGroup",
-    "SunlightSeverity",
-    "UnknownCorruption",
-    "Window",
-    "apply",
-    "apply_torch",
-    "check_rig",
-    "check_rig_agreement",
-    "condition_name",
-    "corrupt",
-    "estimate_sigma",
-    "get",
-    "names",
-    "parse_condition",
-    "pick_severity",
-    "preview",
-    "record_from_json",
-    "records_document",
-    "records_from_document",
-    "rig_groups",
-    "rig_records_from_document",
-    "rng_for",
-    "sample",
-    "sample_rig",
-    "severity_from_mapping",
-    "torch_generator_for",
-]
+    "CLEAN", "BadImage", "BadParameter", "BadRecord", "BadSeverity", "CorruptionError", "UnknownCorruption",
+    "condition_name", "names", "parse_condition", *_LAZY, *_SUBMODULES, "CleanSeverity",
+]  # and each corruption's severity dataclass by attribute (``corruptions.FogSeverity``), see __getattr__

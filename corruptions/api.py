@@ -146,7 +146,7 @@ def apply(
     if backend == "kornia":
         from corruptions import torch_ops
 
-        return torch_ops.apply_uint8(frames, record, d, k, device)
+        return torch_ops.apply_uint8(frames, record, d, k, device, spec.apply_torch)
     return spec.apply(frames, record, d, k)
 
 

@@ -19,7 +19,6 @@ per camera (:class:`RigGroup`).
 from __future__ import annotations
 
 import dataclasses
-import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -28,10 +27,10 @@ import numpy as np
 
 from corruptions.errors import BadImage, BadParameter, BadRecord
 from corruptions.keys import DEFAULT_CAMERA, Keys
+from corruptions.naming import SEVERITY_NAME, check_severity_name  # noqa: F401 - re-exported; the grammar lives there
 
 RECORD_FORMAT = 2  # 2: a camera per record, per-frame sensor-noise seeds; 1 (no camera) is not read
 MIN_SIDE_PX = 4
-SEVERITY_NAME = re.compile(r"^[a-z0-9_]+$")
 SHARED = "shared"
 PER_CAMERA = "per_camera"
 
@@ -225,13 +224,6 @@ def check_interval(where: str, pair: Any, lo: float, hi: float, *, integer: bool
         raise BadParameter(f"{where} must have low <= high; got {list(pair)}")
 
 
-def check_severity_name(name: str) -> str:
-    """Severity names are lowercase words (``weak``, ``strong``, ``very_strong``): no hyphen."""
-    if not isinstance(name, str) or not SEVERITY_NAME.match(name):
-        raise BadParameter(f"severity name must match [a-z0-9_]+ (no '-'); got {name!r}")
-    return name
-
-
 def check_frames(frames: Any) -> tuple[int, int, int]:
     """Validate ``(T, H, W, 3)`` uint8 frames and return (T, H, W)."""
     if not isinstance(frames, np.ndarray):
@@ -296,7 +288,9 @@ class NumpyApply(Protocol):
 class CorruptionSpec:
     """One corruption: its severity table type, record parameter types, sampler, rig rule and two backends.
 
-    ``sample`` returns (sequence_params, frame_params per window frame) for the camera of its
+    Each corruption module ``corruptions.<name>`` builds its own ``SPEC`` from its own functions
+    (the torch ``apply_torch`` imports torch when called, so numpy users never load it);
+    :mod:`corruptions.registry` collects them. ``sample`` returns (sequence_params, frame_params per window frame) for the camera of its
     keys; ``apply`` works on uint8 ``(T, H, W, 3)`` numpy frames; ``apply_torch`` on float
     ``(T, 3, H, W)`` tensors in [0, 1]; ``rig(sequence_params)`` gives the groups of the record's
     fields and whether the cameras share each (every field in exactly one group).

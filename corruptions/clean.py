@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from corruptions.base import NoFrameParams, Record, RigGroup, Window
+from corruptions.base import CorruptionSpec, NoFrameParams, Record, RigGroup, Window
 from corruptions.keys import Keys
+from corruptions.naming import CLEAN, CLEAN_SEVERITY
 
-SEVERITY = "none"
+if TYPE_CHECKING:
+    import torch
+
+SEVERITY = CLEAN_SEVERITY
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -33,3 +38,21 @@ def sample(keys: Keys, window: Window, severity: CleanSeverity) -> tuple[CleanPa
 
 def apply(frames: np.ndarray, record: Record, depth: np.ndarray | None, intrinsics: np.ndarray | None) -> np.ndarray:
     return frames.copy()
+
+
+def apply_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
+    return frames.clone()
+
+
+SPEC = CorruptionSpec(
+    name=CLEAN,
+    description="the unchanged frames",
+    severity_type=CleanSeverity,
+    sequence_params_type=CleanParams,
+    frame_params_type=NoFrameParams,
+    sample=sample,
+    apply=apply,
+    apply_torch=apply_torch,
+    uses_depth=False,
+    rig=rig,
+)

@@ -16,15 +16,21 @@ field drawn per camera and per frame.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 
 from corruptions import sensor
-from corruptions.base import PER_CAMERA, SHARED, Record, RigGroup, Window, check_flag, check_interval, check_number
+from corruptions.base import (
+    PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
+)
 from corruptions.blend import affine_u8, row_strips
 from corruptions.geometry import distance_maps, transmission
 from corruptions.keys import Keys, Stream
+
+if TYPE_CHECKING:
+    import torch
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -121,3 +127,30 @@ def apply(
             noise = sensor.restoring_noise(gain, sigma, field[rows]) if p.sensor_noise else None
             out[i, rows] = affine_u8(frames[i, rows], gain, offset, noise)
     return out
+
+
+def apply_torch(frames: torch.Tensor, record: Record, depth: torch.Tensor | None, intrinsics: Any) -> torch.Tensor:
+    """Twin of :func:`apply` on float (T, 3, H, W) tensors (``corruptions.torch_ops`` helpers)."""
+    from corruptions import torch_ops
+
+    p: FogParams = record.sequence_params
+    _, _, h, w = frames.shape
+    t = torch_ops.transmission(torch_ops.distances(depth, h, w, intrinsics, p, frames.device), p.beta_per_m)[:, None]
+    offset = p.airlight * (1.0 - t)
+    if p.sensor_noise:
+        offset = offset + torch_ops.restoring_noise(frames, record, torch_ops.restoring_scale(t))
+    return torch_ops.affine(frames, t, offset)
+
+
+SPEC = CorruptionSpec(
+    name="fog",
+    description="Koschmieder fog I = J t + A (1 - t), t = exp(-beta l), depth-aware",
+    severity_type=FogSeverity,
+    sequence_params_type=FogParams,
+    frame_params_type=FogFrameParams,
+    sample=sample,
+    apply=apply,
+    apply_torch=apply_torch,
+    uses_depth=True,
+    rig=rig,
+)

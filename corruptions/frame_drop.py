@@ -16,12 +16,16 @@ mode is consistent per camera in both settings.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from corruptions.base import PER_CAMERA, SHARED, Record, RigGroup, Window, check_flag, check_number
+from corruptions.base import PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_number
 from corruptions.errors import BadImage, BadParameter
 from corruptions.keys import Keys
+
+if TYPE_CHECKING:
+    import torch
 
 MODES = ("black", "stale")
 
@@ -139,3 +143,28 @@ def apply(
         if src is not None:
             out[i] = frames[src]
     return out
+
+
+def apply_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
+    """Twin of :func:`apply` on float (T, 3, H, W) tensors."""
+    import torch
+
+    out = torch.zeros_like(frames)
+    for i, src in enumerate(source_positions(record)):
+        if src is not None:
+            out[i] = frames[src]
+    return out
+
+
+SPEC = CorruptionSpec(
+    name="frame_drop",
+    description="sensor failure: each frame lost with a probability, black or stale",
+    severity_type=FrameDropSeverity,
+    sequence_params_type=FrameDropParams,
+    frame_params_type=FrameDropFrameParams,
+    sample=sample,
+    apply=apply,
+    apply_torch=apply_torch,
+    uses_depth=False,
+    rig=rig,
+)

@@ -25,16 +25,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 
 from corruptions import sensor
-from corruptions.base import PER_CAMERA, SHARED, Record, RigGroup, Window, check_flag, check_interval, check_number
+from corruptions.base import (
+    PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
+)
 from corruptions.blend import affine_u8, row_strips
 from corruptions.errors import BadParameter
 from corruptions.geometry import distance_maps, transmission
 from corruptions.keys import Keys, Stream, noise_rng
+
+if TYPE_CHECKING:
+    import torch
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -272,3 +278,61 @@ def apply(
             noise = sensor.restoring_noise(gain, sigma, field[rows]) if p.sensor_noise else None
             out[i, rows] = affine_u8(frames[i, rows], gain, offset, noise)
     return out
+
+
+def streak_masks_torch(p: RainParams, frames: tuple[RainFrameParams, ...], distance: torch.Tensor) -> torch.Tensor:
+    """Twin of :func:`streak_mask` for every frame: (T, H, W) float32.
+
+    ``distance`` is (T, H, W) or (1, H, W) metres; the blur runs once on the whole batch.
+    """
+    import kornia
+    import torch
+
+    n = len(frames)
+    height, width = distance.shape[-2:]
+    sigma = p.blur_sigma * width
+    gain = 1.0 / line_peak(sigma)
+    masks = torch.zeros((n, height, width), dtype=torch.float32, device=distance.device)
+    for i, frame in enumerate(frames):
+        dist, mask = distance[i if distance.shape[0] == n else 0], masks[i]
+        for layer in streak_layers(p, frame.streak_seed, height, width):
+            rows = torch.from_numpy(layer.rows).to(distance.device)
+            cols = torch.from_numpy(layer.cols).to(distance.device)
+            visible = dist[rows, cols] > layer.distance_m
+            rows, cols = rows[visible], cols[visible]
+            mask[rows, cols] = torch.clamp(mask[rows, cols], min=float(np.float32(layer.alpha * gain)))
+    if sigma > 0.0:
+        k = blur_kernel_size(sigma)
+        masks = kornia.filters.gaussian_blur2d(masks[:, None], (k, k), (sigma, sigma), border_type="replicate")[:, 0]
+    return masks.clamp_(max=1.0)
+
+
+def apply_torch(frames: torch.Tensor, record: Record, depth: torch.Tensor | None, intrinsics: Any) -> torch.Tensor:
+    """Twin of :func:`apply` on float (T, 3, H, W) tensors (``corruptions.torch_ops`` helpers)."""
+    from corruptions import torch_ops
+
+    p: RainParams = record.sequence_params
+    _, _, h, w = frames.shape
+    dist = torch_ops.distances(depth, h, w, intrinsics, p, frames.device)
+    t = torch_ops.transmission(dist, p.beta_per_m)[:, None]  # (T or 1, 1, H, W)
+    mask = streak_masks_torch(p, record.frame_params, dist)[:, None]
+    clear = 1.0 - mask
+    gain = (p.illumination * (1.0 - p.lens_haze)) * t * clear
+    offset = p.airlight * (1.0 - (1.0 - p.lens_haze) * t) * clear + p.streak_brightness * mask
+    if p.sensor_noise:
+        offset = offset + torch_ops.restoring_noise(frames, record, torch_ops.restoring_scale(gain))
+    return torch_ops.affine(frames, gain, offset)
+
+
+SPEC = CorruptionSpec(
+    name="rain",
+    description="rain veil (extinction, overcast light, lens haze) and streaks at several depths",
+    severity_type=RainSeverity,
+    sequence_params_type=RainParams,
+    frame_params_type=RainFrameParams,
+    sample=sample,
+    apply=apply,
+    apply_torch=apply_torch,
+    uses_depth=True,
+    rig=rig,
+)

@@ -1,99 +1,55 @@
-"""The corruptions by name, condition names, and severity tables built from plain mappings."""
+"""The corruptions by name, built from their modules, and severity tables built from plain mappings.
+
+Each corruption is one module ``corruptions.<name>`` (its severity dataclass, record types,
+``sample``, ``apply``, torch ``apply_torch`` and rig rule) that exposes ``SPEC``, a
+:class:`~corruptions.base.CorruptionSpec`. The registry imports the modules that
+:data:`corruptions.naming.CORRUPTIONS` names (statically, so the project's import graph sees them)
+and checks at import that the two lists agree and that each ``SPEC`` carries its module's name.
+The names grammar (``condition_name``, ``parse_condition``) lives in :mod:`corruptions.naming`
+and is re-exported here.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-import importlib
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
+from types import ModuleType
 from typing import Any
 
-from corruptions import clean, fog, frame_drop, rain, sunlight
-from corruptions.base import CorruptionSpec, NoFrameParams, check_severity_name
-from corruptions.errors import BadParameter, BadSeverity, UnknownCorruption
+from corruptions import clean, fog, frame_drop, rain, snow, sunlight
+from corruptions.base import CorruptionSpec
+from corruptions.errors import BadParameter, BadSeverity
+from corruptions.naming import CLEAN, CORRUPTIONS, check_corruption, condition_name, parse_condition
 
-CLEAN = "clean"
+__all__ = [
+    "CLEAN", "CLEAN_SPEC", "REGISTRY", "condition_name", "get", "names", "parse_condition", "pick_severity",
+    "severity_from_mapping",
+]
 
-
-def _torch(name: str) -> Callable[..., Any]:
-    """The torch backend's function ``name``, imported on first use (numpy users never load torch)."""
-
-    def call(*args: Any, **kwargs: Any) -> Any:
-        return getattr(importlib.import_module("corruptions.torch_ops"), name)(*args, **kwargs)
-
-    call.__name__ = name
-    return call
+PLUGINS: tuple[ModuleType, ...] = (frame_drop, sunlight, fog, rain, snow)
+"""The corruption modules; their order and names must be :data:`corruptions.naming.CORRUPTIONS`."""
 
 
-CLEAN_SPEC = CorruptionSpec(
-    name=CLEAN,
-    description="the unchanged frames",
-    severity_type=clean.CleanSeverity,
-    sequence_params_type=clean.CleanParams,
-    frame_params_type=NoFrameParams,
-    sample=clean.sample,
-    apply=clean.apply,
-    apply_torch=_torch("clean_torch"),
-    uses_depth=False,
-    rig=clean.rig,
-)
+def _specs(modules: tuple[ModuleType, ...]) -> dict[str, CorruptionSpec]:
+    """``{name: SPEC}`` of the modules, checked against their module names and the names list."""
+    specs = {}
+    for module in modules:
+        spec = getattr(module, "SPEC", None)
+        expected = module.__name__.rpartition(".")[2]
+        if not isinstance(spec, CorruptionSpec) or spec.name != expected:
+            raise TypeError(f"{module.__name__} must expose SPEC, a CorruptionSpec named {expected!r}")
+        specs[spec.name] = spec
+    if tuple(specs) != CORRUPTIONS:
+        raise TypeError(f"corruptions.registry imports {tuple(specs)} but corruptions.naming lists {CORRUPTIONS}")
+    return specs
 
-REGISTRY: dict[str, CorruptionSpec] = {
-    spec.name: spec
-    for spec in (
-        CorruptionSpec(
-            name="frame_drop",
-            description="sensor failure: each frame lost with a probability, black or stale",
-            severity_type=frame_drop.FrameDropSeverity,
-            sequence_params_type=frame_drop.FrameDropParams,
-            frame_params_type=frame_drop.FrameDropFrameParams,
-            sample=frame_drop.sample,
-            apply=frame_drop.apply,
-            apply_torch=_torch("frame_drop_torch"),
-            uses_depth=False,
-            rig=frame_drop.rig,
-        ),
-        CorruptionSpec(
-            name="sunlight",
-            description="a low sun in the frame: white core, glare halo, veiling glare, ghost flares",
-            severity_type=sunlight.SunlightSeverity,
-            sequence_params_type=sunlight.SunlightParams,
-            frame_params_type=sunlight.SunlightFrameParams,
-            sample=sunlight.sample,
-            apply=sunlight.apply,
-            apply_torch=_torch("sunlight_torch"),
-            uses_depth=False,
-            rig=sunlight.rig,
-        ),
-        CorruptionSpec(
-            name="fog",
-            description="Koschmieder fog I = J t + A (1 - t), t = exp(-beta l), depth-aware",
-            severity_type=fog.FogSeverity,
-            sequence_params_type=fog.FogParams,
-            frame_params_type=fog.FogFrameParams,
-            sample=fog.sample,
-            apply=fog.apply,
-            apply_torch=_torch("fog_torch"),
-            uses_depth=True,
-            rig=fog.rig,
-        ),
-        CorruptionSpec(
-            name="rain",
-            description="rain veil (extinction, overcast light, lens haze) and streaks at several depths",
-            severity_type=rain.RainSeverity,
-            sequence_params_type=rain.RainParams,
-            frame_params_type=rain.RainFrameParams,
-            sample=rain.sample,
-            apply=rain.apply,
-            apply_torch=_torch("rain_torch"),
-            uses_depth=True,
-            rig=rain.rig,
-        ),
-    )
-}
+
+CLEAN_SPEC: CorruptionSpec = clean.SPEC
+REGISTRY: dict[str, CorruptionSpec] = _specs(PLUGINS)
 
 
 def names() -> tuple[str, ...]:
-    """The corruption names (``clean`` excluded)."""
+    """The corruption names (``clean`` excluded), in report order."""
     return tuple(REGISTRY)
 
 
@@ -103,39 +59,8 @@ def get(name: str) -> CorruptionSpec:
     Raises:
         UnknownCorruption: the name is not registered.
     """
-    if name == CLEAN:
-        return CLEAN_SPEC
-    try:
-        return REGISTRY[name]
-    except (KeyError, TypeError):
-        raise UnknownCorruption(
-            f"unknown corruption {name!r}; expected one of {', '.join((CLEAN, *REGISTRY))}"
-        ) from None
-
-
-def condition_name(corruption: str, severity: str | None) -> str:
-    """``clean`` or ``<corruption>-<severity>``."""
-    get(corruption)
-    if corruption == CLEAN:
-        return CLEAN
-    return f"{corruption}-{check_severity_name(severity)}"  # type: ignore[arg-type]
-
-
-def parse_condition(condition: str) -> tuple[str, str]:
-    """``"fog-strong"`` -> ``("fog", "strong")``; ``"clean"`` -> ``("clean", "none")``."""
-    if condition == CLEAN:
-        return CLEAN, clean.SEVERITY
-    corruption, sep, severity = str(condition).partition("-")
-    if not sep:
-        raise UnknownCorruption(
-            f"unknown condition {condition!r}; expected 'clean' or '<corruption>-<severity>' such as 'fog-strong'"
-        )
-    if corruption != CLEAN and corruption in REGISTRY:
-        check_severity_name(severity)
-        return corruption, severity
-    raise UnknownCorruption(
-        f"unknown corruption {corruption!r} in condition {condition!r}; expected one of {', '.join(REGISTRY)}"
-    )
+    check_corruption(name)
+    return CLEAN_SPEC if name == CLEAN else REGISTRY[name]
 
 
 def severity_from_mapping(corruption: str, values: Mapping[str, Any]) -> Any:

@@ -30,15 +30,21 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 
 from corruptions import sensor
-from corruptions.base import PER_CAMERA, SHARED, Record, RigGroup, Window, check_flag, check_interval, check_number
+from corruptions.base import (
+    PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
+)
 from corruptions.blend import quantise_u8, row_strips
 from corruptions.errors import BadParameter
 from corruptions.keys import Keys, Stream
+
+if TYPE_CHECKING:
+    import torch
 
 GHOST_SOFT_EDGE = 0.35  # fraction of a ghost's radius over which it fades to 0
 
@@ -284,3 +290,66 @@ def apply(
             noise = None if scale is None else sensor.scaled_noise(scale[rows], sigma, field[rows])
             out[i, rows] = screen_u8(frames[i, rows], gain[rows], noise)
     return out
+
+
+def glare_maps_torch(p: SunlightParams, height: int, width: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+    """Twin of :func:`glare_gain` and :func:`noise_scale` on ``device``: (3, H, W) float32 each."""
+    import torch
+
+    from corruptions.torch_ops import restoring_scale
+
+    xs = torch.arange(width, dtype=torch.float64, device=device)
+    ys = torch.arange(height, dtype=torch.float64, device=device)
+    sigma = p.sun_sigma * width
+    sx, sy = p.centre_u * width, p.centre_v * height
+    dx2, dy2 = (xs - sx) ** 2, (ys - sy) ** 2
+    inv_r2 = 1.0 / (p.halo_radius * sigma) ** 2
+    denominator = (dy2 * inv_r2 + 1.0).float()[:, None] + (dx2 * inv_r2).float()[None, :]
+    halo = p.halo_strength / denominator
+    colour = torch.tensor(p.colour, dtype=torch.float32, device=device)[:, None, None]
+    planes = 1.0 - colour * (halo[None] + p.veil)
+    for gu, gv, gr, ga, rgb in zip(p.ghost_u, p.ghost_v, p.ghost_radius, p.ghost_alpha, p.ghost_rgb):
+        radius = gr * width
+        x0, x1, y0, y1 = pixel_box(gu * width, gv * height, radius, width, height)
+        if x0 >= x1 or y0 >= y1:
+            continue
+        d = torch.sqrt((ys[y0:y1, None] - gv * height) ** 2 + (xs[None, x0:x1] - gu * width) ** 2) / radius
+        profile = torch.clamp((1.0 - d) / GHOST_SOFT_EDGE, 0.0, 1.0).float() * ga
+        tint = torch.tensor(rgb, dtype=torch.float32, device=device)[:, None, None]
+        planes[:, y0:y1, x0:x1] -= tint * profile[None]
+    planes = planes.clamp_(min=0.0)
+    scale = restoring_scale(planes)
+    x0, x1, y0, y1 = pixel_box(sx, sy, CORE_REACH_SIGMAS * sigma, width, height)
+    if x0 < x1 and y0 < y1:
+        core = (p.core_gain * torch.exp(-dy2[y0:y1] / (2 * sigma**2)))[:, None] * torch.exp(-dx2[x0:x1] / (2 * sigma**2))[None, :]
+        keep = (1.0 - torch.clamp(core, max=1.0)).float()[None]
+        planes[:, y0:y1, x0:x1] *= keep
+        scale[:, y0:y1, x0:x1] = restoring_scale(planes[:, y0:y1, x0:x1]) * keep
+    return planes, scale
+
+
+def apply_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
+    """Twin of :func:`apply` on float (T, 3, H, W) tensors."""
+    from corruptions import torch_ops
+
+    p: SunlightParams = record.sequence_params
+    _, _, h, w = frames.shape
+    gain, scale = glare_maps_torch(p, h, w, frames.device)
+    offset = 1.0 - gain[None]  # 1 - (1 - x) g = x g + (1 - g)
+    if p.sensor_noise:
+        offset = offset + torch_ops.restoring_noise(frames, record, scale[None])
+    return torch_ops.affine(frames, gain[None], offset)
+
+
+SPEC = CorruptionSpec(
+    name="sunlight",
+    description="a low sun in the frame: white core, glare halo, veiling glare, ghost flares",
+    severity_type=SunlightSeverity,
+    sequence_params_type=SunlightParams,
+    frame_params_type=SunlightFrameParams,
+    sample=sample,
+    apply=apply,
+    apply_torch=apply_torch,
+    uses_depth=False,
+    rig=rig,
+)

@@ -1,13 +1,16 @@
-"""The torch backend: every corruption on float ``(T, 3, H, W)`` tensors in [0, 1], any device.
+"""Shared helpers of the torch backend (tensors, devices, distances, the sensor-noise twin); no corruption here.
 
-It replays the same numpy-sampled :class:`~corruptions.base.Record` as the OpenCV/numpy reference
-and draws nothing itself (rain streak pixels come from the shared integer rasteriser; the
-sensor-noise field is the numpy array of :func:`corruptions.sensor.standard_normal_field`, moved
-to the device), so the two backends agree within ``PARITY_TOLERANCE`` grey levels after
-quantisation. Only functional torch and kornia ops are used (``kornia.filters.gaussian_blur2d``
-for the streaks; ``kornia.color.rgb_to_grayscale``, ``kornia.filters.spatial_gradient`` and
-``kornia.filters.filter2d`` for the noise estimator), never kornia augmentation modules, whose
-randomness is global. The device and dtype follow the input frames; maps are computed in float32.
+Each corruption's torch ``apply_torch`` lives in its own module (``corruptions.fog`` ...) and
+imports this module when called, so this module imports no corruption (no import cycle) and numpy
+users never load torch. The torch backend replays the same numpy-sampled
+:class:`~corruptions.base.Record` as the OpenCV/numpy reference and draws nothing itself (rain
+streak pixels come from the shared integer rasteriser; the sensor-noise field is the numpy array of
+:func:`corruptions.sensor.standard_normal_field`, moved to the device), so the two backends agree
+within ``PARITY_TOLERANCE`` grey levels after quantisation. Only functional torch and kornia ops are
+used (``kornia.filters.gaussian_blur2d`` for the streaks; ``kornia.color.rgb_to_grayscale``,
+``kornia.filters.spatial_gradient`` and ``kornia.filters.filter2d`` for the noise estimator), never
+kornia augmentation modules, whose randomness is global. The device and dtype follow the input
+frames; maps are computed in float32.
 
 :func:`apply_uint8` is the ``backend="kornia"`` path of :func:`corruptions.apply`: uint8 numpy in,
 uint8 numpy out, the work on the caller's device.
@@ -16,17 +19,17 @@ uint8 numpy out, the work on the caller's device.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import kornia
 import numpy as np
 import torch
 
-from corruptions import frame_drop, rain, sensor
+from corruptions import sensor
 from corruptions.base import MIN_SIDE_PX, Record
 from corruptions.errors import BadImage, BadParameter
 from corruptions.geometry import default_intrinsics
-from corruptions.sunlight import CORE_REACH_SIGMAS, GHOST_SOFT_EDGE, SunlightParams, pixel_box
 
 PARITY_TOLERANCE = 2  # grey levels (of 255): max |torch - numpy| after quantisation
 
@@ -87,7 +90,7 @@ def ground_plane_distance(
     return torch.clamp(dist, max=max_distance_m).to(torch.float32)
 
 
-def _distances(depth: torch.Tensor | None, h: int, w: int, intrinsics: Any, p: Any, device: torch.device) -> torch.Tensor:
+def distances(depth: torch.Tensor | None, h: int, w: int, intrinsics: Any, p: Any, device: torch.device) -> torch.Tensor:
     """(T, H, W) depth, or the (1, H, W) fallback distance along the ray, metres (inf = sky)."""
     if depth is None:
         return ground_plane_distance(h, w, intrinsics, p.fallback_camera_height_m, p.fallback_max_distance_m, device)[None]
@@ -101,7 +104,7 @@ def transmission(distance: torch.Tensor, beta_per_m: float) -> torch.Tensor:
     return torch.exp(distance * -beta_per_m)
 
 
-def _affine(frames: torch.Tensor, gain: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
+def affine(frames: torch.Tensor, gain: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
     """``frames * gain + offset`` clamped to [0, 1]; offset in [0, 1] units; back to the frames' dtype."""
     return torch.addcmul(offset, frames.float(), gain).clamp_(0.0, 1.0).to(frames.dtype)
 
@@ -172,7 +175,7 @@ def restoring_noise(frames: torch.Tensor, record: Record, scale: torch.Tensor) -
     return noise_fields(record, h, w, frames.device) * (scale * sigma)
 
 
-def _restoring_scale(gain: torch.Tensor) -> torch.Tensor:
+def restoring_scale(gain: torch.Tensor) -> torch.Tensor:
     return torch.sqrt(torch.clamp(1.0 - gain * gain, min=0.0))
 
 
@@ -182,121 +185,13 @@ def apply_uint8(
     depth: np.ndarray | None,
     intrinsics: np.ndarray | None,
     device: str | torch.device | None,
+    apply_torch: Callable[..., torch.Tensor],
 ) -> np.ndarray:
-    """The kornia backend on uint8 frames: (T, H, W, 3) uint8 numpy in and out, the work on ``device``.
+    """A corruption's ``apply_torch`` on uint8 frames: (T, H, W, 3) uint8 numpy in and out, the work on ``device``.
 
     Inputs are validated by :func:`corruptions.apply`; the result is quantised once, like the reference.
     """
-    from corruptions.registry import get
-
     d = resolve_device(device)
     x = to_tensor(frames, d)
     depth_t = None if depth is None else torch.from_numpy(np.ascontiguousarray(depth)).to(d)
-    return to_uint8(get(record.corruption).apply_torch(x, record, depth_t, intrinsics))
-
-
-def clean_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
-    return frames.clone()
-
-
-def frame_drop_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
-    out = torch.zeros_like(frames)
-    for i, src in enumerate(frame_drop.source_positions(record)):
-        if src is not None:
-            out[i] = frames[src]
-    return out
-
-
-def fog_torch(frames: torch.Tensor, record: Record, depth: torch.Tensor | None, intrinsics: Any) -> torch.Tensor:
-    p = record.sequence_params
-    _, _, h, w = frames.shape
-    t = transmission(_distances(depth, h, w, intrinsics, p, frames.device), p.beta_per_m)[:, None]
-    offset = p.airlight * (1.0 - t)
-    if p.sensor_noise:
-        offset = offset + restoring_noise(frames, record, _restoring_scale(t))
-    return _affine(frames, t, offset)
-
-
-def glare_gain(p: SunlightParams, height: int, width: int, device: torch.device) -> torch.Tensor:
-    """Twin of :func:`corruptions.sunlight.glare_gain`: (3, H, W) float32 gain on ``1 - x``."""
-    return glare_maps(p, height, width, device)[0]
-
-
-def glare_maps(p: SunlightParams, height: int, width: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
-    """Twin of :func:`corruptions.sunlight.glare_gain` and :func:`~corruptions.sunlight.noise_scale`: (3, H, W) each."""
-    xs = torch.arange(width, dtype=torch.float64, device=device)
-    ys = torch.arange(height, dtype=torch.float64, device=device)
-    sigma = p.sun_sigma * width
-    sx, sy = p.centre_u * width, p.centre_v * height
-    dx2, dy2 = (xs - sx) ** 2, (ys - sy) ** 2
-    inv_r2 = 1.0 / (p.halo_radius * sigma) ** 2
-    denominator = (dy2 * inv_r2 + 1.0).float()[:, None] + (dx2 * inv_r2).float()[None, :]
-    halo = p.halo_strength / denominator
-    colour = torch.tensor(p.colour, dtype=torch.float32, device=device)[:, None, None]
-    planes = 1.0 - colour * (halo[None] + p.veil)
-    for gu, gv, gr, ga, rgb in zip(p.ghost_u, p.ghost_v, p.ghost_radius, p.ghost_alpha, p.ghost_rgb):
-        radius = gr * width
-        x0, x1, y0, y1 = pixel_box(gu * width, gv * height, radius, width, height)
-        if x0 >= x1 or y0 >= y1:
-            continue
-        d = torch.sqrt((ys[y0:y1, None] - gv * height) ** 2 + (xs[None, x0:x1] - gu * width) ** 2) / radius
-        profile = torch.clamp((1.0 - d) / GHOST_SOFT_EDGE, 0.0, 1.0).float() * ga
-        tint = torch.tensor(rgb, dtype=torch.float32, device=device)[:, None, None]
-        planes[:, y0:y1, x0:x1] -= tint * profile[None]
-    planes = planes.clamp_(min=0.0)
-    scale = _restoring_scale(planes)
-    x0, x1, y0, y1 = pixel_box(sx, sy, CORE_REACH_SIGMAS * sigma, width, height)
-    if x0 < x1 and y0 < y1:
-        core = (p.core_gain * torch.exp(-dy2[y0:y1] / (2 * sigma**2)))[:, None] * torch.exp(-dx2[x0:x1] / (2 * sigma**2))[None, :]
-        keep = (1.0 - torch.clamp(core, max=1.0)).float()[None]
-        planes[:, y0:y1, x0:x1] *= keep
-        scale[:, y0:y1, x0:x1] = _restoring_scale(planes[:, y0:y1, x0:x1]) * keep
-    return planes, scale
-
-
-def sunlight_torch(frames: torch.Tensor, record: Record, depth: Any, intrinsics: Any) -> torch.Tensor:
-    p: SunlightParams = record.sequence_params
-    _, _, h, w = frames.shape
-    gain, scale = glare_maps(p, h, w, frames.device)
-    offset = 1.0 - gain[None]  # 1 - (1 - x) g = x g + (1 - g)
-    if p.sensor_noise:
-        offset = offset + restoring_noise(frames, record, scale[None])
-    return _affine(frames, gain[None], offset)
-
-
-def streak_masks(p: rain.RainParams, frames: tuple[rain.RainFrameParams, ...], distance: torch.Tensor) -> torch.Tensor:
-    """Twin of :func:`corruptions.rain.streak_mask` for every frame: (T, H, W) float32.
-
-    ``distance`` is (T, H, W) or (1, H, W) metres; the blur runs once on the whole batch.
-    """
-    n = len(frames)
-    height, width = distance.shape[-2:]
-    sigma = p.blur_sigma * width
-    gain = 1.0 / rain.line_peak(sigma)
-    masks = torch.zeros((n, height, width), dtype=torch.float32, device=distance.device)
-    for i, frame in enumerate(frames):
-        dist, mask = distance[i if distance.shape[0] == n else 0], masks[i]
-        for layer in rain.streak_layers(p, frame.streak_seed, height, width):
-            rows = torch.from_numpy(layer.rows).to(distance.device)
-            cols = torch.from_numpy(layer.cols).to(distance.device)
-            visible = dist[rows, cols] > layer.distance_m
-            rows, cols = rows[visible], cols[visible]
-            mask[rows, cols] = torch.clamp(mask[rows, cols], min=float(np.float32(layer.alpha * gain)))
-    if sigma > 0.0:
-        k = rain.blur_kernel_size(sigma)
-        masks = kornia.filters.gaussian_blur2d(masks[:, None], (k, k), (sigma, sigma), border_type="replicate")[:, 0]
-    return masks.clamp_(max=1.0)
-
-
-def rain_torch(frames: torch.Tensor, record: Record, depth: torch.Tensor | None, intrinsics: Any) -> torch.Tensor:
-    p: rain.RainParams = record.sequence_params
-    _, _, h, w = frames.shape
-    dist = _distances(depth, h, w, intrinsics, p, frames.device)
-    t = transmission(dist, p.beta_per_m)[:, None]  # (T or 1, 1, H, W)
-    mask = streak_masks(p, record.frame_params, dist)[:, None]
-    clear = 1.0 - mask
-    gain = (p.illumination * (1.0 - p.lens_haze)) * t * clear
-    offset = p.airlight * (1.0 - (1.0 - p.lens_haze) * t) * clear + p.streak_brightness * mask
-    if p.sensor_noise:
-        offset = offset + restoring_noise(frames, record, _restoring_scale(gain))
-    return _affine(frames, gain, offset)
+    return to_uint8(apply_torch(x, record, depth_t, intrinsics))

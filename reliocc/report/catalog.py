@@ -10,10 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from corruptions.errors import CorruptionError
-from corruptions.registry import CLEAN, parse_condition
+from corruptions.naming import CLEAN, CORRUPTIONS, parse_condition
 from reliocc.classes import CLASS_NAMES
 
-CORRUPTIONS = ("frame_drop", "sunlight", "fog", "rain")
+# CORRUPTIONS: the registered corruptions in report order (the paper's four first), from the library
 SEVERITIES = ("weak", "strong")
 MISSING_CELL = "\u2013"  # en dash: no file, or the metric is undefined for that run
 

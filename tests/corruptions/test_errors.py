@@ -27,10 +27,10 @@ def test_error_tree() -> None:
 
 def test_unknown_corruption_and_condition() -> None:
     with pytest.raises(UnknownCorruption) as exc:
-        corruptions.get("snow")
-    assert "snow" in one_line(exc) and "fog" in str(exc.value)
+        corruptions.get("hail")
+    assert "hail" in one_line(exc) and "fog" in str(exc.value)
     with pytest.raises(UnknownCorruption):
-        corruptions.parse_condition("snow-weak")
+        corruptions.parse_condition("hail-weak")
     with pytest.raises(UnknownCorruption, match="fog-strong"):
         corruptions.parse_condition("fogstrong")
 
@@ -102,7 +102,7 @@ def test_record_must_fit_the_frames() -> None:
     [
         (lambda d: d.pop("seed"), "lacks"),
         (lambda d: d.update(format=99), "format"),
-        (lambda d: d.update(corruption="snow"), "snow"),
+        (lambda d: d.update(corruption="hail"), "hail"),
         (lambda d: d["sequence_params"].update(typo=1), "unknown keys"),
         (lambda d: d["frame_params"].pop(), "frame_params"),
         (lambda d: d.update(frames=[0, 0, 1]), "repeat"),

@@ -33,6 +33,75 @@ def test_numpy_path_does_not_import_torch() -> None:
     assert out.stdout.strip() == "False"
 
 
+def test_names_alone_load_no_corruption_code() -> None:
+    """``import corruptions`` and the names grammar load neither numpy, OpenCV nor any corruption module."""
+    code = (
+        "import sys, corruptions as c;"
+        "assert c.parse_condition('snow-strong') == ('snow', 'strong') and c.condition_name('fog', 'weak') == 'fog-weak';"
+        "assert c.names()[:4] == ('frame_drop', 'sunlight', 'fog', 'rain');"
+        "print(sorted(m for m in sys.modules if m.startswith('corruptions') or m in ('numpy', 'cv2', 'torch')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=PACKAGE.parent, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "['corruptions', 'corruptions.errors', 'corruptions.naming']"
+
+
+def imported_modules(path: Path) -> set[str]:
+    """Every module an ``import`` statement of the file names (those inside functions too)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+    return found
+
+
+def test_torch_helpers_import_no_corruption_and_no_module_imports_by_name() -> None:
+    """No import cycle hides behind ``importlib``: each corruption's torch code is in its own module, the
+    shared torch helpers import no corruption, and only the package's lazy ``__init__`` uses importlib."""
+    from corruptions.naming import CORRUPTIONS
+
+    corruption_modules = {f"corruptions.{name}" for name in (*CORRUPTIONS, "clean", "registry", "api", "rig")}
+    assert not imported_modules(PACKAGE / "torch_ops.py") & corruption_modules
+    for path in PACKAGE.glob("*.py"):
+        if path.name != "__init__.py":
+            assert "importlib" not in {m.split(".")[0] for m in imported_modules(path)}, path.name
+    for name in CORRUPTIONS:  # every corruption is its own module with both backends
+        assert (PACKAGE / f"{name}.py").is_file()
+        assert "torch" not in {m.split(".")[0] for m in _top_level_imports(PACKAGE / f"{name}.py")}, name
+
+
+def _top_level_imports(path: Path) -> set[str]:
+    """Modules imported at module level (not inside a function or an ``if TYPE_CHECKING`` block)."""
+    found = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found.add(node.module)
+    return found
+
+
+def test_the_registry_is_built_from_the_modules_and_checks_them() -> None:
+    import types
+
+    import pytest
+
+    import corruptions
+    from corruptions import registry, snow
+
+    assert registry.names() == corruptions.names() and all(registry.get(n) is m.SPEC for n, m in
+                                                           zip(registry.names(), registry.PLUGINS))
+    assert corruptions.SnowSeverity is snow.SnowSeverity  # found by name, no export written for it
+    bad = types.ModuleType("corruptions.hail")
+    bad.SPEC = snow.SPEC  # a SPEC named after another module
+    with pytest.raises(TypeError, match="hail"):
+        registry._specs((*registry.PLUGINS, bad))
+    with pytest.raises(TypeError, match="naming lists"):
+        registry._specs(registry.PLUGINS[:-1])
+
+
 def test_package_docstring_example_runs() -> None:
     import doctest
 

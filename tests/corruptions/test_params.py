@@ -56,7 +56,8 @@ def test_new_keys_default_and_switch() -> None:
         lambda s: s["frame_drop"]["weak"].update(mode="grey"),
         lambda s: s["frame_drop"]["weak"].update(probability=2.0),
         lambda s: s["rain"].update({"very-strong": s["rain"]["strong"]}),  # '-' would break condition names
-        lambda s: s.update(snow={}),
+        lambda s: s.update(hail={}),  # not a corruption
+        lambda s: s.pop("snow"),  # every registered corruption has its mapping
     ],
 )
 def test_bad_sections_are_rejected(edit) -> None:

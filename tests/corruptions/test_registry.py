@@ -13,11 +13,11 @@ from corruptions import torch_ops
 from tests.corruptions.conftest import CONDITIONS, CORRUPTED, PARAMS, corrupt, level
 
 
-def test_registry_covers_the_paper_conditions() -> None:
-    assert set(corruptions.names()) == {"frame_drop", "sunlight", "fog", "rain"}
+def test_registry_covers_the_paper_conditions_and_snow() -> None:
+    assert corruptions.names() == ("frame_drop", "sunlight", "fog", "rain", "snow")  # the paper's four first
     for name in corruptions.names():
         assert {"weak", "strong"} <= set(PARAMS.levels(name)), name
-    assert CONDITIONS[0] == "clean" and len(CONDITIONS) == 9
+    assert CONDITIONS[0] == "clean" and len(CONDITIONS) == 11
 
 
 @pytest.mark.parametrize("condition", CONDITIONS)
@@ -63,9 +63,9 @@ def rms_contrast(a: np.ndarray) -> float:
     return float(np.asarray(a, np.float64).mean(axis=2).std())
 
 
-@pytest.mark.parametrize("name", ["frame_drop", "sunlight", "fog", "rain"])
+@pytest.mark.parametrize("name", ["frame_drop", "sunlight", "fog", "rain", "snow"])
 def test_strong_changes_the_image_more_than_weak(name, rendered_frames) -> None:
-    """On rendered frames: lower SSIM against clean for strong; for fog and rain also lower contrast
+    """On rendered frames: lower SSIM against clean for strong; for fog, rain and snow also lower contrast
     (a sun adds contrast around itself; its veil is checked in test_sunlight)."""
     frames, depth, k = rendered_frames
     scores = {}
@@ -73,7 +73,7 @@ def test_strong_changes_the_image_more_than_weak(name, rendered_frames) -> None:
         out, _ = corrupt(f"{name}-{severity}", frames, depth=depth, intrinsics=k, sequence="s")
         scores[severity] = (np.mean([ssim(o, f) for o, f in zip(out, frames)]), np.mean([rms_contrast(o) for o in out]))
     assert scores["strong"][0] < scores["weak"][0] < 1.0, scores
-    if name in ("fog", "rain"):
+    if name in ("fog", "rain", "snow"):
         assert scores["strong"][1] < scores["weak"][1], scores
 
 

@@ -63,6 +63,7 @@ def test_the_rule_per_corruption() -> None:
         "fog": {"medium": SHARED, "sensor_model": SHARED, "sensor_noise": PER_CAMERA},
         "sunlight": {"sun": SHARED, "veil": SHARED, "ghosts": SHARED, "sensor_model": SHARED, "sensor_noise": PER_CAMERA},
         "rain": {"veil": SHARED, "fall": SHARED, "streaks": PER_CAMERA, "sensor_model": SHARED, "sensor_noise": PER_CAMERA},
+        "snow": {"veil": SHARED, "fall": SHARED, "flakes": PER_CAMERA, "sensor_model": SHARED, "sensor_noise": PER_CAMERA},
         "frame_drop": {"level": SHARED, "drops": SHARED},
     }
     for name, groups in expected.items():

@@ -137,7 +137,8 @@ def test_preview_writes_a_grid_of_every_condition(sequence_tree, tmp_path: Path)
     grid = sk.read_image(tmp_path / "preview.png")
     from corruptions.preview import GAP_PX, LABEL_BAR_PX
 
-    assert grid.shape[0] == 9 * (H + LABEL_BAR_PX) + 8 * GAP_PX
+    n = len(CONDITIONS)  # clean and every level of the params file
+    assert grid.shape[0] == n * (H + LABEL_BAR_PX) + (n - 1) * GAP_PX
     assert grid.shape[1] == 2 * W + GAP_PX
     narrow = run("preview", str(seq), str(tmp_path / "narrow.png"), "--frames", "2", "--panel-width", str(W // 2))
     assert narrow.exit_code == 0, narrow.output
@@ -200,10 +201,10 @@ def PARAMS_window() -> int:
 def test_unknown_corruption_and_severity(tmp_path: Path) -> None:
     frames, _, _ = street_sequence(1, H, W)
     sk.write_image(tmp_path / "x.png", frames[0])
-    assert "snow" in error_line(run(str(tmp_path / "x.png"), str(tmp_path / "o.png"), "-c", "snow", "-s", "weak"))
+    assert "hail" in error_line(run(str(tmp_path / "x.png"), str(tmp_path / "o.png"), "-c", "hail", "-s", "weak"))
     assert "stong" in error_line(run(str(tmp_path / "x.png"), str(tmp_path / "o.png"), "-c", "fog", "-s", "stong"))
     assert "--severity" in error_line(run(str(tmp_path / "x.png"), str(tmp_path / "o.png"), "-c", "fog"))
-    assert "snow-weak" in error_line(run("dataset", "--condition", "snow-weak", "--data", str(tmp_path), "--out", str(tmp_path / "d")))
+    assert "hail-weak" in error_line(run("dataset", "--condition", "hail-weak", "--data", str(tmp_path), "--out", str(tmp_path / "d")))
     assert "manifest" in error_line(run("dataset", "--condition", "fog-weak", "--data", str(tmp_path), "--out", str(tmp_path / "d")))
     assert not (tmp_path / "o.png").exists()
 
@@ -276,7 +277,7 @@ def test_preview_of_a_dataset_folder_shows_its_first_val_sequence(tmp_path: Path
     result = run("preview", str(synthetic_tree()), str(tmp_path / "p.png"), "--frames", "1")
     assert result.exit_code == 0, result.output
     grid = sk.read_image(tmp_path / "p.png")
-    assert grid.shape[1] == 610 and "9 conditions" in result.output
+    assert grid.shape[1] == 610 and f"{len(CONDITIONS)} conditions" in result.output
 
 
 def test_stale_frame_whose_source_is_missing_is_an_error(tmp_path: Path) -> None:
