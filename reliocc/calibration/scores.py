@@ -1,5 +1,5 @@
 """Per-voxel scores the calibrators share: predictive entropy, NLL, and the before/after diagnostics
-printed when a calibrator is fitted (NLL, top-1 ECE with the metrics' own bins and formula, accuracy)."""
+printed when a calibrator is fitted (NLL, top-1 ECE through the metrics' own tallies and formula, accuracy)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from reliocc.metrics.binning import ece_bin_index
-from reliocc.metrics.functional import expected_calibration_error
+from reliocc.metrics import formulas
+from reliocc.metrics.definitions import PROBABILITY_SUM_TOLERANCE
+from reliocc.metrics.results import as_arrays
+from reliocc.metrics.statistics import Tallies, tally_batch
 from reliocc.models.outputs import VoxelOutputs
 
 
@@ -36,28 +38,34 @@ def calibration_scores(
     """NLL (nats), top-1 ECE and accuracy of softmax(z) (``calibrator`` None) or of a calibrator,
     over all voxels of ``outputs``, plus the fraction of voxels whose argmax the calibrator changed.
 
-    Runs in chunks of ``chunk`` voxels (bounded memory); the ECE tallies (``reliocc.metrics``'
-    bins and formula) are summed over chunks.
+    Runs in chunks of ``chunk`` voxels (bounded memory). ECE and accuracy come from the metrics'
+    own tallies (``reliocc.metrics.statistics.tally_batch``) and formulas (``formulas.ece`` of the
+    ``sem`` view, the confusion's diagonal), so they are the numbers ``OccupancyMetrics`` reports
+    for these voxels; probabilities are taken in float64.
     """
     n = len(outputs)
-    tally = np.zeros((bins, 2), dtype=np.int64)
-    conf_sum = np.zeros(bins, dtype=np.float64)
-    nll_sum = changed = correct_sum = 0.0
+    num_classes = int(outputs.logits.shape[1])
+    tallies: Tallies | None = None
+    nll_sum = changed = 0.0
     for lo in range(0, n, chunk):
         logits = outputs.logits[lo : lo + chunk]
-        labels = outputs.labels[lo : lo + chunk].cpu()
+        labels = outputs.labels[lo : lo + chunk]
         if calibrator is None:
             probs = torch.softmax(logits.float(), dim=-1)
         else:
             probs = calibrator(logits, features=outputs.features[lo : lo + chunk], depth=outputs.depth[lo : lo + chunk])
-        probs = probs.double().cpu()
-        nll_sum += float(-probs.gather(1, labels[:, None]).clamp_min(1e-300).log().sum())
-        confidence, prediction = probs.max(dim=-1)
-        hit = (prediction == labels).long()
-        correct_sum += float(hit.sum())
-        changed += float((prediction != logits.argmax(dim=-1).cpu()).sum())
-        index = ece_bin_index(confidence, bins).long()
-        tally += np.stack([np.bincount(index[hit == k].numpy(), minlength=bins) for k in (0, 1)], axis=1)
-        conf_sum += np.bincount(index.numpy(), weights=confidence.numpy(), minlength=bins)
-    ece, _ = expected_calibration_error(tally, conf_sum)
-    return {"nll": nll_sum / n, "ece": ece, "accuracy": correct_sum / n, "argmax_changed": changed / n}
+        probs = probs.double()
+        labels = labels.to(probs.device)
+        nll_sum += float(-probs.gather(1, labels[:, None].long()).clamp_min(1e-300).log().sum())
+        changed += float((probs.argmax(dim=-1) != logits.argmax(dim=-1).to(probs.device)).sum())
+        if tallies is None:
+            tallies = Tallies.zeros(num_classes, bins, 2, device=probs.device)
+        rows = probs.shape[0]
+        tally_batch(probs.T.contiguous().view(1, num_classes, rows, 1, 1), labels.view(1, rows, 1, 1), None, tallies,
+                    tolerance=PROBABILITY_SUM_TOLERANCE)
+    assert tallies is not None, "calibration_scores: no voxels"
+    states = formulas.SumStates.single(as_arrays(tallies.tensors()))
+    ece = formulas.ece(states.view("ece_tally", "sem"), formulas.confidence_sums(states.view("ece_confidence", "sem")))
+    confusion = states.raw("confusion")[0]
+    return {"nll": nll_sum / n, "ece": float(ece[0]), "accuracy": float(np.trace(confusion) / n),
+            "argmax_changed": changed / n}

@@ -2,8 +2,8 @@
 
 Every metric is a function of integer tallies that add exactly, so a bootstrap replicate is a count
 vector over the scans: its tallies are the count-weighted sum of the per-scan tallies, and its metric
-is computed from them with the formulas of ``functional`` (equal to ``results.summarise`` on the same
-summed tallies, bit for bit). No inference is re-run. Resampling draws whole streets (sequences) with
+is computed from them by ``formulas.evaluate``, the function ``results.summarise`` applies to one row
+(so the two agree bit for bit). No inference is re-run. Resampling draws whole streets (sequences) with
 replacement, then scans with replacement within each drawn street, from the named stream
 ``numpy_rng(seed, "bootstrap", *stream)``. Intervals are percentile intervals; paired differences and
 ratios apply the same count rows to two sets of states of the same scans.
@@ -20,15 +20,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from reliocc.errors import ConfigError
-from reliocc.metrics.definitions import FIXED_POINT_BITS, VIEWS
+from reliocc.metrics import formulas
 from reliocc.metrics.scan_states import ScanStates, check_counts
+from reliocc.metrics.specs import METRIC_SPECS, SPECS
 from reliocc.seeds import numpy_rng
 
-METRICS = (
-    "iou", "precision", "recall", "miou", "miou_present",
-    "ece_geo", "ece_sem", "ece_sem_occupied", "prr_geo", "prr_sem", "prr_sem_occupied",
-)
-SIGMA_METRICS = ("prr_geo_sigma", "prr_sem_sigma", "prr_sem_occupied_sigma")
+METRICS = tuple(spec.key for spec in METRIC_SPECS if spec.needs is None)
+"""Metric names of every set of states (``specs.METRIC_SPECS`` order)."""
+SIGMA_METRICS = tuple(spec.key for spec in METRIC_SPECS if spec.needs == "uncertainty")
 """Computed only when every scan was given an uncertainty (as ``summarise`` reports them)."""
 
 LEVEL = 0.95
@@ -37,10 +36,10 @@ CHUNK_REPLICATES = 128
 
 
 def is_higher_better(metric: str) -> bool:
-    """Direction of a metric name of ``METRICS`` / ``SIGMA_METRICS``: False for the ECEs only."""
+    """Direction of a metric name of ``METRICS`` / ``SIGMA_METRICS`` (``specs.METRIC_SPECS``)."""
     if metric not in METRICS + SIGMA_METRICS:
         raise ConfigError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS + SIGMA_METRICS)}")
-    return not metric.startswith("ece_")
+    return SPECS[metric].higher_is_better
 
 
 # -------------------------------------------------------------------------------- resampling
@@ -103,71 +102,6 @@ def _weighted(counts: np.ndarray, values: np.ndarray) -> np.ndarray:
     return out.reshape(counts.shape[0], *values.shape[1:])
 
 
-def _views(tally: np.ndarray) -> dict[str, np.ndarray]:
-    """(r, 3, ...) internal views -> the reported geo, sem (= sem_free + sem_occupied), sem_occupied."""
-    return {"geo": tally[:, 0], "sem": tally[:, 1] + tally[:, 2], "sem_occupied": tally[:, 2]}
-
-
-def _ratio(numerator: np.ndarray, denominator: np.ndarray) -> np.ndarray:
-    """numerator / denominator as float64, NaN where the denominator is 0."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        value = numerator.astype(np.float64) / denominator.astype(np.float64)
-    return np.where(denominator > 0, value, np.nan)
-
-
-def _confusion_metrics(cm: np.ndarray, names: Collection[str]) -> dict[str, np.ndarray]:
-    """(r, C, C) int64 -> occupancy IoU/precision/recall and mIoU, as ``functional`` computes them."""
-    out: dict[str, np.ndarray] = {}
-    tp, fp, fn = cm[:, 1:, 1:].sum((1, 2)), cm[:, 0, 1:].sum(1), cm[:, 1:, 0].sum(1)
-    out["iou"] = _ratio(tp, tp + fp + fn)
-    out["precision"] = _ratio(tp, tp + fp)
-    out["recall"] = _ratio(tp, tp + fn)
-    if {"miou", "miou_present"} & set(names):
-        hits = np.diagonal(cm, axis1=1, axis2=2)
-        support = cm.sum(2)
-        union = support + cm.sum(1) - hits
-        iou = np.ascontiguousarray(np.nan_to_num(_ratio(hits, union))[:, 1:])  # absent everywhere: 0
-        valid = support.sum(1) > 0
-        out["miou"] = np.where(valid, iou.mean(1), np.nan)
-        present = support[:, 1:] > 0
-        miou_present = np.full(cm.shape[0], np.nan)
-        patterns, which = np.unique(present, axis=0, return_inverse=True)
-        for k, pattern in enumerate(patterns):  # mean over the compact subset, as functional.mean_iou
-            rows = np.flatnonzero(which.ravel() == k)
-            if pattern.any():
-                miou_present[rows] = iou[np.ix_(rows, np.flatnonzero(pattern))].mean(1)
-        out["miou_present"] = np.where(valid, miou_present, np.nan)
-    return out
-
-
-def _ece(tally: np.ndarray, words: np.ndarray) -> np.ndarray:
-    """(r, M, 2) tallies and fixed-point words -> (r,) ECE = sum_m |right_m - sum conf_m| / N."""
-    unit = float(1 << FIXED_POINT_BITS)
-    confidence = words[..., 0] / unit + words[..., 1] / (unit * unit)
-    gap = np.abs(tally[..., 1].astype(np.float64) - confidence)
-    return _ratio_float(gap.sum(-1), tally.sum((1, 2)))
-
-
-def _ratio_float(numerator: np.ndarray, total: np.ndarray) -> np.ndarray:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(total > 0, numerator / total, np.nan)
-
-
-def _prr(tally: np.ndarray) -> np.ndarray:
-    """(r, K, 2) tallies (increasing confidence) -> (r,) PRR = (E N - S) / (E (N - E)), as ``functional``."""
-    errors = tally[..., 0]
-    counts = tally.sum(-1)
-    total, total_errors = counts.sum(-1), errors.sum(-1)
-    if total.max(initial=0) > math.isqrt(np.iinfo(np.int64).max):
-        raise ConfigError("PRR tallies hold too many voxels for exact int64 products")
-    remaining = total_errors[:, None] - (np.cumsum(errors, -1) - errors)
-    strip = (counts.astype(np.float64) * (2.0 * remaining - errors)).sum(-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        value = ((total_errors * total).astype(np.float64) - strip) / (total_errors * (total - total_errors)).astype(np.float64)
-    defined = (total_errors > 0) & (total_errors < total)
-    return np.where(defined, value, np.nan)
-
-
 def metric_names(states: ScanStates) -> tuple[str, ...]:
     """Metric names ``states`` supports: ``METRICS``, plus ``SIGMA_METRICS`` with an uncertainty."""
     return METRICS + (SIGMA_METRICS if states.has_uncertainty else ())
@@ -199,24 +133,12 @@ def replicate_metrics(
     """
     counts = check_counts(states, counts)
     names = _check_names(states, names)
+    specs = [SPECS[name] for name in names]
     out = {name: np.empty(counts.shape[0]) for name in names}
-    wanted = set(names)
-    for start in range(0, counts.shape[0], max(1, int(chunk))):
-        rows = counts[start:start + max(1, int(chunk))]
-        part: dict[str, np.ndarray] = {}
-        if wanted & set(METRICS[:5]):
-            part.update(_confusion_metrics(_weighted(rows, states.confusion), wanted))
-        if any(n.startswith("ece_") for n in wanted):
-            tally, words = _views(_weighted(rows, states.ece_tally)), _views(_weighted(rows, states.ece_confidence))
-            for view in tally:
-                if f"ece_{view}" in wanted:
-                    part[f"ece_{view}"] = _ece(tally[view], words[view])
-        for key, suffix in (("prr_tally", ""), ("prr_sigma_tally", "_sigma")):
-            views = [v for v in ("geo", "sem", "sem_occupied") if f"prr_{v}{suffix}" in wanted]
-            if views:
-                tally = _views(_weighted(rows, getattr(states, key)))
-                for view in views:
-                    part[f"prr_{view}{suffix}"] = _prr(np.ascontiguousarray(tally[view]))
+    step = max(1, int(chunk))
+    for start in range(0, counts.shape[0], step):
+        rows = counts[start:start + step]
+        part = formulas.evaluate(formulas.SumStates(lambda key, rows=rows: _weighted(rows, getattr(states, key))), specs)
         for name in names:
             out[name][start:start + rows.shape[0]] = part[name]
     return out

@@ -1,13 +1,21 @@
-"""Metrics as pure functions of the sum-only tallies (numpy arrays; no per-voxel data needed).
+"""The scalar face of the metrics: one tally in, one ``Score`` out, through the batched formulas.
 
-A ``Score`` is ``(value, reason)``: the value is NaN exactly when the metric is undefined, and then
-``reason`` says why; otherwise ``reason`` is None. Tallies of shape (..., 2) count [wrong, right]
-voxels; PRR tallies are ordered by increasing confidence (bin 0 is rejected first).
+Each function calls its formula of ``reliocc.metrics.formulas`` on a batch of one, so a scalar here
+is the very number ``compute()`` and the bootstrap's point estimate give. A ``Score`` is
+``(value, reason)``: the value is NaN exactly when the metric is undefined, and then ``reason`` says
+why; otherwise ``reason`` is None. Tallies of shape (..., 2) count [wrong, right] voxels; PRR
+tallies are ordered by increasing confidence (bin 0 is rejected first). The reliability diagram and
+the rejection curves (arrays, not metrics) are drawn here.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from reliocc.metrics import formulas
+from reliocc.metrics.specs import SPECS
 
 Score = tuple[float, str | None]
 
@@ -19,69 +27,54 @@ def undefined(reason: str) -> Score:
     return NAN, reason
 
 
+def _score(values: np.ndarray, reason: str) -> Score:
+    """The single value of a batched formula's (1,) result, with ``reason`` when it is NaN."""
+    value = float(values[0])
+    return (NAN, reason) if math.isnan(value) else (value, None)
+
+
 # ------------------------------------------------------------------------------------------ IoU
 def occupancy_scores(confusion: np.ndarray) -> dict[str, Score]:
     """Completion IoU, precision and recall of occupancy (class != 0) from a (C, C) [gt, pred] matrix."""
-    cm = np.asarray(confusion, dtype=np.float64)
-    tp = cm[1:, 1:].sum()
-    fp = cm[0, 1:].sum()
-    fn = cm[1:, 0].sum()
-    out: dict[str, Score] = {}
-    for name, denominator, reason in (
-        ("iou", tp + fp + fn, "no voxel is occupied in the ground truth or the prediction"),
-        ("precision", tp + fp, "no voxel is predicted occupied"),
-        ("recall", tp + fn, "no voxel is occupied in the ground truth"),
-    ):
-        out[name] = (float(tp / denominator), None) if denominator > 0 else undefined(reason)
-    return out
+    states = formulas.SumStates.single({"confusion": np.asarray(confusion, dtype=np.int64)})
+    return {key: _metric(states, key) for key in ("iou", "precision", "recall")}
 
 
 def class_iou(confusion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-class IoU TP / (TP + FP + FN) and ground-truth support, both (C,).
+    """Per-class IoU TP / (TP + FP + FN) and ground-truth support, both (C,) (``formulas.class_iou``).
 
     A class absent from both the ground truth and the prediction scores 0 (the SemanticKITTI
     convention, which averages over every class).
     """
-    cm = np.asarray(confusion, dtype=np.float64)
-    tp = np.diag(cm)
-    support = cm.sum(1)
-    denominator = support + cm.sum(0) - tp
-    iou = np.divide(tp, denominator, out=np.zeros_like(tp), where=denominator > 0)
-    return iou, support.astype(np.int64)
+    cm = np.asarray(confusion)
+    return formulas.class_iou(cm[None])[0], cm.sum(1).astype(np.int64)
 
 
-def mean_iou(confusion: np.ndarray, classes: np.ndarray | list[int]) -> tuple[Score, Score, list[int]]:
-    """SemanticKITTI mIoU over ``classes`` and the mean over those present in the ground truth.
+def mean_iou(confusion: np.ndarray) -> tuple[Score, Score, list[int]]:
+    """SemanticKITTI mIoU over the semantic classes 1..C-1 and the mean over those present in the
+    ground truth: (miou, miou_present, present classes)."""
+    cm = np.asarray(confusion, dtype=np.int64)
+    states = formulas.SumStates.single({"confusion": cm})
+    present = [c for c in range(1, cm.shape[0]) if cm[c].sum() > 0] if cm.sum() else []
+    return _metric(states, "miou"), _metric(states, "miou_present"), present
 
-    Returns:
-        (miou, miou_present, present classes).
-    """
-    iou, support = class_iou(confusion)
-    classes = np.asarray(classes, dtype=np.int64)
-    if support.sum() == 0:
-        reason = "no valid voxels"
-        return undefined(reason), undefined(reason), []
-    miou: Score = (float(iou[classes].mean()), None)
-    present = [int(c) for c in classes if support[c] > 0]
-    if not present:
-        return miou, undefined("no semantic class occurs in the ground truth"), present
-    return miou, (float(iou[present].mean()), None), present
+
+def _metric(states: formulas.SumStates, key: str) -> Score:
+    spec = SPECS[key]
+    values = formulas.evaluate(states, [spec])[key]
+    return _score(values, formulas.why_undefined(states, spec) if math.isnan(values[0]) else "")
 
 
 # ------------------------------------------------------------------------------------------ ECE
 def expected_calibration_error(tally: np.ndarray, confidence_sum: np.ndarray) -> Score:
-    """ECE = sum_m |B_m| / N * |acc(B_m) - conf(B_m)| = sum_m |right_m - sum conf_m| / N.
+    """ECE = sum_m |B_m| / N * |acc(B_m) - conf(B_m)| = sum_m |right_m - sum conf_m| / N (``formulas.ece``).
 
     Args:
         tally: (M, 2) int [wrong, right] counts per bin.
         confidence_sum: (M,) float sum of confidences per bin.
     """
     tally = np.asarray(tally, dtype=np.int64)
-    total = int(tally.sum())
-    if total == 0:
-        return undefined("no valid voxels")
-    right = tally[:, 1].astype(np.float64)
-    return float(np.abs(right - np.asarray(confidence_sum, dtype=np.float64)).sum() / total), None
+    return _score(formulas.ece(tally[None], np.asarray(confidence_sum, dtype=np.float64)[None]), "no valid voxels")
 
 
 def reliability_diagram(tally: np.ndarray, confidence_sum: np.ndarray, edges: np.ndarray) -> dict[str, list]:
@@ -101,41 +94,13 @@ def reliability_diagram(tally: np.ndarray, confidence_sum: np.ndarray, edges: np
 
 
 # ------------------------------------------------------------------------------------------ PRR
-def _prr_sums(tally: np.ndarray) -> tuple[int, int, float]:
-    """(N, E, S) with S = 2 N^2 * A_model, A_model the area under the model's rejection curve.
-
-    Rejecting bin b (n_b voxels, e_b errors, R_b errors still kept before it) in random order lowers
-    the kept errors linearly, so its strip has area n_b (2 R_b - e_b) / (2 N^2). This is the exact
-    trapezoid area of the sort-based curve when each bin holds one tie group, and its expected value
-    under random tie-breaking.
-    """
-    tally = np.asarray(tally, dtype=np.int64)
-    errors = tally[:, 0]
-    counts = tally.sum(1)
-    total, total_errors = int(counts.sum()), int(errors.sum())
-    remaining = total_errors - np.concatenate(([0], np.cumsum(errors)[:-1]))
-    strip = counts.astype(np.float64) * (2.0 * remaining - errors).astype(np.float64)
-    return total, total_errors, float(strip.sum())
-
-
-def _prrundefined(total: int, total_errors: int) -> str | None:
-    if total == 0:
-        return "no valid voxels"
-    if total_errors == 0:
-        return "no errors: every voxel is right, so rejection cannot improve anything"
-    if total_errors == total:
-        return "every voxel is wrong: the oracle and random rejection curves coincide"
-    return None
-
-
 def rejection_area(tally: np.ndarray) -> float:
     """Area under the model's rejection curve (kept errors / N versus rejected fraction), in [0, 1]."""
-    total, _, strip = _prr_sums(tally)
-    return strip / (2.0 * total * total) if total else NAN
+    return float(formulas.rejection_area(np.asarray(tally, dtype=np.int64)[None])[0])
 
 
 def prediction_rejection_ratio(tally: np.ndarray) -> Score:
-    """PRR = (A_random - A_model) / (A_random - A_oracle) (Malinin et al. 2019).
+    """PRR = (A_random - A_model) / (A_random - A_oracle) (Malinin et al. 2019; ``formulas.prr``).
 
     With eps = E / N: A_random = eps / 2, A_oracle = eps^2 / 2, so PRR = (E N - S) / (E (N - E)).
     1 for a perfect ranking, 0 for a random (or constant) one, -1 for the worst.
@@ -143,25 +108,19 @@ def prediction_rejection_ratio(tally: np.ndarray) -> Score:
     Args:
         tally: (K, 2) int [wrong, right] counts per confidence bin, increasing confidence.
     """
-    total, total_errors, strip = _prr_sums(tally)
-    reason = _prrundefined(total, total_errors)
-    if reason:
-        return undefined(reason)
-    return float((total_errors * total - strip) / (total_errors * (total - total_errors))), None
+    tally = np.asarray(tally, dtype=np.int64)
+    return _score(formulas.prr(tally[None]), formulas.rejection_reason(tally))
 
 
 def relis_prediction_rejection_ratio(tally: np.ndarray) -> Score:
-    """The PRR naver/relis reports, for comparison only (a fraction, not percent).
+    """The PRR naver/relis reports, for comparison only (a fraction, not percent; ``formulas.prr_relis``).
 
     relis draws its oracle reaching zero after a fraction eps / 100 of the data (a percent/fraction
     slip), so A_oracle = eps^2 / 200 and its value is about PRR * (1 - eps). It also counts ignored
     pixels as errors, which is not reproduced here: only valid voxels enter.
     """
-    total, total_errors, strip = _prr_sums(tally)
-    reason = _prrundefined(total, total_errors)
-    if reason:
-        return undefined(reason)
-    return float((total_errors * total - strip) / (total_errors * (total - total_errors / 100.0))), None
+    tally = np.asarray(tally, dtype=np.int64)
+    return _score(formulas.prr_relis(tally[None]), formulas.rejection_reason(tally))
 
 
 def rejection_curves(tally: np.ndarray, points: int) -> dict[str, list[float]]:

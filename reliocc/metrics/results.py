@@ -6,21 +6,23 @@ undefined metric and ``undefined`` says why (``reliocc.atomic.write_json`` write
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from reliocc.metrics import formulas
 from reliocc.metrics import functional as F
 from reliocc.metrics.binning import ece_bin_edges
 from reliocc.metrics.definitions import (
     DEFINITIONS_VERSION,
-    FIXED_POINT_BITS,
     FINE_BIN_OCTAVES,
     PROBABILITY_SUM_TOLERANCE,
     REPORTED_VIEWS,
     sigma_confidence_description,
 )
+from reliocc.metrics.specs import METRIC_SPECS, RELIS_SPECS, SPECS, MetricSpec
 
 DESCRIPTIONS: dict[str, str] = {
     "num_voxels": "valid voxels pooled over the split (label != 255)",
@@ -44,10 +46,6 @@ DESCRIPTIONS: dict[str, str] = {
 }
 
 
-def _named(prefix: str, view: str) -> str:
-    return f"{prefix}_{view}"
-
-
 def summarise(
     tensors: dict[str, np.ndarray],
     *,
@@ -57,67 +55,70 @@ def summarise(
     curve_points: int,
     tolerance: float = PROBABILITY_SUM_TOLERANCE,
 ) -> dict[str, Any]:
-    """Build the ``compute()`` dict from the tallies (numpy copies of ``Tallies.tensors()``)."""
+    """Build the ``compute()`` dict from the tallies (numpy copies of ``Tallies.tensors()``).
+
+    Every scalar of ``specs.METRIC_SPECS`` comes from ``formulas.evaluate`` on the one row of these
+    tallies, the very function the bootstrap applies to its replicates.
+    """
     confusion = tensors["confusion"]
     num_classes = confusion.shape[0]
+    with_sigma = int(tensors["scans_with_uncertainty"])
+    without_sigma = int(tensors["scans_without_uncertainty"])
+    states = formulas.SumStates.single(tensors)
+    computable = [s for s in (*METRIC_SPECS, *RELIS_SPECS) if s.needs != "uncertainty" or (with_sigma and not without_sigma)]
+    values = formulas.evaluate(states, computable)
     undefined: dict[str, str] = {}
     result: dict[str, Any] = {
         "definitions_version": DEFINITIONS_VERSION,
         "num_voxels": int(confusion.sum()),
         "num_ignored": int(tensors["ignored"]),
-        "num_scans": int(tensors["scans_with_uncertainty"] + tensors["scans_without_uncertainty"]),
+        "num_scans": with_sigma + without_sigma,
     }
 
-    def put(key: str, score: F.Score, into: dict[str, Any] | None = None, undefined_key: str | None = None) -> None:
-        (result if into is None else into)[key] = score[0]
-        if score[1] is not None:
-            undefined[undefined_key or key] = score[1]
+    def put(spec: MetricSpec, into: dict[str, Any] | None = None, key: str | None = None,
+            undefined_key: str | None = None) -> None:
+        if spec.needs == "uncertainty" and without_sigma:
+            value = float("nan")
+            reason = f"uncertainty was given for {with_sigma} of {with_sigma + without_sigma} scans only"
+        else:
+            value = float(values[spec.key][0])
+            reason = formulas.why_undefined(states, spec) if math.isnan(value) else None
+        (result if into is None else into)[key or spec.key] = value
+        if reason is not None:
+            undefined[undefined_key or spec.key] = reason
 
-    for key, score in F.occupancy_scores(confusion).items():
-        put(key, score)
-    semantic = list(range(1, num_classes))
-    miou, miou_present, present = F.mean_iou(confusion, semantic)
-    put("miou", miou)
-    put("miou_present", miou_present)
-    iou, support = F.class_iou(confusion)
-    result["present_classes"] = [class_names[c] for c in present]
+    for key in ("iou", "precision", "recall", "miou", "miou_present"):
+        put(SPECS[key])
+    iou = formulas.class_iou(confusion[None])[0]
+    support = confusion.sum(1).astype(np.int64)
+    semantic = range(1, num_classes)
+    result["present_classes"] = [class_names[c] for c in semantic if support[c] > 0]
     result["per_class_iou"] = {class_names[c]: float(iou[c]) for c in semantic}
     result["class_voxels"] = {class_names[c]: int(support[c]) for c in range(num_classes)}
 
-    # Views as reported: sem = GT-empty + GT-occupied tallies.
-    def by_view(tally: np.ndarray) -> dict[str, np.ndarray]:
-        return {"geo": tally[0], "sem": tally[1:].sum(0), "sem_occupied": tally[2]}
-
-    ece_tally = by_view(tensors["ece_tally"])
-    unit = float(1 << FIXED_POINT_BITS)  # ece_confidence: (3, M, 2) int64 words, units 2^-26 and 2^-52
-    ece_conf = {view: w[:, 0] / unit + w[:, 1] / (unit * unit) for view, w in by_view(tensors["ece_confidence"]).items()}
-    prr_tally = by_view(tensors["prr_tally"])
     edges = ece_bin_edges(ece_bins)
     result["reliability"] = {}
     result["rejection"] = {}
     result["error_rate"] = {}
     relis: dict[str, Any] = {"description": DESCRIPTIONS["relis_comparable"]}
+    relis_specs = {s.tally_view: s for s in RELIS_SPECS}
     for view in REPORTED_VIEWS:
-        put(_named("ece", view), F.expected_calibration_error(ece_tally[view], ece_conf[view]))
-        put(_named("prr", view), F.prediction_rejection_ratio(prr_tally[view]))
-        put(_named("prr", view), F.relis_prediction_rejection_ratio(prr_tally[view]), relis, f"relis_comparable.prr_{view}")
-        result["reliability"][view] = F.reliability_diagram(ece_tally[view], ece_conf[view], edges)
-        result["rejection"][view] = F.rejection_curves(prr_tally[view], curve_points)
-        total = int(prr_tally[view].sum())
-        result["error_rate"][view] = float(prr_tally[view][:, 0].sum() / total) if total else float("nan")
+        ece_tally = states.view("ece_tally", view)[0]
+        ece_conf = formulas.confidence_sums(states.view("ece_confidence", view))[0]
+        prr_tally = states.view("prr_tally", view)[0]
+        put(SPECS[f"ece_{view}"])
+        put(SPECS[f"prr_{view}"])
+        put(relis_specs[view], relis, f"prr_{view}", f"relis_comparable.prr_{view}")
+        result["reliability"][view] = F.reliability_diagram(ece_tally, ece_conf, edges)
+        result["rejection"][view] = F.rejection_curves(prr_tally, curve_points)
+        total = int(prr_tally.sum())
+        result["error_rate"][view] = float(prr_tally[:, 0].sum() / total) if total else float("nan")
     result["relis_comparable"] = relis
 
-    with_sigma = int(tensors["scans_with_uncertainty"])
-    without_sigma = int(tensors["scans_without_uncertainty"])
     if with_sigma:
-        sigma_tally = by_view(tensors["prr_sigma_tally"])
         for view in REPORTED_VIEWS:
-            key = _named("prr", view) + "_sigma"
-            if without_sigma:
-                put(key, F.undefined(f"uncertainty was given for {with_sigma} of {with_sigma + without_sigma} scans only"))
-            else:
-                put(key, F.prediction_rejection_ratio(sigma_tally[view]))
-            result["rejection"][view + "_sigma"] = F.rejection_curves(sigma_tally[view], curve_points)
+            put(SPECS[f"prr_{view}_sigma"])
+            result["rejection"][view + "_sigma"] = F.rejection_curves(states.view("prr_sigma_tally", view)[0], curve_points)
 
     result["undefined"] = undefined
     result["settings"] = {

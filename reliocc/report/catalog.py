@@ -12,47 +12,15 @@ from dataclasses import dataclass
 from corruptions.errors import CorruptionError
 from corruptions.registry import CLEAN, parse_condition
 from reliocc.classes import CLASS_NAMES
+from reliocc.metrics.specs import METRIC_SPECS, MetricSpec
 
 CORRUPTIONS = ("frame_drop", "sunlight", "fog", "rain")
 SEVERITIES = ("weak", "strong")
 MISSING_CELL = "\u2013"  # en dash: no file, or the metric is undefined for that run
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class MetricSpec:
-    """A scalar of the metrics contract: its key, its column label and which way is better."""
-
-    key: str
-    label: str
-    higher_is_better: bool
-    view: str  # "sem" or "geo": which family of the robustness figures shows it
-
-    @property
-    def arrow(self) -> str:
-        return "\u2191" if self.higher_is_better else "\u2193"
-
-    @property
-    def header(self) -> str:
-        """Markdown column header, e.g. ``PRR_sem (%) ↑``."""
-        return f"{self.label} (%) {self.arrow}"
-
-
-_METRIC_LIST = (
-    MetricSpec(key="miou", label="mIoU", higher_is_better=True, view="sem"),
-    MetricSpec(key="prr_sem", label="PRR_sem", higher_is_better=True, view="sem"),
-    MetricSpec(key="ece_sem", label="ECE_sem", higher_is_better=False, view="sem"),
-    MetricSpec(key="iou", label="IoU", higher_is_better=True, view="geo"),
-    MetricSpec(key="prr_geo", label="PRR_geo", higher_is_better=True, view="geo"),
-    MetricSpec(key="ece_geo", label="ECE_geo", higher_is_better=False, view="geo"),
-    MetricSpec(key="miou_present", label="mIoU_present", higher_is_better=True, view="sem"),
-    MetricSpec(key="prr_sem_occupied", label="PRR_sem,occ", higher_is_better=True, view="sem"),
-    MetricSpec(key="ece_sem_occupied", label="ECE_sem,occ", higher_is_better=False, view="sem"),
-    MetricSpec(key="prr_sem_sigma", label="PRR_sem,σ", higher_is_better=True, view="sem"),
-    MetricSpec(key="prr_geo_sigma", label="PRR_geo,σ", higher_is_better=True, view="geo"),
-    MetricSpec(key="precision", label="Precision", higher_is_better=True, view="geo"),
-    MetricSpec(key="recall", label="Recall", higher_is_better=True, view="geo"),
-)
-METRICS: dict[str, MetricSpec] = {m.key: m for m in _METRIC_LIST}
+METRICS: dict[str, MetricSpec] = {m.key: m for m in METRIC_SPECS}
+"""Every scalar metric, from the metrics' own table (``reliocc.metrics.specs``): key, label, direction, view."""
 SCALAR_METRICS: tuple[str, ...] = tuple(METRICS)
 """Scalar keys of ``OccupancyMetrics.compute()`` the report reads (fractions in [0, 1])."""
 PAPER_COLUMNS = ("miou", "prr_sem", "ece_sem", "iou", "prr_geo", "ece_geo")

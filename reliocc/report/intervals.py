@@ -33,6 +33,7 @@ from reliocc.metrics.bootstrap import (
     replicate_metrics,
 )
 from reliocc.metrics.bootstrap import verdict as interval_verdict
+from reliocc.metrics.formulas import class_iou
 from reliocc.metrics.scan_states import ScanStates, read_states
 from reliocc.report.estimates import BETTER, Difference, Estimate, Quantity, combine_verdicts, divide, subtract
 from reliocc.report.inputs import ReportInputs
@@ -81,16 +82,13 @@ def _point(record, metric: str) -> float:
 
 
 def _class_ious(states: ScanStates, rows: np.ndarray) -> dict[str, np.ndarray]:
-    """``class_iou(name)`` -> (rows,) IoU of each semantic class of each row's exact int64 confusion, as
-    ``functional.class_iou`` computes it (TP / (TP + FP + FN), 0 for a class neither present nor predicted; the
-    sums are of integers, exact in float64, so equal to it bit for bit); nothing without the SemanticKITTI classes."""
+    """``class_iou(name)`` -> (rows,) IoU of each semantic class of each row's exact int64 confusion, by the metrics'
+    own batched formula ``formulas.class_iou`` (TP / (TP + FP + FN), 0 for a class neither present nor predicted);
+    nothing without the SemanticKITTI classes."""
     classes = states.num_classes
     if classes != len(CLASS_NAMES):
         return {}
-    cm = (rows @ states.confusion.reshape(states.num_scans, -1)).reshape(-1, classes, classes).astype(np.float64)
-    tp = np.diagonal(cm, axis1=1, axis2=2)
-    denominator = cm.sum(2) + cm.sum(1) - tp
-    ious = np.divide(tp, denominator, out=np.zeros_like(tp), where=denominator > 0)
+    ious = class_iou((rows @ states.confusion.reshape(states.num_scans, -1)).reshape(-1, classes, classes))
     return {class_iou_key(CLASS_NAMES[c]): ious[:, c] for c in range(1, classes)}
 
 
