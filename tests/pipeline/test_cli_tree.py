@@ -130,7 +130,7 @@ def test_bad_inputs_are_one_line_and_write_nothing(tmp_path: Path) -> None:
     before = hashes(root)
     assert "not a SemanticKITTI tree" in error_line(run("tree", str(tmp_path / "nothing"), str(tmp_path / "o")))
     assert "inside the input" in error_line(run("tree", str(root), str(root / "c"), "--sequences", "08"))
-    assert "snow-strong" in error_line(run("tree", str(root), str(tmp_path / "o"), "--condition", "snow-strong"))
+    assert "hail-strong" in error_line(run("tree", str(root), str(tmp_path / "o"), "--condition", "hail-strong"))
     assert "sequence 09 not found" in error_line(run("tree", str(root), str(tmp_path / "o"), "--sequences", "09"))
     mono = tmp_path / "mono"
     write_tree(mono, right=False, frames=3)
