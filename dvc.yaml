@@ -12,19 +12,29 @@ stages:
   data:
     cmd: reliocc data prepare --params params.yaml --out data/dataset
     deps:
-      - pipeline/__init__.py
-      - pipeline/cli.py
-      - pipeline/options.py
-      - pipeline/data.py
-      - pipeline/params
       - reliocc/__init__.py
       - reliocc/atomic.py
-      - reliocc/outputs.py
       - reliocc/classes.py
+      - reliocc/data/__init__.py
+      - reliocc/data/camera.py
+      - reliocc/data/downsample.py
+      - reliocc/data/grid.py
+      - reliocc/data/manifest.py
+      - reliocc/data/preview.py
+      - reliocc/data/semantickitti.py
+      - reliocc/data/synthetic
       - reliocc/errors.py
+      - reliocc/outputs.py
       - reliocc/schema.py
       - reliocc/seeds.py
-      - reliocc/data
+      - pipeline/__init__.py
+      - pipeline/cli.py
+      - pipeline/data.py
+      - pipeline/options.py
+      - pipeline/params/__init__.py
+      - pipeline/params/base.py
+      - pipeline/params/data.py
+      - pipeline/params/loading.py
     params:
       - data.root
       - data.splits
@@ -40,19 +50,23 @@ stages:
       --out data/stereo --diagnostics reports/stereo/train+calib.json
     deps:
       - data/dataset/manifest.json
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/classes.py
+      - reliocc/data/__init__.py
+      - reliocc/data/grid.py
+      - reliocc/data/manifest.py
+      - reliocc/data/semantickitti.py
+      - reliocc/errors.py
+      - reliocc/outputs.py
+      - reliocc/schema.py
+      - reliocc/stereo
       - pipeline/__init__.py
       - pipeline/cli.py
       - pipeline/options.py
+      - pipeline/params/__init__.py
+      - pipeline/params/loading.py
       - pipeline/stereo.py
-      - pipeline/params
-      - reliocc/__init__.py
-      - reliocc/atomic.py
-      - reliocc/outputs.py
-      - reliocc/classes.py
-      - reliocc/errors.py
-      - reliocc/schema.py
-      - reliocc/data
-      - reliocc/stereo
     params:
       - stereo
     outs:
@@ -71,22 +85,38 @@ stages:
         --out data/conditions/${key} --diagnostics reports/stereo/${key}.json
       deps:
         - data/dataset/manifest.json
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/conditions
+        - reliocc/data/__init__.py
+        - reliocc/data/grid.py
+        - reliocc/data/manifest.py
+        - reliocc/data/preview.py
+        - reliocc/data/semantickitti.py
+        - reliocc/data/synthetic/__init__.py
+        - reliocc/data/synthetic/config.py
+        - reliocc/errors.py
+        - reliocc/outputs.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
+        - reliocc/stereo/__init__.py
+        - reliocc/stereo/depth.py
+        - reliocc/stereo/diagnostics.py
+        - reliocc/stereo/geometry.py
+        - reliocc/stereo/matcher.py
+        - reliocc/stereo/settings.py
+        - reliocc/stereo/tree.py
         - corruptions
         - pipeline/__init__.py
         - pipeline/cli.py
-        - pipeline/options.py
         - pipeline/corrupt.py
-        - pipeline/params
-        - reliocc/__init__.py
-        - reliocc/conditions
-        - reliocc/atomic.py
-        - reliocc/outputs.py
-        - reliocc/classes.py
-        - reliocc/errors.py
-        - reliocc/schema.py
-        - reliocc/seeds.py
-        - reliocc/data
-        - reliocc/stereo
+        - pipeline/options.py
+        - pipeline/params/__init__.py
+        - pipeline/params/base.py
+        - pipeline/params/corruptions.py
+        - pipeline/params/data.py
+        - pipeline/params/loading.py
       params:
         - corruptions.seed
         - corruptions.backend
@@ -111,25 +141,52 @@ stages:
       - data/dataset/manifest.json
       - data/stereo
       - data/conditions/clean
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/classes.py
+      - reliocc/data/__init__.py
+      - reliocc/data/camera.py
+      - reliocc/data/dataset.py
+      - reliocc/data/downsample.py
+      - reliocc/data/grid.py
+      - reliocc/data/manifest.py
+      - reliocc/data/semantickitti.py
+      - reliocc/data/synthetic/__init__.py
+      - reliocc/data/synthetic/config.py
+      - reliocc/engine/__init__.py
+      - reliocc/engine/infer.py
+      - reliocc/engine/logs.py
+      - reliocc/engine/settings.py
+      - reliocc/engine/train.py
+      - reliocc/engine/training.py
+      - reliocc/errors.py
+      - reliocc/losses
+      - reliocc/methods
+      - reliocc/metrics/__init__.py
+      - reliocc/metrics/accumulators.py
+      - reliocc/metrics/binning.py
+      - reliocc/metrics/definitions.py
+      - reliocc/metrics/formulas.py
+      - reliocc/metrics/functional.py
+      - reliocc/metrics/results.py
+      - reliocc/metrics/scan_states.py
+      - reliocc/metrics/specs.py
+      - reliocc/metrics/statistics.py
+      - reliocc/metrics/validation.py
+      - reliocc/metrics/voxel_views.py
+      - reliocc/models
+      - reliocc/outputs.py
+      - reliocc/schema.py
+      - reliocc/seeds.py
       - pipeline/__init__.py
       - pipeline/cli.py
       - pipeline/options.py
+      - pipeline/params/__init__.py
+      - pipeline/params/base.py
+      - pipeline/params/data.py
+      - pipeline/params/loading.py
+      - pipeline/params/models.py
       - pipeline/train.py
-      - pipeline/params
-      - reliocc/__init__.py
-      - reliocc/atomic.py
-      - reliocc/outputs.py
-      - reliocc/classes.py
-      - reliocc/errors.py
-      - reliocc/schema.py
-      - reliocc/seeds.py
-      - reliocc/calibration/__init__.py
-      - reliocc/calibration/config.py
-      - reliocc/data
-      - reliocc/engine
-      - reliocc/losses
-      - reliocc/metrics
-      - reliocc/models
     params:  # train.* but the seed list (adding a seed must not re-train the others)
       - device
       - data.window
@@ -160,25 +217,52 @@ stages:
       cmd: reliocc train --params params.yaml --model ${item} --data data/dataset --out models/reference/${item}.pt
       deps:
         - data/dataset/manifest.json
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/classes.py
+        - reliocc/data/__init__.py
+        - reliocc/data/camera.py
+        - reliocc/data/dataset.py
+        - reliocc/data/downsample.py
+        - reliocc/data/grid.py
+        - reliocc/data/manifest.py
+        - reliocc/data/semantickitti.py
+        - reliocc/data/synthetic/__init__.py
+        - reliocc/data/synthetic/config.py
+        - reliocc/engine/__init__.py
+        - reliocc/engine/infer.py
+        - reliocc/engine/logs.py
+        - reliocc/engine/settings.py
+        - reliocc/engine/train.py
+        - reliocc/engine/training.py
+        - reliocc/errors.py
+        - reliocc/losses
+        - reliocc/methods
+        - reliocc/metrics/__init__.py
+        - reliocc/metrics/accumulators.py
+        - reliocc/metrics/binning.py
+        - reliocc/metrics/definitions.py
+        - reliocc/metrics/formulas.py
+        - reliocc/metrics/functional.py
+        - reliocc/metrics/results.py
+        - reliocc/metrics/scan_states.py
+        - reliocc/metrics/specs.py
+        - reliocc/metrics/statistics.py
+        - reliocc/metrics/validation.py
+        - reliocc/metrics/voxel_views.py
+        - reliocc/models
+        - reliocc/outputs.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
         - pipeline/__init__.py
         - pipeline/cli.py
         - pipeline/options.py
+        - pipeline/params/__init__.py
+        - pipeline/params/base.py
+        - pipeline/params/data.py
+        - pipeline/params/loading.py
+        - pipeline/params/models.py
         - pipeline/train.py
-        - pipeline/params
-        - reliocc/__init__.py
-        - reliocc/atomic.py
-        - reliocc/outputs.py
-        - reliocc/classes.py
-        - reliocc/errors.py
-        - reliocc/schema.py
-        - reliocc/seeds.py
-        - reliocc/calibration/__init__.py
-        - reliocc/calibration/config.py
-        - reliocc/data
-        - reliocc/engine
-        - reliocc/losses
-        - reliocc/metrics
-        - reliocc/models
       params:
         - data.window
         - data.image_size
@@ -200,25 +284,59 @@ stages:
         - data/dataset/manifest.json
         - data/stereo
         - models/seed${item}/${evaluate.calibration_base}.pt
-        - corruptions
-        - pipeline/__init__.py
-        - pipeline/cli.py
-        - pipeline/options.py
-        - pipeline/calibrate.py
-        - pipeline/params
         - reliocc/__init__.py
         - reliocc/atomic.py
-        - reliocc/outputs.py
+        - reliocc/calibration
         - reliocc/classes.py
+        - reliocc/data/__init__.py
+        - reliocc/data/camera.py
+        - reliocc/data/dataset.py
+        - reliocc/data/downsample.py
+        - reliocc/data/grid.py
+        - reliocc/data/manifest.py
+        - reliocc/data/semantickitti.py
+        - reliocc/data/synthetic/__init__.py
+        - reliocc/data/synthetic/config.py
+        - reliocc/engine/__init__.py
+        - reliocc/engine/calibration.py
+        - reliocc/engine/infer.py
+        - reliocc/engine/logs.py
+        - reliocc/engine/settings.py
+        - reliocc/engine/train.py
         - reliocc/errors.py
+        - reliocc/losses/__init__.py
+        - reliocc/losses/occupancy.py
+        - reliocc/losses/uncertainty.py
+        - reliocc/losses/weights.py
+        - reliocc/methods
+        - reliocc/metrics/__init__.py
+        - reliocc/metrics/accumulators.py
+        - reliocc/metrics/binning.py
+        - reliocc/metrics/definitions.py
+        - reliocc/metrics/formulas.py
+        - reliocc/metrics/functional.py
+        - reliocc/metrics/results.py
+        - reliocc/metrics/scan_states.py
+        - reliocc/metrics/specs.py
+        - reliocc/metrics/statistics.py
+        - reliocc/metrics/validation.py
+        - reliocc/metrics/voxel_views.py
+        - reliocc/models
+        - reliocc/outputs.py
         - reliocc/schema.py
         - reliocc/seeds.py
-        - reliocc/calibration
-        - reliocc/data
-        - reliocc/engine
-        - reliocc/losses
-        - reliocc/metrics
-        - reliocc/models
+        - corruptions
+        - pipeline/__init__.py
+        - pipeline/calibrate.py
+        - pipeline/cli.py
+        - pipeline/options.py
+        - pipeline/params/__init__.py
+        - pipeline/params/base.py
+        - pipeline/params/calibration.py
+        - pipeline/params/data.py
+        - pipeline/params/evaluation.py
+        - pipeline/params/loading.py
+        - pipeline/params/models.py
       params:
         - device
         - data.window
@@ -250,27 +368,71 @@ stages:
         - data/dataset/manifest.json
         - data/conditions/${key}
         - models
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/calibration/__init__.py
+        - reliocc/calibration/config.py
+        - reliocc/calibration/depts.py
+        - reliocc/calibration/diris.py
+        - reliocc/calibration/files.py
+        - reliocc/calibration/metac.py
+        - reliocc/calibration/protocol.py
+        - reliocc/calibration/registry.py
+        - reliocc/calibration/scores.py
+        - reliocc/calibration/temps.py
+        - reliocc/calibration/uncertainty_aware.py
+        - reliocc/classes.py
+        - reliocc/data/__init__.py
+        - reliocc/data/camera.py
+        - reliocc/data/dataset.py
+        - reliocc/data/downsample.py
+        - reliocc/data/grid.py
+        - reliocc/data/manifest.py
+        - reliocc/data/semantickitti.py
+        - reliocc/data/synthetic/__init__.py
+        - reliocc/data/synthetic/config.py
+        - reliocc/engine/__init__.py
+        - reliocc/engine/condition.py
+        - reliocc/engine/evaluation.py
+        - reliocc/engine/infer.py
+        - reliocc/engine/settings.py
+        - reliocc/engine/train.py
+        - reliocc/errors.py
+        - reliocc/imports.py
+        - reliocc/losses/__init__.py
+        - reliocc/losses/occupancy.py
+        - reliocc/losses/uncertainty.py
+        - reliocc/losses/weights.py
+        - reliocc/methods
+        - reliocc/metrics/__init__.py
+        - reliocc/metrics/accumulators.py
+        - reliocc/metrics/binning.py
+        - reliocc/metrics/definitions.py
+        - reliocc/metrics/formulas.py
+        - reliocc/metrics/functional.py
+        - reliocc/metrics/results.py
+        - reliocc/metrics/scan_states.py
+        - reliocc/metrics/specs.py
+        - reliocc/metrics/statistics.py
+        - reliocc/metrics/validation.py
+        - reliocc/metrics/voxel_views.py
+        - reliocc/models
+        - reliocc/outputs.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
         - corruptions
         - pipeline/__init__.py
         - pipeline/cli.py
-        - pipeline/options.py
         - pipeline/display.py
         - pipeline/evaluate.py
         - pipeline/evaluate_condition.py
-        - pipeline/params
-        - reliocc/__init__.py
-        - reliocc/atomic.py
-        - reliocc/outputs.py
-        - reliocc/classes.py
-        - reliocc/errors.py
-        - reliocc/schema.py
-        - reliocc/seeds.py
-        - reliocc/calibration
-        - reliocc/data
-        - reliocc/engine
-        - reliocc/losses
-        - reliocc/metrics
-        - reliocc/models
+        - pipeline/options.py
+        - pipeline/params/__init__.py
+        - pipeline/params/base.py
+        - pipeline/params/data.py
+        - pipeline/params/evaluation.py
+        - pipeline/params/loading.py
+        - pipeline/params/models.py
       params:
         - device
         - data.window
@@ -306,29 +468,59 @@ stages:
       - artifacts/samples
       - artifacts/states
       - data/dataset/manifest.json
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/calibration/__init__.py
+      - reliocc/calibration/config.py
+      - reliocc/classes.py
+      - reliocc/conditions
+      - reliocc/data/__init__.py
+      - reliocc/data/grid.py
+      - reliocc/data/manifest.py
+      - reliocc/data/preview.py
+      - reliocc/data/semantickitti.py
+      - reliocc/data/synthetic/__init__.py
+      - reliocc/data/synthetic/config.py
+      - reliocc/errors.py
+      - reliocc/methods/__init__.py
+      - reliocc/methods/base.py
+      - reliocc/methods/references.py
+      - reliocc/metrics/__init__.py
+      - reliocc/metrics/accumulators.py
+      - reliocc/metrics/binning.py
+      - reliocc/metrics/bootstrap.py
+      - reliocc/metrics/definitions.py
+      - reliocc/metrics/formulas.py
+      - reliocc/metrics/functional.py
+      - reliocc/metrics/results.py
+      - reliocc/metrics/scan_states.py
+      - reliocc/metrics/specs.py
+      - reliocc/metrics/statistics.py
+      - reliocc/metrics/validation.py
+      - reliocc/metrics/voxel_views.py
+      - reliocc/outputs.py
+      - reliocc/report
+      - reliocc/schema.py
+      - reliocc/seeds.py
+      - reliocc/stereo/__init__.py
+      - reliocc/stereo/depth.py
+      - reliocc/stereo/diagnostics.py
+      - reliocc/stereo/geometry.py
+      - reliocc/stereo/matcher.py
+      - reliocc/stereo/settings.py
+      - reliocc/stereo/tree.py
       - corruptions
       - pipeline/__init__.py
       - pipeline/cli.py
-      - pipeline/options.py
       - pipeline/corrupt.py
+      - pipeline/options.py
+      - pipeline/params/__init__.py
+      - pipeline/params/base.py
+      - pipeline/params/corruptions.py
+      - pipeline/params/data.py
+      - pipeline/params/evaluation.py
+      - pipeline/params/loading.py
       - pipeline/report.py
-      - pipeline/params
-      - reliocc/__init__.py
-      - reliocc/atomic.py
-      - reliocc/outputs.py
-      - reliocc/classes.py
-      - reliocc/errors.py
-      - reliocc/schema.py
-      - reliocc/seeds.py
-      - reliocc/calibration/__init__.py
-      - reliocc/calibration/config.py
-      - reliocc/conditions
-      - reliocc/data
-      - reliocc/metrics
-      - reliocc/models/__init__.py
-      - reliocc/models/config.py
-      - reliocc/report
-      - reliocc/stereo
     params:
       - report
       - evaluate

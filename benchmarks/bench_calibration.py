@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 
 from pipeline.params import load_params  # noqa: E402
 from pipeline.params.calibration import CalibrateParams  # noqa: E402
-from pipeline.params.models import ModelsParams  # noqa: E402
+from pipeline.params.calibration import ModelsParams  # noqa: E402
 from reliocc.calibration.fitting import fit_calibrator  # noqa: E402
 from reliocc.calibration.registry import CALIBRATORS, CONFIG_SECTIONS, build_calibrator  # noqa: E402
 from reliocc.models.outputs import VoxelOutputs  # noqa: E402

@@ -29,8 +29,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipeline.data import synthetic_config  # noqa: E402
 from pipeline.params import load_params  # noqa: E402
+from pipeline.params.data import DataParams  # noqa: E402
 from reliocc.data.dataset import OccupancyDataset  # noqa: E402
 from reliocc.data.downsample import downsample_labels  # noqa: E402
 from reliocc.data.synthetic.config import SyntheticConfig
@@ -54,8 +54,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--params", default=str(ROOT / "params.yaml"))
     args = ap.parse_args()
-    params = load_params(args.params)
-    config = synthetic_config(params)
+    config = load_params(args.params, data=DataParams).data.synthetic
     world = build_sequence_world(config, "train", 0)
     calib = kitti_calib(config.image_width, config.image_height)
     renderer = Renderer.for_world(world, calib, config.image_width, config.image_height)

@@ -62,7 +62,7 @@ sys.path.insert(0, str(ROOT))
 from pipeline.params import load_params  # noqa: E402
 from pipeline.params.data import DataParams  # noqa: E402
 from pipeline.params.evaluation import EvaluateParams  # noqa: E402
-from pipeline.params.models import ModelsParams  # noqa: E402
+from pipeline.params.calibration import ModelsParams  # noqa: E402
 from reliocc.calibration.registry import CONFIG_SECTIONS, build_calibrator  # noqa: E402
 from reliocc.classes import IGNORE, NUM_CLASSES  # noqa: E402
 from reliocc.data.dataset import Sample, collate_samples  # noqa: E402

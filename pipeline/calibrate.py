@@ -19,10 +19,9 @@ import typer
 
 from pipeline.options import DataDir, ParamsPath, StereoDir, SetOverrides, load, record_timing, reports_errors, resolve_device
 from pipeline.params import ParamsError
-from pipeline.params.calibration import CalibrateParams
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
-from pipeline.params.models import ModelsParams
+from pipeline.params.calibration import CalibrateParams, ModelsParams
 from reliocc.calibration.config import METHOD_SECTIONS
 
 app = typer.Typer()
@@ -82,7 +81,7 @@ def calibrate(
     """Fit offline calibrators on the calib split with the network frozen, and save them."""
     import torch
 
-    from reliocc.calibration.workflow import CALIB_SPLIT, calibrate_to_files
+    from reliocc.engine.calibration import CALIB_SPLIT, calibrate_to_files
     from reliocc.data.dataset import open_split
 
     p = load(params, sets, device=str, data=DataParams, models=ModelsParams, calibrate=CalibrateParams, evaluate=EvaluateParams)

@@ -30,7 +30,7 @@ from pipeline.options import DataDir, ParamsPath, SetOverrides, StereoDir, load,
 from pipeline.params import ParamsError
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
-from pipeline.params.models import ModelsParams
+from pipeline.params.models import NetworkParams
 from reliocc.engine.settings import TrainSettings
 
 app = typer.Typer()
@@ -61,7 +61,7 @@ def condition_command(
     from reliocc.engine.train import CachedSamples
     from reliocc.seeds import seed_folder
 
-    p = load(params, sets, device=str, data=DataParams, models=ModelsParams, train=TrainSettings, evaluate=EvaluateParams)
+    p = load(params, sets, device=str, data=DataParams, models=NetworkParams, train=TrainSettings, evaluate=EvaluateParams)
     e = p.evaluate
     torch.set_num_threads(e.threads)
     dataset, fingerprint = open_split(data, "val", window=p.data.window, image_size=p.data.image_size,
@@ -101,7 +101,8 @@ def condition_command(
         )
         status.update({f"{level}/{head}": s for head, s in done.items()})
     if condition == CLEAN and e.references:
-        references = [Network(name=r, checkpoint=models_dir / "reference" / f"{r}.pt") for r in e.references]
+        references = [Network(name=r, checkpoint=models_dir / "reference" / f"{r}.pt", method=p.models.method(r))
+                      for r in e.references]
         status.update(evaluate_condition(cached, networks=references, calibration_base=None, calibrators={},
                                          settings=settings(p.train.seeds[0]), out_dir=out_dir, samples_dir=samples_dir,
                                          states_dir=states_dir, **shared))

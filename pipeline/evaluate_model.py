@@ -22,7 +22,7 @@ from pipeline.options import DataDir, ParamsPath, StereoDir, SetOverrides, load,
 from pipeline.params import ParamsError
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
-from pipeline.params.models import ModelsParams
+from pipeline.params.models import NetworkParams
 from reliocc.engine.settings import TrainSettings
 
 app = typer.Typer()
@@ -72,12 +72,10 @@ def model_command(
     from reliocc.data.dataset import open_split
     from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
     from reliocc.engine.infer import save_samples_npz
-    from reliocc.models.config import TRIVIAL_MODELS, is_trivial
     from reliocc.outputs import check_output
 
-    p = load(params, sets, device=str, data=DataParams, models=ModelsParams, evaluate=EvaluateParams, train=TrainSettings)
-    if not is_trivial(model) and model not in p.models.online:
-        raise ParamsError(f"models.online: no model {model!r} (known: {', '.join([*p.models.online, *TRIVIAL_MODELS])})")
+    p = load(params, sets, device=str, data=DataParams, models=NetworkParams, evaluate=EvaluateParams, train=TrainSettings)
+    method = p.models.method(model)
     calibrators = parse_calibrators(calibrator)
     for name in (model, *calibrators):
         for target in (out, samples_out):
@@ -93,8 +91,8 @@ def model_command(
                                   seed=p.train.seeds[0] if seed is None else seed)
     start = time.perf_counter()
     result = evaluate_checkpoint(
-        checkpoint, dataset, name=model, architecture=None if is_trivial(model) else p.models.architecture,
-        method=None if is_trivial(model) else p.models.online[model], fingerprint=fingerprint, condition=condition,
+        checkpoint, dataset, name=model, architecture=None if method.reference else p.models.architecture,
+        method=method, fingerprint=fingerprint, condition=condition,
         settings=settings, device=resolve_device(p.device), calibrators=calibrators,
         with_samples=samples_out is not None, split=split, images=images,
     )

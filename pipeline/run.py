@@ -26,7 +26,7 @@ from pipeline.params import ParamsError
 from pipeline.params.corruptions import CorruptionsParams
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
-from pipeline.params.models import ModelsParams
+from pipeline.params.models import NetworkParams
 from reliocc.engine.settings import TrainSettings
 from reliocc.stereo.settings import StereoSettings
 
@@ -112,7 +112,7 @@ def run(
     from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
     from reliocc.outputs import check_output
 
-    p = load(params, sets, device=str, data=DataParams, corruptions=CorruptionsParams, models=ModelsParams,
+    p = load(params, sets, device=str, data=DataParams, corruptions=CorruptionsParams, models=NetworkParams,
              evaluate=EvaluateParams, stereo=StereoSettings, train=TrainSettings)
     seed = p.train.seeds[0] if seed is None else seed
     if list_:
@@ -156,7 +156,7 @@ def run(
                                           grid_downsample=p.data.grid_downsample, image_root=images, stereo_root=stereo)
         result = evaluate_checkpoint(
             checkpoint, dataset, name=base, architecture=None if kind == "reference" else p.models.architecture,
-            method=None if kind == "reference" else p.models.online[base], fingerprint=fingerprint, condition=condition,
+            method=p.models.method(base), fingerprint=fingerprint, condition=condition,
             settings=settings, device=resolve_device(p.device), calibrators=calibrators, images=images,
         )
     document = result.documents[model]

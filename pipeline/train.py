@@ -18,9 +18,8 @@ from typing import Annotated
 import typer
 
 from pipeline.options import DataDir, ParamsPath, StereoDir, SetOverrides, load, progress_enabled, record_timing, reports_errors, resolve_device
-from pipeline.params import ParamsError
 from pipeline.params.data import DataParams
-from pipeline.params.models import ModelsParams
+from pipeline.params.models import NetworkParams
 from reliocc.engine.settings import TrainSettings
 
 app = typer.Typer()
@@ -45,17 +44,15 @@ def train(
 
     from reliocc.data.dataset import open_split
     from reliocc.engine.training import epoch_validation, join_process_group, leave_process_group, train_to_files
-    from reliocc.models.config import TRIVIAL_MODELS, is_trivial
     from reliocc.outputs import check_output
     from reliocc.seeds import seed_folder
 
-    p = load(params, sets, device=str, data=DataParams, models=ModelsParams, train=TrainSettings)
-    if not is_trivial(model) and model not in p.models.online:
-        raise ParamsError(f"models.online: no model {model!r} (known: {', '.join([*p.models.online, *TRIVIAL_MODELS])})")
+    p = load(params, sets, device=str, data=DataParams, models=NetworkParams, train=TrainSettings)
+    method = p.models.method(model)
     seed = p.train.seeds[0] if seed is None else seed
-    folder = "reference" if is_trivial(model) else seed_folder(seed)
+    folder = "reference" if method.reference else seed_folder(seed)
     out = out or Path("models") / folder / f"{model}.pt"
-    log = None if is_trivial(model) else log or Path("reports/train") / folder / f"{model}.csv"
+    log = None if method.reference else log or Path("reports/train") / folder / f"{model}.csv"
     for target in (out, log):
         if target is not None:
             check_output(target, inputs=[data, stereo, val_images, val_stereo], folder=False)
@@ -65,14 +62,14 @@ def train(
     dataset, fingerprint = open_split(data, "train", window=p.data.window, image_size=p.data.image_size,
                                       grid_downsample=p.data.grid_downsample, stereo_root=stereo)
     after_epoch = None
-    if not is_trivial(model) and p.train.val_every:
+    if not method.reference and p.train.val_every:
         val, _ = open_split(data, "val", window=p.data.window, image_size=p.data.image_size,
                             grid_downsample=p.data.grid_downsample, image_root=val_images,
                             stereo_root=val_stereo or stereo)
         after_epoch = epoch_validation(val, every=p.train.val_every, batch_size=p.train.batch_size, device=device)
     result = train_to_files(
-        model, dataset, architecture=None if is_trivial(model) else p.models.architecture,
-        method=None if is_trivial(model) else p.models.online[model], settings=p.train, seed=seed,
+        model, dataset, architecture=None if method.reference else p.models.architecture,
+        method=method, settings=p.train, seed=seed,
         fingerprint=fingerprint, checkpoint=out, log=log,
         device=device, progress=progress_enabled(), after_epoch=after_epoch,
     )

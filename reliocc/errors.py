@@ -6,6 +6,7 @@
     ├── ConfigError(ValueError)         a value handed to the library is out of its domain
     ├── CheckpointError(ValueError)     a checkpoint does not match the model config or the data
     ├── MetricInputError(ValueError)    NaN/inf, unnormalised probabilities, bad labels or shapes
+    ├── TrainingDiverged(FloatingPointError)  the training loss became NaN or infinite
     └── OutputError(ValueError)         an output that would overwrite an input or a folder reliocc did not
                                         write, or that cannot be written
 
@@ -43,3 +44,7 @@ class MetricInputError(ReliOccError, ValueError):
 class OutputError(ReliOccError, ValueError):
     """An output path that is (or lies inside, or holds) an input, would replace a folder reliocc did
     not write, or cannot be written; raised before any work is done."""
+
+
+class TrainingDiverged(ReliOccError, FloatingPointError):
+    """The training loss became NaN or infinite."""

@@ -6,11 +6,10 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.params import load_params
-from pipeline.params.calibration import CalibrateParams
 from pipeline.params.corruptions import CorruptionsParams
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams, ReportParams
-from pipeline.params.models import ModelsParams
+from pipeline.params.calibration import CalibrateParams, ModelsParams
 from reliocc.engine.settings import TrainSettings
 from reliocc.stereo.settings import StereoSettings
 

@@ -1,47 +1,22 @@
-"""``dvc.yaml`` deps are true: every project file a stage's command can import is under one of its deps,
-the project's modules import each other without a cycle, and no command module imports another.
+"""``dvc.yaml`` code deps are exactly what each stage reaches, the layers are strict, and every benchmark imports.
 
-The import graph is static (every ``import`` statement, those inside functions too, plus the
-parent packages that run first), so it over-approximates what a run executes: a stage whose
-code changed can never be skipped by ``dvc repro``.
+The code deps are written by ``python -m tools.dvc_deps`` from the project's static import graph
+(``reliocc.imports``: every ``import`` statement, those inside functions too, importlib targets, the
+parent packages that run first): a stage lists every project file its command can execute (so
+``dvc repro`` never skips a stage whose code changed) and nothing else (so an edit elsewhere re-runs
+nothing). ``tools.layers`` measures file circles, package loops and arrows into the command line.
 """
 
 from __future__ import annotations
 
-import importlib
-import shlex
+import importlib.util
 from pathlib import Path
 
 import pytest
 
-from tests.import_graph import ROOT, all_modules, direct_imports, find_cycle, reached_files
-
-
-def command_modules() -> dict[str, str]:
-    """``reliocc`` command path (``train``, ``evaluate model``) -> the module implementing it."""
-    from pipeline.cli import COMMANDS
-
-    found = {}
-    for name, module in COMMANDS.items():
-        group = getattr(importlib.import_module(module).app.info, "cls", None)
-        for sub, submodule in (getattr(group, "modules", None) or {}).items():
-            found[f"{name} {sub}"] = submodule
-        found[name] = module
-    return found
-
-
-def entry_modules(command: str) -> list[str]:
-    """The modules ``reliocc ARGS`` imports: the root app, its group, the command."""
-    words = shlex.split(command)
-    assert words[0] == "reliocc", f"stage command does not run reliocc: {command!r}"
-    modules = command_modules()
-    entries = ["pipeline.cli"]
-    for depth in (1, 2):
-        key = " ".join(words[1 : 1 + depth])
-        if key in modules:
-            entries.append(modules[key])
-    assert len(entries) > 1, f"unknown reliocc command in {command!r}"
-    return entries
+from reliocc.imports import ROOT, direct_imports, reached_files
+from tools.dvc_deps import command_modules, compress, differences, entry_modules
+from tools.layers import measures
 
 
 def resolved_stages() -> list[tuple[str, list[str], list[str]]]:
@@ -66,22 +41,35 @@ def uncovered(files: set[Path], deps: list[str]) -> list[str]:
 STAGES = resolved_stages()
 
 
+def test_code_deps_are_exactly_what_each_stage_reaches() -> None:
+    off = differences()
+    assert not off, f"run `python -m tools.dvc_deps`: {sorted(off)} list code they do not reach or miss code they do"
+
+
 @pytest.mark.parametrize(("stage", "commands", "deps"), STAGES, ids=[s[0] for s in STAGES])
-def test_stage_deps_cover_every_file_its_commands_import(stage: str, commands: list[str], deps: list[str]) -> None:
+def test_every_resolved_stage_covers_what_its_commands_import(stage: str, commands: list[str], deps: list[str]) -> None:
     missing = sorted({f for cmd in commands for f in uncovered(reached_files(entry_modules(cmd)), deps)})
     assert not missing, f"stage {stage}: imports files its deps do not list: {', '.join(missing)}"
 
 
-def test_a_removed_dep_is_caught() -> None:
+def test_a_removed_dep_is_caught_and_an_extra_one_too() -> None:
     stage, commands, deps = next(s for s in STAGES if s[0].startswith("train@"))
     files = {f for cmd in commands for f in reached_files(entry_modules(cmd))}
     assert not uncovered(files, deps)
-    narrowed = [d for d in deps if d != "reliocc/models"]
+    narrowed = [d for d in deps if not d.startswith("reliocc/models")]
     assert any(f.startswith("reliocc/models/") for f in uncovered(files, narrowed))
+    assert "reliocc/report" not in compress(files) and not any(d.startswith("reliocc/calibration") for d in deps)
 
 
-def test_modules_import_each_other_without_a_cycle() -> None:
-    assert find_cycle(all_modules()) is None, f"import cycle: {' -> '.join(find_cycle(all_modules()) or [])}"
+def test_compress_writes_a_folder_only_when_every_file_of_it_is_reached() -> None:
+    every = {p for p in (ROOT / "reliocc" / "stereo").rglob("*.py")}
+    assert compress(every) == ["reliocc/stereo"]
+    assert "reliocc/stereo" not in compress(every - {ROOT / "reliocc" / "stereo" / "preview.py"})
+
+
+def test_layers_have_no_circles_loops_or_arrows_into_the_command_line() -> None:
+    found = measures()
+    assert all(not v for v in found.values()), {k: v[:3] for k, v in found.items() if v}
 
 
 def test_no_command_module_imports_another() -> None:
@@ -91,6 +79,21 @@ def test_no_command_module_imports_another() -> None:
         assert not others, f"{module} imports the command module(s) {others}: move the shared code to the library"
 
 
-def test_the_graph_sees_imports_inside_functions() -> None:
-    # pipeline.train imports reliocc.engine.training inside its command function only
-    assert "reliocc.engine.training" in direct_imports("pipeline.train")
+def test_the_graph_sees_imports_inside_functions_and_importlib_targets(tmp_path: Path) -> None:
+    assert "reliocc.engine.training" in direct_imports("pipeline.train")  # inside the command function only
+    package = tmp_path / "pkg"
+    (package / "plugins").mkdir(parents=True)
+    for name in ("__init__.py", "plugins/__init__.py", "plugins/a.py", "plugins/b.py", "other.py"):
+        (package / name).write_text("")
+    (package / "loader.py").write_text("import importlib\n"
+                                       "def load(name):\n    return importlib.import_module(f'pkg.plugins.{name}')\n"
+                                       "def other():\n    return importlib.import_module('pkg.other')\n")
+    found = direct_imports("pkg.loader", tmp_path, ("pkg",))
+    assert {"pkg.plugins", "pkg.plugins.a", "pkg.plugins.b", "pkg.other"} <= found
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "benchmarks").glob("*.py")), ids=lambda p: p.name)
+def test_every_benchmark_imports(path: Path) -> None:
+    spec = importlib.util.spec_from_file_location(f"benchmarks_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # top level only: the benchmarks run under `if __name__ == "__main__"`

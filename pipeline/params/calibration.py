@@ -1,11 +1,17 @@
-"""``calibrate`` section: how the offline calibrators are fitted (library ``FitSettings``) and run."""
+"""``calibrate`` section: how the offline calibrators are fitted (library ``FitSettings``) and run; and the
+``models`` section with its ``offline`` part validated (``ModelsParams``), which only calibration reads."""
 
 from __future__ import annotations
 
 from pydantic import Field
 
 from pipeline.params.base import StrictModel
-from reliocc.calibration.config import FitSettings
+from pipeline.params.models import NetworkParams
+from reliocc.calibration.config import FitSettings, OfflineConfigs
+
+
+class ModelsParams(NetworkParams):
+    offline: OfflineConfigs  # type: ignore[assignment]  # one section per offline method family
 
 
 class CalibrateParams(StrictModel):

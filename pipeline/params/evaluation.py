@@ -17,7 +17,7 @@ from corruptions.errors import CorruptionError
 from corruptions.registry import CLEAN, parse_condition
 from pipeline.params.base import StrictModel
 from reliocc.calibration.config import METHOD_SECTIONS
-from reliocc.models.config import TRIVIAL_MODELS
+from reliocc.methods.references import REFERENCES
 
 CLEAN_PARAMS_KEY = "corruptions.seed"
 NON_LEVEL_KEYS = ("seed", "backend")
@@ -87,7 +87,7 @@ class EvaluateParams(StrictModel):
     @field_validator("references")
     @classmethod
     def _references(cls, names: list[str]) -> list[str]:
-        return _check_names(names, TRIVIAL_MODELS)
+        return _check_names(names, tuple(REFERENCES))
 
     @field_validator("calibrators")
     @classmethod

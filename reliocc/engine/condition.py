@@ -8,8 +8,8 @@ predictor is evaluated on them and written as ``out_dir/<head>.json`` (+ ``sampl
 A result is re-used instead of recomputed when its **fingerprint** matches the one stored in the
 existing file: sha256 over everything the numbers are a function of: the checkpoint (and the
 calibrator) bytes, the condition's input files (``inputs_digest``), the data fingerprint, the
-model's settings (test-time ones included), the evaluation settings, the project's source code,
-and the torch version and device type. So when a DVC stage re-runs because one model changed, the
+model's settings (test-time ones included), the evaluation settings, the source of the library code
+evaluation reaches (``code_digest``), and the torch version and device type. So when a DVC stage re-runs because one model changed, the
 others are not evaluated again, and a code change re-evaluates everything.
 """
 
@@ -32,9 +32,11 @@ from reliocc.engine.train import CachedSamples
 from reliocc.errors import ConfigError
 from reliocc.metrics.scan_states import write_states
 from reliocc.models.checkpoint import file_sha256
-from reliocc.models.config import Architecture, Method
+from reliocc.methods.base import Method
+from reliocc.models.config import Architecture
 
-SOURCE_PACKAGES = ("reliocc", "corruptions", "pipeline")
+LIBRARY_PACKAGES = ("reliocc", "corruptions")
+"""The packages whose code evaluation can run (never the command line's: the library does not import it)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -43,8 +45,8 @@ class Network:
 
     name: str
     checkpoint: Path
+    method: Method
     architecture: Architecture | None = None
-    method: Method | None = None
 
 
 def tree_digest(folder: Path) -> str:
@@ -57,15 +59,15 @@ def tree_digest(folder: Path) -> str:
 
 
 def code_digest() -> str:
-    """sha256 of every ``.py`` file of the project's packages as imported (their source is what ran)."""
-    import importlib
+    """sha256 of the source of every module evaluation can execute (``reliocc.imports``: the static import
+    graph from this module), so that an edit elsewhere (the report, a corruption, the command line) keeps
+    every stored result, and an edit to anything evaluation runs re-evaluates."""
+    from reliocc.imports import ROOT, reached_files
 
     digest = hashlib.sha256()
-    for package in SOURCE_PACKAGES:
-        root = Path(importlib.import_module(package).__file__).parent
-        for path in sorted(root.rglob("*.py")):
-            digest.update(f"{package}/{path.relative_to(root)}".encode())
-            digest.update(path.read_bytes())
+    for path in sorted(reached_files([__name__], ROOT, LIBRARY_PACKAGES)):
+        digest.update(path.relative_to(ROOT).as_posix().encode())
+        digest.update(path.read_bytes())
     return digest.hexdigest()
 
 
@@ -115,7 +117,7 @@ def evaluate_condition(
     status: dict[str, str] = {}
     for net in networks:
         sha = file_sha256(net.checkpoint)
-        own = {"checkpoint": sha, "method": None if net.method is None else net.method.to_dict(),
+        own = {"checkpoint": sha, "method": None if net.method.reference else net.method.to_dict(),
                "architecture": None if net.architecture is None else net.architecture.to_dict()}
         heads = {net.name: _fingerprint(**shared, **own)}
         if net.name == calibration_base:
@@ -124,7 +126,7 @@ def evaluate_condition(
         status.update({h: "re-used" for h in heads if h not in todo})
         if not todo:
             continue
-        mc = int(getattr(net.method, "test_samples", 1)) > 1  # calibrators read the deterministic network
+        mc = net.method.test_passes > 1  # calibrators read the deterministic network
         passes = [[net.name], [h for h in todo if h != net.name]] if mc else [list(todo)]
         for group in (g for g in passes if any(h in todo for h in g)):
             result = evaluate_checkpoint(

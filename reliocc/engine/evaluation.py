@@ -24,7 +24,8 @@ from reliocc.engine.infer import run_evaluation, spread_samples
 from reliocc.engine.train import CachedSamples
 from reliocc.metrics.scan_states import ScanStates
 from reliocc.models.checkpoint import file_sha256, load_checkpoint
-from reliocc.models.config import Architecture, Method, is_trivial
+from reliocc.methods.base import Method
+from reliocc.models.config import Architecture
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -68,7 +69,7 @@ def evaluate_checkpoint(
     *,
     name: str,
     architecture: Architecture | None,
-    method: Method | None,
+    method: Method,
     fingerprint: str,
     condition: str,
     settings: EvaluationSettings,
@@ -90,9 +91,9 @@ def evaluate_checkpoint(
     """
     expected: dict[str, Any] = {"name": name, "grid": dataset.model_grid, "data_manifest_sha256": fingerprint}
     mc_samples = 1
-    if not is_trivial(name):
+    if not method.reference:
         expected.update(architecture=architecture, method=method)
-        mc_samples = int(getattr(method, "test_samples", 1))
+        mc_samples = method.test_passes
     net, _ = load_checkpoint(checkpoint, **expected)
     model_sha = file_sha256(checkpoint)
     heads: dict[str, Any] = {name: None}

@@ -26,13 +26,8 @@ from torch import nn
 from torch.utils.data import DataLoader, Dataset
 
 from reliocc.engine.settings import TrainSettings
-from reliocc.errors import ConfigError, ReliOccError
+from reliocc.errors import ConfigError, TrainingDiverged
 from reliocc.seeds import torch_generator
-
-
-
-class TrainingDiverged(ReliOccError, FloatingPointError):
-    """The loss became NaN or infinite."""
 
 
 @dataclass(kw_only=True)

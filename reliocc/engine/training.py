@@ -24,9 +24,10 @@ from reliocc.engine.train import EpochRecord, train_model
 from reliocc.losses.objective import Objective
 from reliocc.losses.occupancy import class_weights
 from reliocc.models.checkpoint import save_checkpoint
-from reliocc.models.config import Architecture, Method, is_trivial
+from reliocc.methods.base import Method
+from reliocc.models.config import Architecture
 from reliocc.models.factory import build_model
-from reliocc.models.trivial import PriorPredictor, location_log_prior, voxel_class_counts
+from reliocc.models.trivial import location_log_prior, voxel_class_counts
 
 
 @dataclass(kw_only=True)
@@ -53,7 +54,7 @@ def train_to_files(
     dataset: OccupancyDataset,
     *,
     architecture: Architecture | None,
-    method: Method | None,
+    method: Method,
     settings: TrainSettings,
     seed: int,
     fingerprint: str,
@@ -67,7 +68,8 @@ def train_to_files(
 
     Args:
         dataset: the train split.
-        architecture, method: the network's settings (None for ``empty`` / ``prior``).
+        architecture, method: the network's settings (a reference predictor: no architecture, its
+            ``reliocc.methods.references`` method; it is fitted from the training labels).
         settings: optimisation settings; ``seed`` the master seed (initial weights, order, noise).
         fingerprint: the data's manifest hash, stored in the checkpoint.
         checkpoint: where the checkpoint goes; ``log`` the per-epoch CSV (networks only).
@@ -76,12 +78,11 @@ def train_to_files(
     """
     start = time.perf_counter()
     counts = training_label_counts(dataset)
-    if is_trivial(name):
-        net = PriorPredictor(dataset.model_grid, NUM_CLASSES, location_log_prior(counts)) if name == "prior" \
-            else build_model(name, dataset.model_grid)
+    if method.reference:
+        net = build_model(name, dataset.model_grid, label_counts=counts)
         digest = save_checkpoint(checkpoint, net, data_manifest_sha256=fingerprint) if _rank() == 0 else None
         return TrainingResult(checkpoint_sha256=digest, wall_time_s=time.perf_counter() - start)
-    assert architecture is not None and method is not None
+    assert architecture is not None
     weights = class_weights(counts.sum(dim=(1, 2, 3)))
     net = build_model(name, dataset.model_grid, architecture=architecture, method=method, seed=seed)
     if architecture.location_prior:

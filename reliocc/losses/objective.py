@@ -1,4 +1,4 @@
-"""The training objective of each online method, as one module (DDP wraps it whole).
+"""The training objective of every online method, as one module (DDP wraps it whole).
 
     L_occ = a_ce CE_w + a_geo L_scal^geo + a_sem L_scal^sem      (weights from ``train.occupancy_loss``)
 
@@ -7,7 +7,8 @@
     hau             L = L_occ + weight L_hau
     dul             L = L_occ + weight CE_w(head(v + sigma eps)) + kl_weight KL
 
-See ``reliocc.losses.occupancy`` for the L_occ terms. The uncertainty terms use
+See ``reliocc.losses.occupancy`` for the L_occ terms; each method's own terms are its
+``losses`` (``reliocc.methods``), added in order with their weights. The uncertainty terms use
 the same class weights as CE_w so that they do not undo its class balancing. Every term is
 computed on the valid voxels (label != 255) of the batch, pooled.
 """
@@ -17,39 +18,23 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from reliocc.engine.settings import OccupancyLossWeights
 from reliocc.errors import ConfigError
-from reliocc.losses.occupancy import gather_voxels, occupancy_loss, valid_voxels, weighted_cross_entropy
-from reliocc.losses.uncertainty import (
-    absolute_uncertainty_loss,
-    gaussian_kl,
-    hau_loss,
-    relative_uncertainty_loss,
-    standard_normal_like,
-)
-from reliocc.models.config import DULMethod, HAUMethod, Method, ReliOccMethod
+from reliocc.losses.occupancy import gather_voxels, occupancy_loss, valid_voxels
+from reliocc.losses.weights import OccupancyLossWeights
 
 OCCUPANCY_TERMS = ("ce", "geo_scal", "sem_scal")
 
 
-def loss_terms(method: Method) -> tuple[str, ...]:
-    """Names of the logged terms of ``method``, in CSV column order (the total is ``loss``)."""
-    if isinstance(method, ReliOccMethod):
-        extra = (("au",) if method.alpha > 0 else ()) + (("ru",) if method.beta > 0 else ())
-    elif isinstance(method, HAUMethod):
-        extra = ("hau",)
-    elif isinstance(method, DULMethod):
-        extra = ("dul_ce", "kl")
-    else:
-        extra = ()
-    return OCCUPANCY_TERMS + extra
+def loss_terms(method) -> tuple[str, ...]:
+    """Names of the logged terms of ``method`` (a ``reliocc.methods`` method), in CSV column order (the total is ``loss``)."""
+    return OCCUPANCY_TERMS + tuple(method.loss_terms())
 
 
 class Objective(nn.Module):
     """``forward(batch, generator) -> (total loss, {term: detached scalar})`` for ``model``.
 
     Args:
-        model: an ``OccupancyNet`` (its ``method`` selects the terms).
+        model: an ``OccupancyNet`` (its ``method`` gives the terms beside L_occ).
         class_weights: (C,) weights of CE_w and the uncertainty terms, or None for uniform.
         occupancy_weights: weights of L_occ's terms (None: all 1, MonoScene's).
     """
@@ -61,7 +46,7 @@ class Objective(nn.Module):
         w = occupancy_weights or OccupancyLossWeights(ce=1.0, geo_scal=1.0, sem_scal=1.0)
         self.occupancy_weights = {name: float(getattr(w, name)) for name in OCCUPANCY_TERMS}
         self.model = model
-        self.method: Method = model.method
+        self.method = model.method
         if class_weights is not None:
             class_weights = torch.as_tensor(class_weights, dtype=torch.float32)
             if class_weights.shape != (model.num_classes,):
@@ -75,23 +60,11 @@ class Objective(nn.Module):
         w = self.class_weights
         terms = occupancy_loss(logits, labels, w)
         total = sum(self.occupancy_weights[name] * terms[name] for name in OCCUPANCY_TERMS)
-        method = self.method
-        if isinstance(method, (ReliOccMethod, HAUMethod, DULMethod)):
+        if self.method.has_sigma:
             features = gather_voxels(out.features, mask)
             sigma = self.model.uncertainty(features)  # (N, 1) or (N, D)
-            if isinstance(method, ReliOccMethod):
-                if method.alpha > 0:
-                    terms["au"] = absolute_uncertainty_loss(logits, sigma, labels, w, generator)
-                    total = total + method.alpha * terms["au"]
-                if method.beta > 0:
-                    terms["ru"] = relative_uncertainty_loss(features, sigma, labels, self.model.head, w, generator)
-                    total = total + method.beta * terms["ru"]
-            elif isinstance(method, HAUMethod):
-                terms["hau"] = hau_loss(logits, sigma, labels, w, method.samples, generator)
-                total = total + method.weight * terms["hau"]
-            else:
-                noisy = features + sigma * standard_normal_like(features, generator)
-                terms["dul_ce"] = weighted_cross_entropy(self.model.head(noisy), labels, w)
-                terms["kl"] = gaussian_kl(features, sigma)
-                total = total + method.weight * terms["dul_ce"] + method.kl_weight * terms["kl"]
+            for name, weight, value in self.method.losses(logits=logits, labels=labels, features=features, sigma=sigma,
+                                                          head=self.model.head, class_weights=w, generator=generator):
+                terms[name] = value
+                total = total + weight * value
         return total, {name: terms[name].detach() for name in self.terms}

@@ -19,7 +19,6 @@ input, not the output, is clamped so that a zero ratio gives a zero, not a NaN, 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 
 import torch
 import torch.nn.functional as F
@@ -48,22 +47,6 @@ def class_weights(counts: torch.Tensor) -> torch.Tensor:
         raise ConfigError(f"class counts must be a 1-D tensor of finite non-negative values, got {counts.tolist()}")
     counts = counts.clamp(min=_MIN_COUNT)
     return (1.0 / torch.log(counts + 0.001)).to(torch.float32)
-
-
-def count_classes(volumes: Iterable[torch.Tensor], num_classes: int) -> torch.Tensor:
-    """(C,) int64 number of voxels of each class over label volumes of any shape (255 skipped).
-
-    Raises:
-        ConfigError: a label outside 0..C-1 and 255.
-    """
-    counts = torch.zeros(num_classes, dtype=torch.int64)
-    for volume in volumes:
-        flat = torch.as_tensor(volume).reshape(-1).long()
-        flat = flat[flat != IGNORE]
-        if flat.numel() and (int(flat.min()) < 0 or int(flat.max()) >= num_classes):
-            raise ConfigError(f"labels must be in 0..{num_classes - 1} or {IGNORE}, got {int(flat.min())}..{int(flat.max())}")
-        counts += torch.bincount(flat, minlength=num_classes)
-    return counts
 
 
 def valid_voxels(logits: torch.Tensor, labels: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

@@ -21,7 +21,9 @@ from torch import nn
 from reliocc.atomic import atomic_file
 from reliocc.data.grid import VoxelGrid
 from reliocc.errors import CheckpointError, ConfigError
-from reliocc.models.config import Architecture, Method, parse_method
+from reliocc.methods.base import Method
+from reliocc.methods.registry import parse_method
+from reliocc.models.config import Architecture
 from reliocc.models.factory import build_model
 
 FORMAT = "reliocc-checkpoint"

@@ -1,31 +1,20 @@
-"""Network architecture and online-method settings: frozen dataclasses with their range checks.
+"""The network architecture: a frozen dataclass with its range checks (the online methods: ``reliocc.methods``).
 
-``reliocc.schema.parse`` builds them from mappings (``params.models.architecture``,
-``params.models.online[name]``, checkpoint metadata); unknown or missing keys and out-of-domain
-values are a ``ConfigError`` naming the key. Every value comes from params.yaml: no defaults.
+``reliocc.schema.parse`` builds it from a mapping (``params.models.architecture``, checkpoint
+metadata); unknown or missing keys and out-of-domain values are a ``ConfigError`` naming the key.
+Every value comes from params.yaml: no defaults.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Annotated, Any, ClassVar, Literal, Union
-
-import pydantic
+from typing import Any
 
 from reliocc.errors import ConfigError
 from reliocc.schema import parse
 
 FUSIONS = ("mean", "mean_max", "mean_max_var", "surface")
 """How the features sampled from the T frames are pooled per voxel (``surface`` needs ``geometry``)."""
-TRIVIAL_MODELS = ("empty", "prior")
-"""The reference predictors (``reliocc.models.trivial``): every voxel empty, the per-voxel training prior."""
-
-
-def is_trivial(name: str) -> bool:
-    """Whether ``name`` is a reference predictor (no architecture, no method, nothing learned)."""
-    return name in TRIVIAL_MODELS
-
-
 def _positive(where: str, **values: float) -> None:
     for key, value in values.items():
         if not value > 0:
@@ -107,96 +96,8 @@ class Architecture:
         return out
 
 
-@dataclass(frozen=True, kw_only=True)
-class Method:
-    """Base of the online methods: what is trained beside L_occ; ``method`` names the kind."""
-
-    has_sigma: ClassVar[bool] = False
-    test_time_keys: ClassVar[tuple[str, ...]] = ()
-    """Keys that change evaluation only (not the trained weights): ignored by checkpoint checks."""
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    def training_dict(self) -> dict[str, Any]:
-        return {k: v for k, v in self.to_dict().items() if k not in self.test_time_keys}
-
-
-@dataclass(frozen=True, kw_only=True)
-class BaselineMethod(Method):
-    """The plain network trained with L_occ."""
-
-    method: Literal["baseline"]
-
-
-@dataclass(frozen=True, kw_only=True)
-class ReliOccMethod(Method):
-    """ReliOcc online: L_occ + alpha L_au + beta L_ru; sigma from an MLP on v (paper: 4.0, 6.0)."""
-
-    has_sigma: ClassVar[bool] = True
-    method: Literal["reliocc"]
-    alpha: float
-    beta: float
-    sigma_hidden: int
-
-    def __post_init__(self) -> None:
-        _non_negative("reliocc", alpha=self.alpha, beta=self.beta)
-        _positive("reliocc", sigma_hidden=self.sigma_hidden)
-
-
-@dataclass(frozen=True, kw_only=True)
-class HAUMethod(Method):
-    """HAU: scalar sigma from a linear layer on v; L_occ + weight * L_hau with T samples."""
-
-    has_sigma: ClassVar[bool] = True
-    method: Literal["hau"]
-    weight: float
-    samples: int
-
-    def __post_init__(self) -> None:
-        _positive("hau", weight=self.weight, samples=self.samples)
-
-
-@dataclass(frozen=True, kw_only=True)
-class DULMethod(Method):
-    """DUL: per-dimension feature sigma; L_occ + weight * CE_w(head(v + sigma eps)) + kl_weight * KL."""
-
-    has_sigma: ClassVar[bool] = True
-    method: Literal["dul"]
-    weight: float
-    kl_weight: float
-
-    def __post_init__(self) -> None:
-        _positive("dul", weight=self.weight)
-        _non_negative("dul", kl_weight=self.kl_weight)
-
-
-@dataclass(frozen=True, kw_only=True)
-class MCDMethod(Method):
-    """MC dropout: dropout on c (BEV output per voxel) and on v's learned channels; K passes at test time."""
-
-    test_time_keys: ClassVar[tuple[str, ...]] = ("test_samples",)
-    method: Literal["mcd"]
-    dropout: float
-    test_samples: int
-
-    def __post_init__(self) -> None:
-        if not 0.0 < self.dropout < 1.0:
-            raise ConfigError(f"mcd.dropout must be in (0, 1), got {self.dropout!r}")
-        _positive("mcd", test_samples=self.test_samples)
-
-
-OnlineMethod = Annotated[
-    Union[BaselineMethod, ReliOccMethod, HAUMethod, DULMethod, MCDMethod], pydantic.Field(discriminator="method")
-]
-"""Any online method, told apart by its ``method`` key (the type params.yaml's models.online holds)."""
-
-
 def parse_architecture(values: Any) -> Architecture:
     """``models.architecture`` as an ``Architecture`` (ConfigError on a bad key or value)."""
     return parse(Architecture, values, "models.architecture")
 
 
-def parse_method(name: str, values: Any) -> Method:
-    """One online model's settings ``models.online[name]`` as its method dataclass."""
-    return parse(OnlineMethod, values, f"models.online.{name}")

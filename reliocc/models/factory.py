@@ -9,9 +9,12 @@ from torch import nn
 
 from reliocc.classes import NUM_CLASSES
 from reliocc.data.grid import VoxelGrid
-from reliocc.models.config import Architecture, Method, parse_architecture, parse_method
+from reliocc.methods.base import Method
+from reliocc.methods.references import is_reference
+from reliocc.methods.registry import parse_method
+from reliocc.models.config import Architecture, parse_architecture
 from reliocc.models.occnet import OccupancyNet
-from reliocc.models.trivial import EmptyPredictor, PriorPredictor
+from reliocc.models.trivial import EmptyPredictor, PriorPredictor, location_log_prior
 
 
 def build_model(
@@ -22,22 +25,25 @@ def build_model(
     method: Method | dict[str, Any] | None = None,
     num_classes: int = NUM_CLASSES,
     seed: int = 0,
+    label_counts: torch.Tensor | None = None,
 ) -> nn.Module:
     """Build ``name`` on ``grid`` (the model grid).
 
     Args:
-        name: the model's name; ``empty`` and ``prior`` are the trivial predictors (the prior
-            starts uniform; fit it with ``fit_prior``), any other name is a network.
+        name: the model's name; ``empty`` and ``prior`` are the reference predictors
+            (``reliocc.methods.references``; the prior from ``label_counts``, uniform without), any
+            other name is a network.
         grid: the model grid (the stored grid downsampled by ``data.grid_downsample``).
         architecture: ``params.models.architecture`` (a dataclass or its mapping; networks only).
         method: ``params.models.online[name]`` (a dataclass or its mapping; networks only).
         num_classes: C = S + 1.
         seed: initial weights come from ``torch.Generator().manual_seed(seed)``.
+        label_counts: (C, X, Y, Z) per-voxel class counts of the training labels (the prior's fit).
     """
-    if name == "empty":
-        return EmptyPredictor(grid, num_classes)
-    if name == "prior":
-        return PriorPredictor(grid, num_classes)
+    if is_reference(name):
+        if name == "empty":
+            return EmptyPredictor(grid, num_classes)
+        return PriorPredictor(grid, num_classes, None if label_counts is None else location_log_prior(label_counts))
     arch = architecture if isinstance(architecture, Architecture) else parse_architecture(architecture)
     settings = method if isinstance(method, Method) else parse_method(name, method)
     # Layer constructors draw torch's default init from the global RNG; fork_rng restores its

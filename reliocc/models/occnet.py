@@ -24,7 +24,8 @@ from torch import nn
 
 from reliocc.data.grid import VoxelGrid
 from reliocc.errors import ConfigError
-from reliocc.models.config import Architecture, DULMethod, HAUMethod, MCDMethod, Method, ReliOccMethod
+from reliocc.methods.base import Method
+from reliocc.models.config import Architecture
 from reliocc.models.bev import BevNet
 from reliocc.models.encoder import ImageEncoder
 from reliocc.models.initialisation import init_parameters
@@ -123,14 +124,9 @@ class OccupancyNet(nn.Module):
         uniform = torch.full((self.prior_channels, grid.num_voxels), -math.log(num_classes))
         self.register_buffer("location_log_prior", uniform)
         self.head = nn.Linear(self.feature_dim, num_classes)
-        self.uncertainty: SigmaHead | None = None
-        if isinstance(method, ReliOccMethod):
-            self.uncertainty = SigmaHead(self.feature_dim, hidden=method.sigma_hidden)
-        elif isinstance(method, HAUMethod):
-            self.uncertainty = SigmaHead(self.feature_dim, hidden=0)
-        elif isinstance(method, DULMethod):
-            self.uncertainty = SigmaHead(self.feature_dim, hidden=0, out_dim=self.feature_dim)
-        self.dropout = method.dropout if isinstance(method, MCDMethod) else 0.0
+        head = method.sigma_head(self.feature_dim)
+        self.uncertainty: SigmaHead | None = None if head is None else SigmaHead(self.feature_dim, **head)
+        self.dropout = method.dropout_rate
 
     def initialise(self, generator: torch.Generator) -> None:
         """Draw every weight from ``generator``; with the location prior, start the head as the prior."""

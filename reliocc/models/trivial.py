@@ -14,7 +14,6 @@ from torch import nn
 from reliocc.classes import EMPTY, IGNORE
 from reliocc.data.grid import VoxelGrid
 from reliocc.errors import ConfigError
-from reliocc.models.config import TRIVIAL_MODELS
 from reliocc.models.outputs import OccOutput
 
 _NEG = -1.0e4
@@ -40,7 +39,7 @@ class EmptyPredictor(_Trivial):
     """Predicts ``EMPTY`` with probability 1 at every voxel."""
 
     def __init__(self, grid: VoxelGrid, num_classes: int) -> None:
-        super().__init__(TRIVIAL_MODELS[0], grid, num_classes)
+        super().__init__("empty", grid, num_classes)
 
     def forward(self, inputs, **_: object) -> OccOutput:
         images = inputs.images
@@ -58,7 +57,7 @@ class PriorPredictor(_Trivial):
     """
 
     def __init__(self, grid: VoxelGrid, num_classes: int, log_prior: torch.Tensor | None = None) -> None:
-        super().__init__(TRIVIAL_MODELS[1], grid, num_classes)
+        super().__init__("prior", grid, num_classes)
         if log_prior is None:
             log_prior = torch.full((num_classes, *grid.shape), -float(torch.log(torch.tensor(float(num_classes)))))
         if tuple(log_prior.shape) != (num_classes, *grid.shape):

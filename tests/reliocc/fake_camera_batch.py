@@ -44,10 +44,10 @@ METHODS = {
 def small_model(name: str, *, seed: int = 0, arch: dict | None = None, method: dict | None = None,
                 grid: VoxelGrid = GRID) -> torch.nn.Module:
     """``build_model`` with ``SMALL_ARCH`` and ``METHODS[name]`` unless given (trivial names take neither)."""
-    from reliocc.models.config import is_trivial
+    from reliocc.methods.references import is_reference
     from reliocc.models.factory import build_model
 
-    if is_trivial(name):
+    if is_reference(name):
         return build_model(name, grid)
     return build_model(name, grid, architecture=arch or SMALL_ARCH, method=method or METHODS[name], seed=seed)
 

@@ -12,8 +12,10 @@ import torch
 
 from reliocc.classes import NUM_CLASSES
 from reliocc.engine.logs import write_training_log
-from reliocc.engine.settings import OccupancyLossWeights, TrainSettings
-from reliocc.engine.train import EpochBatches, TrainingDiverged, cosine_lr, train_model
+from reliocc.engine.settings import TrainSettings
+from reliocc.losses.weights import OccupancyLossWeights
+from reliocc.engine.train import EpochBatches, cosine_lr, train_model
+from reliocc.errors import TrainingDiverged
 from reliocc.errors import ConfigError
 from reliocc.losses.objective import Objective
 from reliocc.models.checkpoint import file_sha256, save_checkpoint

@@ -10,7 +10,8 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
-from reliocc.engine.settings import OccupancyLossWeights, TrainSettings
+from reliocc.engine.settings import TrainSettings
+from reliocc.losses.weights import OccupancyLossWeights
 from reliocc.engine.train import train_model
 from reliocc.losses.objective import Objective
 from reliocc.models.factory import build_model

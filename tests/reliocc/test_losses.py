@@ -9,14 +9,14 @@ import torch
 import torch.nn.functional as F
 
 from reliocc.classes import IGNORE, NUM_CLASSES
-from reliocc.engine.settings import OccupancyLossWeights
+from reliocc.losses.weights import OccupancyLossWeights
 from reliocc.errors import ConfigError
 from reliocc.schema import parse
 from reliocc.losses.objective import Objective, loss_terms
 from reliocc.losses.occupancy import class_weights, geo_scal_loss, occupancy_loss, sem_scal_loss, valid_voxels, weighted_cross_entropy
 from reliocc.losses.uncertainty import absolute_uncertainty_loss, gaussian_kl, hau_loss, mix_pairs, relative_uncertainty_loss
 from reliocc.models.factory import build_model
-from reliocc.models.config import parse_method
+from reliocc.methods.registry import parse_method
 
 from tests.reliocc.fake_camera_batch import METHODS, small_model, GRID, SMALL_ARCH, make_batch
 

@@ -12,7 +12,8 @@ import torch
 from reliocc.classes import NUM_CLASSES
 from reliocc.errors import ConfigError
 from reliocc.losses.objective import Objective
-from reliocc.models.config import parse_architecture, parse_method
+from reliocc.methods.registry import parse_method
+from reliocc.models.config import parse_architecture
 from reliocc.models.trivial import fit_prior, location_log_prior, voxel_class_counts
 from reliocc.models.lifting import fuse_frames, positional_encoding, project_points, sample_features
 from reliocc.models.uncertainty import generator_dropout

@@ -11,7 +11,9 @@ import torch
 from reliocc.classes import NUM_CLASSES
 from reliocc.errors import CheckpointError
 from reliocc.data.manifest import manifest_hash
-from reliocc.models.config import Method, parse_architecture, parse_method
+from reliocc.methods.base import Method
+from reliocc.methods.registry import parse_method
+from reliocc.models.config import parse_architecture
 from reliocc.models.checkpoint import load_checkpoint, read_checkpoint, save_checkpoint
 from reliocc.models.factory import build_model
 from reliocc.models.trivial import fit_prior

@@ -29,7 +29,8 @@ from reliocc.engine.logs import write_training_log
 from reliocc.engine.train import EpochRecord
 from reliocc.errors import CheckpointError
 from reliocc.models.checkpoint import file_sha256, load_checkpoint
-from reliocc.models.config import Architecture, Method
+from reliocc.methods.base import Method
+from reliocc.models.config import Architecture
 from reliocc.models.outputs import VoxelOutputs
 from reliocc.seeds import torch_generator
 

@@ -1,0 +1,120 @@
+"""The project's static import graph: which of its files a module can execute.
+
+Every ``import`` statement counts, those inside functions too, plus ``importlib.import_module``
+with a literal name, and with a name built from a literal prefix (``f"corruptions.plugins.{name}"``):
+that one reaches every module of the named package. Importing a module also runs its parent
+packages' ``__init__``. The graph over-approximates what a run executes, so code that a module
+reaches can never change without the module's dependents knowing.
+
+Used by the evaluation's fingerprint (``reliocc.engine.condition``: the code evaluation reaches),
+and by the developer tools that write and check the DVC stages' code deps and the layers
+(``tools/``).
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+from collections.abc import Iterable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+"""The folder holding the project's packages."""
+PACKAGES = ("reliocc", "corruptions", "pipeline")
+
+
+def module_path(name: str, root: Path = ROOT, packages: tuple[str, ...] = PACKAGES) -> Path | None:
+    """The file of project module ``name`` (a package's ``__init__.py``), or None when not ours."""
+    if not name or name.split(".")[0] not in packages:
+        return None
+    base = root.joinpath(*name.split("."))
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def module_name(path: Path, root: Path = ROOT) -> str:
+    parts = path.relative_to(root).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def package_modules(package: str, root: Path = ROOT) -> list[str]:
+    """Every module of a package (its ``__init__`` and everything below it)."""
+    folder = root.joinpath(*package.split("."))
+    return sorted(module_name(p, root) for p in folder.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def _dynamic_target(call: ast.Call) -> tuple[str, bool] | None:
+    """``importlib.import_module(X)``: (the literal name, False) or (the literal prefix of a built name, True)."""
+    func = call.func
+    named = (isinstance(func, ast.Attribute) and func.attr == "import_module") or (
+        isinstance(func, ast.Name) and func.id == "import_module")
+    if not named or not call.args:
+        return None
+    arg = call.args[0]
+    if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+        return arg.value, False
+    if isinstance(arg, ast.JoinedStr) and arg.values and isinstance(arg.values[0], ast.Constant):
+        return str(arg.values[0].value).rstrip("."), True
+    if isinstance(arg, ast.BinOp) and isinstance(arg.left, ast.Constant) and isinstance(arg.left.value, str):
+        return arg.left.value.rstrip("."), True
+    return None
+
+
+@functools.lru_cache(maxsize=None)
+def direct_imports(name: str, root: Path = ROOT, packages: tuple[str, ...] = PACKAGES) -> frozenset[str]:
+    """Project modules that module ``name`` imports anywhere in its file (static imports and importlib)."""
+    path = module_path(name, root, packages)
+    if path is None:
+        return frozenset()
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - node.level + 1]
+                source = ".".join(base + ([node.module] if node.module else []))
+            else:
+                source = node.module or ""
+            for alias in node.names:  # ``from pkg import sub`` imports pkg.sub; ``from pkg import name`` pkg itself
+                sub = f"{source}.{alias.name}"
+                found.add(sub if module_path(sub, root, packages) is not None else source)
+        elif isinstance(node, ast.Call):
+            target = _dynamic_target(node)
+            if target is not None:
+                target_name, prefix = target
+                if prefix and module_path(target_name, root, packages) is not None:
+                    found.update(package_modules(target_name, root))
+                elif not prefix:
+                    found.add(target_name)
+    found.discard(name)
+    return frozenset(m for m in found if module_path(m, root, packages) is not None)
+
+
+def parents(name: str) -> list[str]:
+    """The packages whose ``__init__`` runs before module ``name`` (``a.b.c`` -> ``a``, ``a.b``)."""
+    parts = name.split(".")
+    return [".".join(parts[:i]) for i in range(1, len(parts))]
+
+
+def reached_modules(entries: Iterable[str], root: Path = ROOT, packages: tuple[str, ...] = PACKAGES) -> set[str]:
+    """Every project module that importing ``entries`` can execute (imports and parent packages)."""
+    seen: set[str] = set()
+    todo = list(entries)
+    while todo:
+        name = todo.pop()
+        if name in seen or module_path(name, root, packages) is None:
+            continue
+        seen.add(name)
+        todo.extend(direct_imports(name, root, packages))
+        todo.extend(parents(name))
+    return seen
+
+
+def reached_files(entries: Iterable[str], root: Path = ROOT, packages: tuple[str, ...] = PACKAGES) -> set[Path]:
+    """The files of :func:`reached_modules`."""
+    return {module_path(m, root, packages) for m in reached_modules(entries, root, packages)}  # type: ignore[misc]
