@@ -160,6 +160,7 @@ stages:
       - reliocc/engine/train.py
       - reliocc/engine/training.py
       - reliocc/errors.py
+      - reliocc/layout.py
       - reliocc/losses
       - reliocc/methods
       - reliocc/metrics/__init__.py
@@ -236,6 +237,7 @@ stages:
         - reliocc/engine/train.py
         - reliocc/engine/training.py
         - reliocc/errors.py
+        - reliocc/layout.py
         - reliocc/losses
         - reliocc/methods
         - reliocc/metrics/__init__.py
@@ -360,10 +362,7 @@ stages:
   evaluate:
     foreach: ${evaluate.conditions}
     do:
-      cmd: >-
-        reliocc evaluate condition --params params.yaml --condition ${key} --data data/dataset
-        --images data/conditions/${key} --stereo data/conditions/${key} --models-dir models
-        --out-dir reports/metrics/${key} --samples-dir artifacts/samples/${key} --states-dir artifacts/states/${key}
+      cmd: reliocc evaluate condition --params params.yaml --condition ${key}
       deps:
         - data/dataset/manifest.json
         - data/conditions/${key}
@@ -399,6 +398,7 @@ stages:
         - reliocc/engine/train.py
         - reliocc/errors.py
         - reliocc/imports.py
+        - reliocc/layout.py
         - reliocc/losses/__init__.py
         - reliocc/losses/occupancy.py
         - reliocc/losses/uncertainty.py
@@ -481,7 +481,11 @@ stages:
       - reliocc/data/semantickitti.py
       - reliocc/data/synthetic/__init__.py
       - reliocc/data/synthetic/config.py
+      - reliocc/engine/__init__.py
+      - reliocc/engine/settings.py
       - reliocc/errors.py
+      - reliocc/losses/__init__.py
+      - reliocc/losses/weights.py
       - reliocc/methods/__init__.py
       - reliocc/methods/base.py
       - reliocc/methods/references.py

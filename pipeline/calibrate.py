@@ -90,8 +90,7 @@ def calibrate(
     logs = file_paths(names, log, log_dir, "log", ".csv")
     base = p.evaluate.calibration_base
     torch.set_num_threads(p.calibrate.threads)
-    dataset, fingerprint = open_split(data, CALIB_SPLIT, window=p.data.window, image_size=p.data.image_size,
-                                      grid_downsample=p.data.grid_downsample, stereo_root=stereo)
+    dataset, fingerprint = open_split(data, CALIB_SPLIT, **p.data.sample_args(), stereo_root=stereo)
     result = calibrate_to_files(
         checkpoint, dataset, base_name=base, architecture=p.models.architecture, method=p.models.online[base],
         fingerprint=fingerprint, methods=paths, configs=p.models.offline, fit=p.calibrate.fit,

@@ -22,7 +22,7 @@ COMMANDS: dict[str, str] = {
     "train": "pipeline.train",
     "calibrate": "pipeline.calibrate",
     "evaluate": "pipeline.evaluate",
-    "run": "pipeline.run",
+    "run": "pipeline.evaluate_model",  # an alias of `reliocc evaluate model`
     "report": "pipeline.report",
 }
 """Command name -> the module whose ``app`` (a typer app) implements it."""

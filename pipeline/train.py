@@ -45,27 +45,24 @@ def train(
     from reliocc.data.dataset import open_split
     from reliocc.engine.training import epoch_validation, join_process_group, leave_process_group, train_to_files
     from reliocc.outputs import check_output
-    from reliocc.seeds import seed_folder
+    from reliocc.layout import Layout
 
     p = load(params, sets, device=str, data=DataParams, models=NetworkParams, train=TrainSettings)
     method = p.models.method(model)
     seed = p.train.seeds[0] if seed is None else seed
-    folder = "reference" if method.reference else seed_folder(seed)
-    out = out or Path("models") / folder / f"{model}.pt"
-    log = None if method.reference else log or Path("reports/train") / folder / f"{model}.csv"
+    layout = Layout()
+    out = out or layout.checkpoint(model, None if method.reference else seed)
+    log = None if method.reference else log or layout.train_log(model, seed)
     for target in (out, log):
         if target is not None:
             check_output(target, inputs=[data, stereo, val_images, val_stereo], folder=False)
     world, local_rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("LOCAL_RANK", "0"))
     device = join_process_group(resolve_device(p.device), world, local_rank)
     torch.set_num_threads(p.train.threads)
-    dataset, fingerprint = open_split(data, "train", window=p.data.window, image_size=p.data.image_size,
-                                      grid_downsample=p.data.grid_downsample, stereo_root=stereo)
+    dataset, fingerprint = open_split(data, "train", **p.data.sample_args(), stereo_root=stereo)
     after_epoch = None
     if not method.reference and p.train.val_every:
-        val, _ = open_split(data, "val", window=p.data.window, image_size=p.data.image_size,
-                            grid_downsample=p.data.grid_downsample, image_root=val_images,
-                            stereo_root=val_stereo or stereo)
+        val, _ = open_split(data, "val", **p.data.sample_args(), image_root=val_images, stereo_root=val_stereo or stereo)
         after_epoch = epoch_validation(val, every=p.train.val_every, batch_size=p.train.batch_size, device=device)
     result = train_to_files(
         model, dataset, architecture=None if method.reference else p.models.architecture,
@@ -76,7 +73,7 @@ def train(
     leave_process_group()
     if result.checkpoint_sha256 is None:  # not rank 0
         return
-    record_timing("train", f"{model}-{folder}", result.wall_time_s, scans=len(dataset), world_size=world)
+    record_timing("train", f"{model}-{out.parent.name}", result.wall_time_s, scans=len(dataset), world_size=world)
     what = f"{p.train.epochs} epochs, final loss {result.records[-1].loss:.4f}" if result.records else "fitted"
     typer.echo(f"{model}: {what} on {len(dataset)} training scans x {world} rank(s) in {result.wall_time_s:.1f} s "
                f"-> {out} ({result.checkpoint_sha256[:12]})")

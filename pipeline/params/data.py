@@ -32,3 +32,8 @@ class DataParams(StrictModel):
     splits: SplitSequences
     workers: int = Field(ge=1)
     synthetic: SyntheticConfig
+
+    def sample_args(self) -> dict[str, Any]:
+        """What every sample of a split needs (``reliocc.data.dataset.open_split``'s keyword arguments):
+        ``window``, ``image_size`` and ``grid_downsample``; every command opens its splits with them."""
+        return {"window": self.window, "image_size": tuple(self.image_size), "grid_downsample": self.grid_downsample}

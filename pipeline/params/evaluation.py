@@ -17,6 +17,7 @@ from corruptions.errors import CorruptionError
 from corruptions.registry import CLEAN, parse_condition
 from pipeline.params.base import StrictModel
 from reliocc.calibration.config import METHOD_SECTIONS
+from reliocc.engine.settings import EvaluationSettings
 from reliocc.methods.references import REFERENCES
 
 CLEAN_PARAMS_KEY = "corruptions.seed"
@@ -111,6 +112,14 @@ class EvaluateParams(StrictModel):
             raise ValueError(f"states.prr_bins ({self.states.prr_bins}) must divide metrics.prr_bins "
                              f"({self.metrics.prr_bins}): a scan's PRR histogram is the fine one coarsened")
         return self
+
+    def evaluation_settings(self, seed: int, *, states: bool = False, samples: bool = True) -> EvaluationSettings:
+        """The library's settings of one evaluation: ``seed`` draws MC dropout's test masks; ``states``
+        keeps every scan's tallies (``evaluate.states``); ``samples`` keeps ``save_samples`` scans."""
+        return EvaluationSettings(batch_size=self.batch_size, workers=self.workers, ece_bins=self.metrics.ece_bins,
+                                  prr_bins=self.metrics.prr_bins, save_samples=self.save_samples if samples else 0,
+                                  seed=seed, state_prr_bins=self.states.prr_bins if states else 0,
+                                  street_frames=self.states.street_frames)
 
     @model_validator(mode="after")
     def _calibration_base(self) -> EvaluateParams:

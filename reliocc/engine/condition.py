@@ -49,6 +49,14 @@ class Network:
     architecture: Architecture | None = None
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ConditionResult:
+    """Per head: ``status`` "evaluated" or "re-used"; ``documents`` the metrics documents of those evaluated."""
+
+    status: dict[str, str]
+    documents: dict[str, dict[str, Any]]
+
+
 def tree_digest(folder: Path) -> str:
     """sha256 over the relative paths and bytes of every file under ``folder`` (sorted)."""
     digest = hashlib.sha256()
@@ -101,12 +109,12 @@ def evaluate_condition(
     samples_dir: Path | None,
     states_dir: Path | None = None,
     reuse: bool = True,
-) -> dict[str, str]:
+) -> ConditionResult:
     """Evaluate ``networks`` (and ``calibrators`` on ``calibration_base``) under ``condition``; pass
     a ``CachedSamples`` to share the decoded frames (and stereo evidence) between calls.
 
     Returns:
-        {head: "evaluated" | "re-used"} for every head written.
+        {head: "evaluated" | "re-used"} for every head written, and the documents of those evaluated.
     """
     shared = {"condition": condition, "data": fingerprint, "inputs": inputs_digest, "settings": asdict(settings),
               "code": code_digest(), "torch": str(torch.__version__), "device": torch.device(device).type}
@@ -115,6 +123,7 @@ def evaluate_condition(
     extra_dirs = [d for d in (samples_dir, states_dir) if d is not None]
     cached = dataset if isinstance(dataset, CachedSamples) else CachedSamples(dataset)  # decoded once for every model
     status: dict[str, str] = {}
+    documents: dict[str, dict[str, Any]] = {}
     for net in networks:
         sha = file_sha256(net.checkpoint)
         own = {"checkpoint": sha, "method": None if net.method.reference else net.method.to_dict(),
@@ -143,4 +152,5 @@ def evaluate_condition(
                     write_states(states_dir / f"{head}.npz", result.states[head])
                 write_json(out_dir / f"{head}.json", document)  # last: a document means its samples are there
                 status[head] = "evaluated"
-    return status
+                documents[head] = document
+    return ConditionResult(status=status, documents=documents)

@@ -21,35 +21,12 @@ from torch.utils.data import DataLoader
 from reliocc.calibration.files import load_calibrator
 from reliocc.data.dataset import OccupancyDataset, collate_samples
 from reliocc.engine.infer import run_evaluation, spread_samples
+from reliocc.engine.settings import EvaluationSettings
 from reliocc.engine.train import CachedSamples
 from reliocc.metrics.scan_states import ScanStates
 from reliocc.models.checkpoint import file_sha256, load_checkpoint
 from reliocc.methods.base import Method
 from reliocc.models.config import Architecture
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class EvaluationSettings:
-    """How a split is evaluated.
-
-    Attributes:
-        batch_size: scans per forward pass.
-        workers: DataLoader worker processes (results do not depend on it).
-        ece_bins, prr_bins: metric bins (``evaluate.metrics``).
-        save_samples: scans per head kept for the figures (0 = none), ``spread_samples`` over the streets.
-        seed: master seed of the MC-dropout test masks.
-        state_prr_bins: PRR bins of the per-scan states kept for the bootstrap (0 = no states).
-        street_frames: a sequence is split into streets of this many frames (0 = one per sequence).
-    """
-
-    batch_size: int
-    workers: int
-    ece_bins: int
-    prr_bins: int
-    save_samples: int
-    seed: int
-    state_prr_bins: int = 0
-    street_frames: int = 0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -1,4 +1,4 @@
-"""Training settings (``params.train``): frozen dataclasses with their range checks, torch-free."""
+"""Training and evaluation settings (``params.train``, ``params.evaluate``): frozen dataclasses, torch-free."""
 
 from __future__ import annotations
 
@@ -55,3 +55,27 @@ class TrainSettings:
                 raise ConfigError(f"train.{key} must be >= 0, got {getattr(self, key)!r}")
         if not 0 <= self.final_lr_ratio <= 1:
             raise ConfigError(f"train.final_lr_ratio must be in [0, 1], got {self.final_lr_ratio!r}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class EvaluationSettings:
+    """How a split is evaluated.
+
+    Attributes:
+        batch_size: scans per forward pass.
+        workers: DataLoader worker processes (results do not depend on it).
+        ece_bins, prr_bins: metric bins (``evaluate.metrics``).
+        save_samples: scans per head kept for the figures (0 = none), ``spread_samples`` over the streets.
+        seed: master seed of the MC-dropout test masks.
+        state_prr_bins: PRR bins of the per-scan states kept for the bootstrap (0 = no states).
+        street_frames: a sequence is split into streets of this many frames (0 = one per sequence).
+    """
+
+    batch_size: int
+    workers: int
+    ece_bins: int
+    prr_bins: int
+    save_samples: int
+    seed: int
+    state_prr_bins: int = 0
+    street_frames: int = 0

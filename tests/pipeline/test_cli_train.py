@@ -157,30 +157,37 @@ def test_mismatched_checkpoint_is_one_line(tiny_data: Path, trained: Path, tmp_p
 
 
 @pytest.mark.slow
-def test_evaluate_condition_reevaluates_only_what_changed(tiny_data: Path, trained: Path, tmp_path: Path) -> None:
-    args = ["evaluate", "condition", "--condition", "clean", "--params", TINY, "--data", tiny_data,
-            "--stereo", stereo_of(tiny_data), "--models-dir", trained / "models", "--out-dir", tmp_path / "m",
-            "--samples-dir", tmp_path / "s", "--states-dir", tmp_path / "st",
+def test_evaluate_condition_reevaluates_only_what_changed(tiny_data: Path, trained: Path, tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    project = tmp_path / "project"  # the pipeline's layout (reliocc.layout), relative to the working folder
+    (project / "data").mkdir(parents=True)
+    (project / "data" / "dataset").symlink_to(tiny_data)
+    (project / "models").symlink_to(trained / "models")
+    made = invoke("corrupt", "dataset", "--params", TINY, "--condition", "clean", "--data", tiny_data,
+                  "--out", project / "data" / "conditions" / "clean")
+    assert made.exit_code == 0, made.output
+    monkeypatch.chdir(project)
+    args = ["evaluate", "condition", "--condition", "clean", "--params", TINY,
             "--set", "evaluate.models=[baseline, mcd]", "--set", "evaluate.calibrators=[]"]
     first = invoke(*args)
     assert first.exit_code == 0, first.output
     assert "4 evaluated, 0 re-used" in first.output  # baseline, mcd, and the references empty and prior under clean
-    m = tmp_path / "m"
+    m, st, sa = project / "reports" / "metrics" / "clean", project / "artifacts" / "states" / "clean", project / "artifacts" / "samples" / "clean"
     written = sorted(str(p.relative_to(m)) for p in m.rglob("*.json"))
     assert written == ["empty.json", "prior.json", "seed0/baseline.json", "seed0/mcd.json"]  # references have no seed
-    states = read_states(tmp_path / "st" / "seed0" / "baseline.npz")  # every scan's tallies: their sum is the document's
+    states = read_states(st / "seed0" / "baseline.npz")  # every scan's tallies: their sum is the document's
     document = json.loads((m / "seed0" / "baseline.json").read_text())
     assert states.num_scans == document["run"]["num_samples"] and set(states.streets) <= {s.split("/")[0] for s in states.scans}
     assert point_metrics(states)["iou"] == document["metrics"]["iou"]
     assert point_metrics(states)["miou"] == document["metrics"]["miou"]
     # 1000 coarse PRR bins instead of 10000 move PRR by at most max n_b / (N - E) (docs/statistics.md): ~0.3 pp here
     assert point_metrics(states)["prr_sem"] == pytest.approx(document["metrics"]["prr_sem"], abs=5e-3)
-    assert (tmp_path / "st" / "prior.npz").is_file() and (tmp_path / "s" / "seed0" / "mcd.npz").is_file()
+    assert (st / "prior.npz").is_file() and (sa / "seed0" / "mcd.npz").is_file()
     before = {p: p.read_bytes() for p in m.rglob("*.json")}
     again = invoke(*args)
     assert "0 evaluated, 4 re-used" in again.output
     assert {p: p.read_bytes() for p in m.rglob("*.json")} == before
-    (tmp_path / "st" / "prior.npz").unlink()  # an incomplete result is evaluated again
+    (st / "prior.npz").unlink()  # an incomplete result is evaluated again
     assert "1 evaluated, 3 re-used" in invoke(*args).output
     changed = invoke(*args, "--set", "models.online.mcd.test_samples=3")  # a test-time setting of one model
     assert "1 evaluated, 3 re-used" in changed.output
@@ -189,7 +196,12 @@ def test_evaluate_condition_reevaluates_only_what_changed(tiny_data: Path, train
     assert "4 evaluated, 0 re-used" in forced.output
     assert (m / "seed0" / "baseline.json").read_bytes() == before[m / "seed0" / "baseline.json"]  # same bytes recomputed
     missing = invoke(*args, "--set", "train.seeds=[0, 1]")  # seed 1 was never trained: one line naming the file
-    assert missing.exit_code == 1 and "seed1/baseline.pt" in missing.output
+    assert missing.exit_code == 1 and "seed1/baseline.pt" in missing.output and "train@baseline-1" in missing.output
+    single = invoke("run", "--model", "mcd", "--condition", "clean", "--params", TINY, "--out", tmp_path / "mcd.json")
+    assert single.exit_code == 0, single.output  # the alias of `evaluate model`, reading the same layout
+    alone, shared = (json.loads(p.read_text())["metrics"] for p in (tmp_path / "mcd.json", m / "seed0" / "mcd.json"))
+    assert alone["iou"] == shared["iou"] and alone["miou"] == shared["miou"]
+    assert alone["ece_sem"] == pytest.approx(shared["ece_sem"], abs=1e-6)  # stereo evidence batched vs cached per scan
 
 
 def test_unknown_model_is_one_line(tmp_path: Path) -> None:

@@ -1,0 +1,88 @@
+"""Where the benchmark's artifacts live, and which stage makes each: the one place the layout is spelled.
+
+    data/dataset/                         the dataset folder (manifest.json)                  stage data
+    data/stereo/                          stereo depth of the train and calib frames          stage stereo
+    data/conditions/<K>/                  a condition's val frames and their stereo depth     stage condition@K
+    models/seed<S>/<model>.pt             an online network of training seed S                stage train@<model>-<S>
+    models/reference/<name>.pt            a reference predictor (no seed)                     stage reference@<name>
+    models/seed<S>/offline/<name>.pt      an offline calibrator on seed S's base network      stage calibrate@<S>
+    reports/train/seed<S>/<model>.csv     a network's training log
+    reports/calibration/seed<S>/<name>.csv  a calibrator's fitting curve
+    reports/metrics/<K>/seed<S>/<head>.json   a head's metrics under K (references: no seed<S>/)  stage evaluate@K
+    artifacts/samples/<K>/..., artifacts/states/<K>/...   the same layout, .npz
+
+``tests/test_layout.py`` checks that ``dvc.yaml``'s stages write exactly these paths. Paths are
+relative to the project (the DVC root) unless a ``Layout`` is given other folders.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from reliocc.seeds import seed_folder
+
+__all__ = ["Layout", "OFFLINE_FOLDER", "REFERENCE_FOLDER"]
+
+REFERENCE_FOLDER = "reference"
+OFFLINE_FOLDER = "offline"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Layout:
+    """The artifact folders (defaults: the pipeline's) and every artifact path built from them."""
+
+    dataset: Path = Path("data/dataset")
+    stereo: Path = Path("data/stereo")
+    conditions: Path = Path("data/conditions")
+    models: Path = Path("models")
+    train_logs: Path = Path("reports/train")
+    calibration_logs: Path = Path("reports/calibration")
+    metrics: Path = Path("reports/metrics")
+    samples: Path = Path("artifacts/samples")
+    states: Path = Path("artifacts/states")
+
+    def condition(self, name: str) -> Path:
+        """``data/conditions/<name>``: the condition's val frames (both cameras) and their stereo depth."""
+        return self.conditions / name
+
+    def checkpoint(self, model: str, seed: int | None) -> Path:
+        """``models/seed<S>/<model>.pt``, or ``models/reference/<model>.pt`` for a reference (``seed`` None)."""
+        folder = REFERENCE_FOLDER if seed is None else seed_folder(seed)
+        return self.models / folder / f"{model}.pt"
+
+    def calibrator(self, name: str, seed: int) -> Path:
+        """``models/seed<S>/offline/<name>.pt``: a calibrator fitted on seed S's calibration base."""
+        return self.offline(seed) / f"{name}.pt"
+
+    def offline(self, seed: int) -> Path:
+        return self.models / seed_folder(seed) / OFFLINE_FOLDER
+
+    def train_log(self, model: str, seed: int) -> Path:
+        return self.train_logs / seed_folder(seed) / f"{model}.csv"
+
+    def calibration_log_folder(self, seed: int) -> Path:
+        return self.calibration_logs / seed_folder(seed)
+
+    def results(self, kind: str, condition: str, seed: int | None = None) -> Path:
+        """The folder of a condition's ``metrics`` (.json), ``samples`` or ``states`` (.npz), of seed S (or the
+        references' folder, ``seed`` None)."""
+        root = {"metrics": self.metrics, "samples": self.samples, "states": self.states}[kind]
+        return root / condition if seed is None else root / condition / seed_folder(seed)
+
+    def result(self, kind: str, condition: str, head: str, seed: int | None = None) -> Path:
+        suffix = ".json" if kind == "metrics" else ".npz"
+        return self.results(kind, condition, seed) / f"{head}{suffix}"
+
+    @staticmethod
+    def checkpoint_stage(model: str, seed: int | None) -> str:
+        """The DVC stage that writes a checkpoint: ``train@<model>-<S>`` or ``reference@<model>``."""
+        return f"reference@{model}" if seed is None else f"train@{model}-{seed}"
+
+    @staticmethod
+    def calibrator_stage(seed: int) -> str:
+        return f"calibrate@{seed}"
+
+    @staticmethod
+    def condition_stage(condition: str) -> str:
+        return f"condition@{condition}"
