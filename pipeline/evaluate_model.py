@@ -143,6 +143,7 @@ def model_command(
         return
     if model is None:
         raise ParamsError("give --model NAME (or --list to see the models)")
+    calibrators = parse_calibrators(calibrator)
     kinds = known_models(p)
     if model not in kinds:
         raise ParamsError(f"--model {model!r}: unknown model (known: {', '.join(kinds)})")
@@ -165,7 +166,6 @@ def model_command(
         if not checkpoint.is_file():
             raise ParamsError(f"{checkpoint}: missing; run `dvc repro {layout.checkpoint_stage(base, net_seed)}` "
                               f"(or `reliocc train --model {base} --seed {seed}`)")
-    calibrators = parse_calibrators(calibrator)
     if kind == "offline" and model not in calibrators:
         calibrators[model] = layout.calibrator(model, seed)
         if not calibrators[model].is_file():
