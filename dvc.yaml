@@ -451,6 +451,89 @@ stages:
         - artifacts/states/${key}:
             persist: true
 
+  # Every external model of evaluate.external under every condition (stage external@model<i>-<condition>): its
+  # command writes official-format predictions of the condition's frames (or its in-process predictor runs on
+  # them), scored like the built-in models into reports/external/<condition>/<name>.json and .npz (states).
+  external:
+    matrix:
+      model: ${evaluate.external}
+      condition: ${evaluate.conditions}
+    cmd: reliocc evaluate external --params params.yaml --model ${item.model.name} --condition ${item.condition}
+    deps:
+      - data/dataset/manifest.json
+      - data/conditions/${item.condition}
+      - ${item.model.deps}
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/calibration/__init__.py
+      - reliocc/calibration/config.py
+      - reliocc/classes.py
+      - reliocc/data/__init__.py
+      - reliocc/data/camera.py
+      - reliocc/data/dataset.py
+      - reliocc/data/downsample.py
+      - reliocc/data/grid.py
+      - reliocc/data/manifest.py
+      - reliocc/data/semantickitti.py
+      - reliocc/data/synthetic/__init__.py
+      - reliocc/data/synthetic/config.py
+      - reliocc/engine/__init__.py
+      - reliocc/engine/external.py
+      - reliocc/engine/infer.py
+      - reliocc/engine/settings.py
+      - reliocc/errors.py
+      - reliocc/layout.py
+      - reliocc/losses/__init__.py
+      - reliocc/losses/weights.py
+      - reliocc/methods/__init__.py
+      - reliocc/methods/base.py
+      - reliocc/methods/references.py
+      - reliocc/metrics/__init__.py
+      - reliocc/metrics/accumulators.py
+      - reliocc/metrics/binning.py
+      - reliocc/metrics/definitions.py
+      - reliocc/metrics/external.py
+      - reliocc/metrics/formulas.py
+      - reliocc/metrics/functional.py
+      - reliocc/metrics/label_predictions.py
+      - reliocc/metrics/results.py
+      - reliocc/metrics/scan_states.py
+      - reliocc/metrics/specs.py
+      - reliocc/metrics/statistics.py
+      - reliocc/metrics/validation.py
+      - reliocc/metrics/voxel_views.py
+      - reliocc/models/__init__.py
+      - reliocc/models/outputs.py
+      - reliocc/outputs.py
+      - reliocc/schema.py
+      - reliocc/seeds.py
+      - corruptions
+      - pipeline/__init__.py
+      - pipeline/cli.py
+      - pipeline/display.py
+      - pipeline/evaluate.py
+      - pipeline/evaluate_external.py
+      - pipeline/options.py
+      - pipeline/params/__init__.py
+      - pipeline/params/base.py
+      - pipeline/params/data.py
+      - pipeline/params/evaluation.py
+      - pipeline/params/loading.py
+    params:
+      - device
+      - data.window
+      - data.image_size
+      - data.grid_downsample
+      - evaluate.external
+      - evaluate.metrics
+      - evaluate.states
+    outs:
+      - artifacts/predictions/${item.model.name}/${item.condition}
+      - reports/external/${item.condition}/${item.model.name}.json:
+          cache: false
+      - reports/external/${item.condition}/${item.model.name}.npz:
+          cache: false
+
   report:
     cmd: >-
       reliocc corrupt preview data/dataset artifacts/corruption_preview.png --params params.yaml
@@ -461,6 +544,7 @@ stages:
       --notes docs/reading.md --out reports
     deps:
       - docs/reading.md
+      - reports/external
       - reports/metrics
       - reports/train
       - reports/calibration

@@ -278,6 +278,11 @@ evaluate:
     prr_bins: 1000          # their PRR histogram, the fine one coarsened: PRR moves by < 1e-3, a file is ~13 kB per scan
     street_frames: 0        # 0: a sequence is one street (the synthetic world); > 0 splits a long real sequence into streets of this many frames
   save_samples: 2           # val samples per (model, condition) kept for the error/uncertainty figures
+  # External models (docs/external-models.md): each entry `{name, command | model, deps}` is run under every
+  # condition and scored like the built-in models (stage external@model<i>-<condition>). `command` is a shell
+  # template with {dataset} {predictions} {condition} {sequences} {grid}; `model` a 'package.module:factory'
+  # whose object has predict(batch); `deps` the one folder or file DVC tracks for it (its code and weights).
+  external: []
 
 report:
   figure_dpi: 110             # PNG resolution (dots per inch): sharp on a laptop screen, a few hundred kB per figure

@@ -277,6 +277,10 @@ evaluate:
     prr_bins: 1000          # their PRR histogram, the fine one coarsened: PRR moves by < 1e-3, a file is ~13 kB per scan
     street_frames: 0        # 0: a sequence is one street (the synthetic world); > 0 splits a long real sequence into streets of this many frames
   save_samples: 2           # val samples per (model, condition) kept for the error/uncertainty figures
+  external:                 # a foreign stereo-voxel model (it imports nothing of ours), run as the field's codebases are
+    - name: foreign
+      command: python examples/foreign_model/run.py --dataset {dataset} --predictions {predictions} --sequences {sequences} --grid {grid}
+      deps: examples/foreign_model
 
 report:
   figure_dpi: 80              # PNG resolution (dots per inch); tiny: small files, quick to draw

@@ -12,6 +12,7 @@ class EvaluateCommands(LazyCommands):
         "predictions": "pipeline.evaluate_predictions",
         "model": "pipeline.evaluate_model",
         "condition": "pipeline.evaluate_condition",
+        "external": "pipeline.evaluate_external",
     }
 
 

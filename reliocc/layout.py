@@ -10,6 +10,8 @@
     reports/calibration/seed<S>/<name>.csv  a calibrator's fitting curve
     reports/metrics/<K>/seed<S>/<head>.json   a head's metrics under K (references: no seed<S>/)  stage evaluate@K
     artifacts/samples/<K>/..., artifacts/states/<K>/...   the same layout, .npz
+    artifacts/predictions/<name>/<K>/     an external model's predictions under K         stage external@...
+    reports/external/<K>/<name>.json      its metrics (and <name>.npz: its per-scan states)  stage external@...
 
 ``tests/test_layout.py`` checks that ``dvc.yaml``'s stages write exactly these paths. Paths are
 relative to the project (the DVC root) unless a ``Layout`` is given other folders.
@@ -41,6 +43,8 @@ class Layout:
     metrics: Path = Path("reports/metrics")
     samples: Path = Path("artifacts/samples")
     states: Path = Path("artifacts/states")
+    predictions: Path = Path("artifacts/predictions")
+    external: Path = Path("reports/external")
 
     def condition(self, name: str) -> Path:
         """``data/conditions/<name>``: the condition's val frames (both cameras) and their stereo depth."""
@@ -73,6 +77,14 @@ class Layout:
     def result(self, kind: str, condition: str, head: str, seed: int | None = None) -> Path:
         suffix = ".json" if kind == "metrics" else ".npz"
         return self.results(kind, condition, seed) / f"{head}{suffix}"
+
+    def external_predictions(self, name: str, condition: str) -> Path:
+        """``artifacts/predictions/<name>/<K>``: ``sequences/SS/predictions/FFFFFF.label`` (+ ``.conf.npz``)."""
+        return self.predictions / name / condition
+
+    def external_result(self, name: str, condition: str, suffix: str = ".json") -> Path:
+        """``reports/external/<K>/<name>.json`` (metrics) or ``.npz`` (per-scan states) of an external model."""
+        return self.external / condition / f"{name}{suffix}"
 
     @staticmethod
     def checkpoint_stage(model: str, seed: int | None) -> str:

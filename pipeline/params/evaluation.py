@@ -9,15 +9,18 @@ library's names, conditions against the ``corruptions`` levels, ``report.map_con
 from __future__ import annotations
 
 import difflib
-from typing import Any
+import re
+from typing import Annotated, Any
 
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import Field, StringConstraints, ValidationInfo, field_validator, model_validator
 
 from corruptions.errors import CorruptionError
 from corruptions.registry import CLEAN, parse_condition
 from pipeline.params.base import StrictModel
+from pipeline.params.loading import ParamsError
 from reliocc.calibration.config import METHOD_SECTIONS
 from reliocc.engine.settings import EvaluationSettings
+from reliocc.engine.settings import EXTERNAL_PLACEHOLDERS as PLACEHOLDERS
 from reliocc.methods.references import REFERENCES
 
 CLEAN_PARAMS_KEY = "corruptions.seed"
@@ -66,6 +69,30 @@ class StateSettings(StrictModel):
     street_frames: int = Field(ge=0)
 
 
+class ExternalModel(StrictModel):
+    """One external model (``evaluate.external``, ``docs/external-models.md``): a ``command`` template that
+    writes official-format predictions, or a ``model`` factory (``module:factory``) run in process;
+    ``deps`` the one path (a folder or file: its code and weights) DVC tracks for it."""
+
+    name: Annotated[str, StringConstraints(pattern=r"^[a-z][a-z0-9_]*$")]
+    command: str | None = None
+    model: str | None = None
+    deps: str
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> ExternalModel:
+        if (self.command is None) == (self.model is None):
+            raise ValueError(f"external model {self.name!r}: give exactly one of command and model")
+        if self.command is not None:
+            unknown = sorted(set(re.findall(r"{([^{}]*)}", self.command)) - set(PLACEHOLDERS))
+            if unknown:
+                raise ValueError(f"external model {self.name!r}: unknown placeholder {{{unknown[0]}}} in its command; "
+                                 f"expected {', '.join('{' + k + '}' for k in PLACEHOLDERS)}")
+        if self.model is not None and ":" not in self.model:
+            raise ValueError(f"external model {self.name!r}: model must be 'package.module:factory', got {self.model!r}")
+        return self
+
+
 class EvaluateParams(StrictModel):
     models: list[str]
     references: list[str]
@@ -78,6 +105,27 @@ class EvaluateParams(StrictModel):
     metrics: MetricSettings
     states: StateSettings
     save_samples: int = Field(ge=0)
+    external: list[ExternalModel]
+
+    def external_model(self, name: str) -> ExternalModel:
+        """The ``evaluate.external`` entry called ``name`` (ParamsError naming the known ones)."""
+        for entry in self.external:
+            if entry.name == name:
+                return entry
+        raise ParamsError(f"evaluate.external: no model {name!r} (known: {', '.join(e.name for e in self.external) or 'none'})")
+
+    @field_validator("external")
+    @classmethod
+    def _external_names(cls, entries: list[ExternalModel], info: ValidationInfo) -> list[ExternalModel]:
+        names = [e.name for e in entries]
+        if len(set(names)) != len(names):
+            raise ValueError(f"a name is listed twice in {names}")
+        evaluate = (info.context or {}).get("tree", {}).get("evaluate") or {}
+        taken = set(evaluate.get("models") or []) | set(evaluate.get("calibrators") or []) | set(REFERENCES)
+        clash = sorted(set(names) & taken)
+        if clash:
+            raise ValueError(f"external model {clash[0]!r} has the name of a built-in model")
+        return entries
 
     @field_validator("models")
     @classmethod

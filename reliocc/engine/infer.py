@@ -149,7 +149,7 @@ class _SampleKeeper:
         return out
 
 
-class _ScanStateKeeper:
+class ScanStateKeeper:
     """Every scan's tallies per head, PRR histograms coarsened to ``prr_bins`` as they arrive (the
     fine ones of a scan are ~1 MB), and the scan ids; ``street_frames`` > 0 splits a sequence into
     streets of that many frames (one long real sequence), else one street per sequence."""
@@ -162,9 +162,13 @@ class _ScanStateKeeper:
 
     def add_scans(self, batch: Any) -> None:
         for sequence, frame in zip(batch.sequence, torch.as_tensor(batch.frame).reshape(-1).tolist()):
-            self.scans.append(f"{sequence}/{int(frame):06d}")
-            block = f"/{int(frame) // self.street_frames}" if self.street_frames > 0 else ""
-            self.streets.append(f"{sequence}{block}")
+            self.add_scan(sequence, int(frame))
+
+    def add_scan(self, sequence: str, frame: int) -> None:
+        """Register the next scan (after its heads were ``add``-ed)."""
+        self.scans.append(f"{sequence}/{int(frame):06d}")
+        block = f"/{int(frame) // self.street_frames}" if self.street_frames > 0 else ""
+        self.streets.append(f"{sequence}{block}")
 
     def add(self, name: str, scan: OccupancyMetrics) -> None:
         state = {k: v.numpy() for k, v in scan.state_dict().items() if isinstance(v, torch.Tensor)}
@@ -223,7 +227,7 @@ def run_evaluation(
     with_sigma = uncertainty and getattr(model, "uncertainty", None) is not None
     metrics = {name: OccupancyMetrics(model.num_classes, **dict(metric_kwargs or {})) for name in heads}
     keeper = _SampleKeeper(save_samples)
-    per_scan = _ScanStateKeeper(state_prr_bins, street_frames) if state_prr_bins > 0 else None
+    per_scan = ScanStateKeeper(state_prr_bins, street_frames) if state_prr_bins > 0 else None
     generator = torch_generator(seed, "evaluate", "mc_dropout", device=device) if mc_samples > 1 else None
     calibrated = {name: c for name, c in heads.items() if c is not None}
     depth = centre_depth(model, device) if calibrated else None

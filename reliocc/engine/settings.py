@@ -79,3 +79,7 @@ class EvaluationSettings:
     seed: int
     state_prr_bins: int = 0
     street_frames: int = 0
+
+
+EXTERNAL_PLACEHOLDERS = ("dataset", "predictions", "condition", "sequences", "grid")
+"""What an external model's command template may name (``reliocc.engine.external.command_line``)."""
