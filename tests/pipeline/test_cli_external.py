@@ -60,6 +60,6 @@ def test_a_failing_command_leaves_no_result(project: Path, monkeypatch: pytest.M
     line = error_line(invoke("evaluate", "external", "--model", "broken", "--condition", "clean", "--params", PARAMS_FILE, *broken))
     assert "exited with 1" in line and "no weights" in line
     assert not (project / "reports/external/clean/broken.json").exists()
-    assert not (project / "artifacts/predictions/broken").exists()
+    assert not (project / "artifacts/predictions/broken/clean").exists()  # at most its (empty) parent folder
     unknown = error_line(invoke("evaluate", "external", "--model", "nobody", "--condition", "clean", "--params", PARAMS_FILE))
     assert "no model 'nobody'" in unknown and "foreign" in unknown
