@@ -1,6 +1,15 @@
-"""Cost of every condition on a stereo frame PAIR, both backends on CPU, and the noise estimator's accuracy.
+"""Cost of every condition per KITTI-size frame and per stereo frame PAIR, both backends on CPU, and the noise estimator's accuracy.
 
-Prints two tables in one run.
+Prints three tables in one run.
+
+0. Median milliseconds per 1241 x 376 frame (KITTI's full width, one camera, with its depth), one
+   thread (``cv2.setNumThreads(1)``, ``torch.set_num_threads(1)``), opencv backend, for every
+   condition and severity of the params file: the optics alone (``sensor_noise: false``) and with
+   the sensor noise (the default), the median wall-clock time with its distribution-free 95 %
+   interval, the median CPU time of the thread, and the verdict on the target of 10 ms (holds when
+   the whole interval is below it); then the sensor model's two pieces alone (the noise-level
+   estimate and the noise field). Timed in rounds together with the pair table below, every cell
+   once per round in a fresh random order, so the cells see the same load.
 
 1. Median milliseconds per frame pair (``image_2`` + ``image_3``, 610 x 185 RGB each, with their
    depth), one thread, the steady state of a sequence (per-sequence maps cached), side by side:
@@ -10,8 +19,8 @@ Prints two tables in one run.
    - ``kornia cpu``: ``corruptions.apply(..., backend="kornia", device="cpu")``, uint8 in and out;
    - ``kornia cuda``: the same on CUDA, when torch sees a device.
 
-   All cells are timed round-robin (one call of every cell per repeat), so on a shared machine every
-   cell sees the same load.
+   All cells are timed in the same rounds (one call of every cell per round, in a fresh random order), so on a
+   shared machine every cell sees the same load.
 
 2. The sensor-noise estimator (``corruptions.sensor.estimate_sigma``) on frames with known added
    Gaussian noise: ``estimate / truth - 1`` (truth = sqrt(sigma^2 + 1/12), the rounding included),
@@ -20,7 +29,7 @@ Prints two tables in one run.
    grey frame, the test street (piecewise flat), the street with a surface grain, and noise-free
    renders of the project's generator when its API is importable.
 
-Run: ``.venv/bin/python benchmarks/bench_corruptions.py [--repeats N] [--params P]``.
+Run: ``.venv/bin/python benchmarks/bench_corruptions.py [--repeats N] [--params P] [--kitti-only]``.
 """
 
 from __future__ import annotations
@@ -29,6 +38,7 @@ import argparse
 import dataclasses
 import math
 import os
+import random
 import statistics
 import sys
 import time
@@ -49,24 +59,55 @@ from corruptions import sensor  # noqa: E402
 from tests.corruptions.scene import stereo_street, street_scene  # noqa: E402
 
 HEIGHT, WIDTH = 185, 610
+KITTI_HEIGHT, KITTI_WIDTH = 376, 1241
+TARGET_MS = 10.0
 SIGMAS = (1.0, 2.0, 4.0, 8.0)
+DRAWS = 6  # noise draws per estimator cell (one draw of a 610 x 185 frame scatters by about 1 %)
 
 
 class Cell:
-    """One timed call ``fn()``, reported as the median ms per call."""
+    """One timed call ``fn()``: wall-clock and this thread's CPU time per call, reported as medians in ms."""
 
     def __init__(self, fn: Callable[[], object], sync: Callable[[], None] | None = None) -> None:
-        self.fn, self.sync, self.times = fn, sync, []  # type: ignore[var-annotated]
+        self.fn, self.sync, self.times, self.cpu = fn, sync, [], []  # type: ignore[var-annotated]
 
     def run(self) -> None:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         self.fn()
         if self.sync is not None:
             self.sync()
         self.times.append(time.perf_counter() - start)
+        self.cpu.append(time.thread_time() - cpu)
 
     def median_ms(self) -> str:
         return f"{statistics.median(self.times) * 1000.0:.2f}"
+
+    def interval_ms(self) -> str:
+        """``median [low, high]``: the median wall-clock ms and its distribution-free 95 % interval."""
+        lo, mid, hi = median_interval(self.times)
+        return f"{mid * 1e3:.2f} [{lo * 1e3:.2f}, {hi * 1e3:.2f}]"
+
+    def cpu_ms(self) -> str:
+        return f"{statistics.median(self.cpu) * 1000.0:.2f}"
+
+    def verdict(self, limit_s: float) -> str:
+        """``holds`` / ``MISSED`` / ``not resolved`` for ``median <= limit`` from the median's 95 % interval."""
+        lo, _, hi = median_interval(self.times)
+        return "holds" if hi <= limit_s else "MISSED" if lo > limit_s else "not resolved"
+
+
+def median_interval(values: list[float]) -> tuple[float, float, float]:
+    """(low, median, high): the median and its distribution-free 95 % interval (order statistics
+    k and n - 1 - k, k = floor((n - 1.96 sqrt n) / 2))."""
+    ordered = sorted(values)
+    n = len(ordered)
+    k = max(0, math.floor((n - 1.96 * math.sqrt(n)) / 2))
+    return ordered[k], statistics.median(ordered), ordered[n - 1 - k]
+
+
+def load_average() -> str:
+    """``os.getloadavg()``: processes running or waiting over the last 1, 5 and 15 minutes."""
+    return " / ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
 
 
 def levels(path: Path) -> dict[str, dict[str, Any]]:
@@ -104,6 +145,38 @@ def pair_rows(tables: dict[str, dict[str, Any]]) -> tuple[list[str], list[tuple[
         label = "clean" if name == "clean" else f"{name}-{sev}"
         rows.append((label, cells))
     return header, rows
+
+
+def kitti_rows(tables: dict[str, dict[str, Any]]) -> tuple[list[str], list[tuple[str, list[Cell | None]]]]:
+    """One row per condition: one 1241 x 376 frame with its depth, optics alone and with the sensor noise."""
+    frame, depth, k = street_scene(KITTI_HEIGHT, KITTI_WIDTH)
+    frames, depth = frame[None], depth[None]
+    header = ["condition (ms per 1241x376 frame)", "optics alone", "with sensor noise"]
+    rows = []
+    for name, by_sev in tables.items():
+        for sev, table in by_sev.items():
+            full = corruptions.sample(name, sev, table, seed=0, sequence="bench", frames=[0])
+            optics = full
+            if hasattr(table, "sensor_noise"):
+                optics = corruptions.sample(name, sev, dataclasses.replace(table, sensor_noise=False), seed=0,
+                                            sequence="bench", frames=[0])
+
+            def one(record: corruptions.Record) -> None:
+                corruptions.apply(frames, record, depth=depth, intrinsics=k)
+
+            cells: list[Cell | None] = [Cell(lambda r=optics: one(r)), Cell(lambda r=full: one(r)) if optics is not full else None]
+            rows.append((f"{name}-{sev}", cells))
+    return header, rows
+
+
+def noise_cells() -> dict[str, Cell]:
+    """The sensor model's own pieces on one 1241 x 376 frame: the level estimate and the field."""
+    frame = street_scene(KITTI_HEIGHT, KITTI_WIDTH)[0]
+    return {
+        "estimate_sigma (noise level)": Cell(lambda: sensor.estimate_sigma(frame)),
+        "noise_bytes + one lookup per value (field)": Cell(
+            lambda: [sensor.scaled_field(plane, 2.0) for plane in sensor.noise_bytes(7, KITTI_HEIGHT, KITTI_WIDTH)]),
+    }
 
 
 def noisy(clean: np.ndarray, sigma: float, seed: int) -> np.ndarray:
@@ -147,7 +220,7 @@ def estimator_rows() -> tuple[list[str], list[list[str]]]:
             sensor.FLAT_FRACTION = fraction
             for sigma in SIGMAS:
                 truth = math.sqrt(sigma**2 + 1.0 / 12.0)
-                estimate = np.mean([sensor.estimate_sigma(noisy(clean, sigma, s)).mean() for s in range(2)])
+                estimate = np.mean([sensor.estimate_sigma(noisy(clean, sigma, s)).mean() for s in range(DRAWS)])
                 row.append(f"{estimate / truth - 1.0:+.1%}")
         sensor.FLAT_FRACTION = shipped
         rows.append(row)
@@ -164,20 +237,40 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=21)
     parser.add_argument("--params", type=Path, default=ROOT / "params.yaml")
+    parser.add_argument("--kitti-only", action="store_true", help="Only the 1241x376 table (no pair or estimator table).")
     args = parser.parse_args()
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
-    header, rows = pair_rows(levels(args.params))
-    cells = [cell for _, row in rows for cell in row if cell is not None]
+    tables = levels(args.params)
+    kitti_header, kitti = kitti_rows(tables)
+    pieces = noise_cells()
+    header, rows = ([], []) if args.kitti_only else pair_rows(tables)
+    cells = [cell for _, row in kitti + rows for cell in row if cell is not None] + list(pieces.values())
+    before = load_average()
     for cell in cells:  # warm-up (imports, caches of the per-sequence maps)
         cell.fn()
-    for _ in range(args.repeats):
+    shuffle = random.Random(0)
+    for _ in range(args.repeats):  # every cell once per round, in a fresh random order each round
+        shuffle.shuffle(cells)
         for cell in cells:
             cell.run()
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"median ms per stereo frame pair (2 x {WIDTH}x{HEIGHT} RGB + depth), 1 thread, {args.repeats} round-robin "
-          f"repeats; torch {torch.__version__}, kornia {__import__('kornia').__version__}, OpenCV {cv2.__version__}, "
-          f"numpy {np.__version__}; load average {load:.1f} on {os.cpu_count()} cores")
+    versions = f"OpenCV {cv2.__version__}, numpy {np.__version__}; load average {before} before, {load_average()} after, {os.cpu_count()} cores"
+    print(f"ms per {KITTI_WIDTH}x{KITTI_HEIGHT} frame (one camera + depth, the test street), opencv backend, 1 thread, "
+          f"{args.repeats} rounds (random order per round): median wall-clock [95 % interval], median thread CPU; {versions}")
+    kitti_table = []
+    for label, (optics, full) in kitti:
+        worst = full if full is not None else optics
+        kitti_table.append([label, optics.interval_ms(), full.interval_ms() if full is not None else "",
+                            worst.cpu_ms(), worst.verdict(TARGET_MS / 1000.0)])
+    print(table([*kitti_header, "CPU ms (all of it)", f"<= {TARGET_MS:g} ms"], kitti_table))
+    print()
+    print(table(["sensor model piece (ms per 1241x376 frame)", "wall-clock", "CPU"],
+                [[label, cell.interval_ms(), cell.cpu_ms()] for label, cell in pieces.items()]))
+    if args.kitti_only:
+        return
+    print()
+    print(f"median ms per stereo frame pair (2 x {WIDTH}x{HEIGHT} RGB + depth), 1 thread, the same {args.repeats} "
+          f"rounds; torch {torch.__version__}, kornia {__import__('kornia').__version__}")
     print(table(header, [[label] + [c.median_ms() if c is not None else "" for c in row] for label, row in rows]))
     print()
     print(f"noise estimator: estimate / truth - 1 at {WIDTH}x{HEIGHT}, shipped = flattest {sensor.FLAT_FRACTION:.0%} of pixels")

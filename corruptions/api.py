@@ -201,6 +201,11 @@ def _check_format(value: Any, what: str) -> None:
             f"{what} format 1 predates cameras and sensor noise and cannot be replayed by this version; "
             f"corrupt the frames again to write format {RECORD_FORMAT}"
         )
+    if value == 2:
+        raise BadRecord(
+            f"{what} format 2 was written with the previous sensor-noise model, whose bytes this "
+            f"version does not reproduce; corrupt the frames again to write format {RECORD_FORMAT}"
+        )
     raise BadRecord(f"{what} format {value!r} is not supported; expected {RECORD_FORMAT}")
 
 

@@ -1,21 +1,34 @@
 """Per-pixel affine blends on uint8 frames, the last step of every image corruption.
 
-Per-pixel work is done in strips of rows of about ``STRIP_PIXELS`` pixels: the working set stays
-in cache and no frame-sized temporary is allocated per step, which is several times faster on a
-busy machine than whole-frame passes. The strip layout depends on the frame width only.
+Each corruption reduces to ``out = frame * gain + offset`` per pixel and channel (plus the sensor
+noise), with gain and offset maps built from the sampled record. A frame is split into its three
+channel planes once; per-pixel work is done in strips of rows of about ``STRIP_PIXELS`` pixels, one
+plane at a time, so the working set stays in cache, no frame-sized float temporary is allocated and
+a map shared by the channels (fog's transmission) is never copied three times. The strip layout
+depends on the frame width only.
 
-Each corruption reduces to ``out = frame * gain + offset`` per pixel (and channel), with gain and
-offset maps built from the sampled record. The result is rounded to nearest, ties to even, and
-saturated to [0, 255] (OpenCV's ``saturate_cast``); the torch backend quantises with
-``torch.round`` (also ties to even), so the two agree to a grey level.
+The result is rounded to nearest, ties to even, and saturated to [0, 255] (OpenCV's
+``saturate_cast``); the torch backend quantises with ``torch.round`` (also ties to even), so the
+two agree to a grey level. Every step is one operation per value in a fixed order (numpy ``*``
+and ``+``; ``cv2.multiply`` of a uint8 plane by a float32 map with scale 1: an exact conversion,
+then one product; ``cv2.split`` / ``cv2.merge`` / ``cv2.LUT`` copies; and ``cv2.add(a, b,
+dtype=CV_8U)``: one float add, then round and saturate).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
 import cv2
 import numpy as np
 
+if TYPE_CHECKING:
+    from corruptions.sensor import FrameNoise
+
 STRIP_PIXELS = 1 << 16
+
+Maps = Callable[[slice], tuple[np.ndarray, np.ndarray]]
 
 
 def row_strips(height: int, width: int) -> list[slice]:
@@ -24,39 +37,71 @@ def row_strips(height: int, width: int) -> list[slice]:
     return [slice(y, min(height, y + rows)) for y in range(0, height, rows)]
 
 
-def three_channels(plane: np.ndarray) -> np.ndarray:
-    """(H, W) -> (H, W, 3) float32 (a 3-channel map is returned unchanged)."""
-    if plane.ndim == 3:
-        return plane
-    plane = np.ascontiguousarray(plane, dtype=np.float32)
-    return cv2.merge([plane, plane, plane])
+def add_u8(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``round(a + b)`` saturated to [0, 255] (ties to even), float32 arrays of one shape: one pass, one rounding."""
+    return cv2.add(a, b, dtype=cv2.CV_8U)
 
 
-def quantise_u8(values: np.ndarray, *, signed: bool) -> np.ndarray:
-    """Round (H, W, 3) float32 grey levels to nearest, ties to even, saturated to [0, 255].
-
-    ``signed``: the values may be negative (sensor noise was added); they are clipped at 0 first
-    (in place), since ``cv2.convertScaleAbs`` would otherwise take their absolute value.
-    """
-    if signed:
-        cv2.max(values, 0.0, dst=values)
-    return cv2.convertScaleAbs(values)
-
-
-def affine_u8(frame: np.ndarray, gain: np.ndarray, offset: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+def affine_frame(frame: np.ndarray, maps: Maps, noise: FrameNoise | None = None) -> np.ndarray:
     """``round(frame * gain + offset [+ noise])`` saturated to [0, 255], quantised once.
 
     Args:
         frame: (H, W, 3) uint8.
-        gain: (H, W) or (H, W, 3) float32, unitless.
-        offset: (H, W) or (H, W, 3) float32, grey levels (0..255).
-        noise: optional (H, W, 3) float32 zero-mean grey levels (the sensor noise).
+        maps: ``maps(rows) -> (gain, offset)`` for a strip of rows, (h, W) float32 each: the gain
+            (in [0, 1] when there is noise) and the offset in grey levels, the same for the channels.
+        noise: the frame's sensor noise (:class:`corruptions.sensor.FrameNoise`), restored with
+            ``sqrt(1 - gain^2)``; None or silent: none.
 
     Returns:
         (H, W, 3) uint8.
     """
-    out = frame * three_channels(gain)
-    out += three_channels(offset)
-    if noise is not None:
-        out += noise
-    return quantise_u8(out, signed=noise is not None)
+    from corruptions.sensor import restoring_scale
+
+    height, width = frame.shape[:2]
+    planes = cv2.split(frame)
+    out = [np.empty((height, width), dtype=np.uint8) for _ in planes]
+    restore = noise is not None and not noise.silent
+    for rows in row_strips(height, width):
+        gain, offset = maps(rows)
+        scale = restoring_scale(gain) if restore else None
+        for c, plane in enumerate(planes):
+            scaled = cv2.multiply(plane[rows], gain, dtype=cv2.CV_32F)  # x g: one exact conversion and product
+            if scale is None:
+                out[c][rows] = add_u8(scaled, offset)
+            else:
+                shift = noise.field(c, rows)  # sigma_c z, grey levels
+                shift *= scale
+                shift += offset
+                out[c][rows] = add_u8(scaled, shift)
+    return cv2.merge(out)
+
+
+def screen_frame(
+    frame: np.ndarray, gains: Sequence[np.ndarray], scales: Sequence[np.ndarray] | None, noise: FrameNoise | None
+) -> np.ndarray:
+    """``255 - round((255 - frame) g_c)``, or ``round(255 - (255 - frame) g_c + s_c n_c)``, per channel.
+
+    Args:
+        frame: (H, W, 3) uint8.
+        gains: three (H, W) float32 gains on ``255 - frame``, one per channel.
+        scales: three (H, W) float32 scales of the restored noise (None without noise).
+        noise: the frame's sensor noise; None or silent: none.
+
+    Returns:
+        (H, W, 3) uint8.
+    """
+    height, width = frame.shape[:2]
+    planes = cv2.split(frame)
+    out = [np.empty((height, width), dtype=np.uint8) for _ in planes]
+    restore = noise is not None and not noise.silent and scales is not None
+    for rows in row_strips(height, width):
+        for c, plane in enumerate(planes):
+            dark = cv2.multiply(cv2.subtract(255, plane[rows]), gains[c][rows], dtype=cv2.CV_32F)
+            if not restore:
+                out[c][rows] = np.subtract(255, cv2.convertScaleAbs(dark), dtype=np.uint8)
+            else:
+                lifted = noise.field(c, rows)
+                lifted *= scales[c][rows]
+                lifted += np.float32(255.0)
+                out[c][rows] = add_u8(lifted, np.negative(dark, out=dark))
+    return cv2.merge(out)

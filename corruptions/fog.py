@@ -25,7 +25,7 @@ from corruptions import sensor
 from corruptions.base import (
     PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
 )
-from corruptions.blend import affine_u8, row_strips
+from corruptions.blend import affine_frame
 from corruptions.geometry import distance_maps, transmission
 from corruptions.keys import Keys, Stream
 
@@ -119,13 +119,8 @@ def apply(
     dists = distance_maps(depth, n, h, w, intrinsics, p.fallback_camera_height_m, p.fallback_max_distance_m)
     out = np.empty_like(frames)
     for i in range(n):
-        if p.sensor_noise:
-            sigma = sensor.estimate_sigma(frames[i])
-            field = sensor.standard_normal_field(record.frame_params[i].sensor_seed, h, w)
-        for rows in row_strips(h, w):
-            gain, offset = fog_maps(dists[i][rows], p)
-            noise = sensor.restoring_noise(gain, sigma, field[rows]) if p.sensor_noise else None
-            out[i, rows] = affine_u8(frames[i, rows], gain, offset, noise)
+        noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
+        out[i] = affine_frame(frames[i], lambda rows, d=dists[i]: fog_maps(d[rows], p), noise)
     return out
 
 

@@ -34,7 +34,7 @@ from corruptions import sensor
 from corruptions.base import (
     PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
 )
-from corruptions.blend import affine_u8, row_strips
+from corruptions.blend import affine_frame
 from corruptions.errors import BadParameter
 from corruptions.geometry import distance_maps, transmission
 from corruptions.keys import Keys, Stream, noise_rng
@@ -234,28 +234,30 @@ def streak_mask(p: RainParams, frame: RainFrameParams, distance: np.ndarray) -> 
     height, width = distance.shape
     sigma = p.blur_sigma * width
     gain = 1.0 / line_peak(sigma)  # a blurred 1-px line keeps its opacity
-    mask = np.zeros((height, width), dtype=np.float32)
-    for layer in streak_layers(p, frame.streak_seed, height, width):
-        visible = distance[layer.rows, layer.cols] > layer.distance_m
-        rows, cols = layer.rows[visible], layer.cols[visible]
-        mask[rows, cols] = np.maximum(mask[rows, cols], np.float32(layer.alpha * gain))
+    mask = np.zeros(height * width, dtype=np.float32)
+    flat = distance.reshape(-1)
+    for layer in streak_layers(p, frame.streak_seed, height, width):  # far first: a nearer layer is never fainter,
+        index = layer.rows * width + layer.cols                       # so writing it over is the maximum
+        mask[index[flat[index] > layer.distance_m]] = np.float32(layer.alpha * gain)
+    mask = mask.reshape(height, width)
     if sigma > 0.0:
         k = blur_kernel_size(sigma)
         mask = cv2.GaussianBlur(mask, (k, k), sigma, sigmaY=sigma, borderType=cv2.BORDER_REPLICATE)
-    np.minimum(mask, 1.0, out=mask)
-    return mask
+    return np.minimum(mask, np.float32(1.0), out=mask)
 
 
 def rain_maps(p: RainParams, t: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Gain and offset (H, W) float32 of veil + streaks, from t (H, W) and streak opacity S (H, W).
 
-    ``gain = g t (1 - h)(1 - S)``; ``offset = A (1 - S)(1 - t (1 - h)) + b S`` (grey levels).
+    ``gain = g t (1 - h)(1 - S)``; ``offset = A (1 - S)(1 - t (1 - h)) + b S``, evaluated as
+    ``255 (A + (b - A) S - A (1 - h) t (1 - S))`` (grey levels).
     """
-    clear = cv2.addWeighted(mask, -1.0, mask, 0.0, 1.0)  # 1 - S
-    gain = cv2.multiply(t, clear, scale=p.illumination * (1.0 - p.lens_haze))
-    veil = cv2.addWeighted(t, -(1.0 - p.lens_haze), t, 0.0, 1.0)  # 1 - t (1 - h)
-    offset = cv2.multiply(veil, clear, scale=255.0 * p.airlight)
-    offset = cv2.scaleAdd(mask, 255.0 * p.streak_brightness, offset)
+    veiled = np.subtract(np.float32(1.0), mask)
+    veiled *= t  # t (1 - S)
+    gain = np.multiply(veiled, np.float32(p.illumination * (1.0 - p.lens_haze)))
+    offset = np.multiply(veiled, np.float32(-255.0 * p.airlight * (1.0 - p.lens_haze)))
+    offset += mask * np.float32(255.0 * (p.streak_brightness - p.airlight))
+    offset += np.float32(255.0 * p.airlight)
     return gain, offset
 
 
@@ -269,14 +271,9 @@ def apply(
     out = np.empty_like(frames)
     for i in range(n):
         mask = streak_mask(p, record.frame_params[i], dists[i])
-        if p.sensor_noise:
-            sigma = sensor.estimate_sigma(frames[i])
-            field = sensor.standard_normal_field(record.frame_params[i].sensor_seed, h, w)
-        for rows in row_strips(h, w):
-            t = transmission(dists[i][rows], p.beta_per_m)
-            gain, offset = rain_maps(p, t, mask[rows])
-            noise = sensor.restoring_noise(gain, sigma, field[rows]) if p.sensor_noise else None
-            out[i, rows] = affine_u8(frames[i, rows], gain, offset, noise)
+        noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
+        maps = lambda rows, d=dists[i], m=mask: rain_maps(p, transmission(d[rows], p.beta_per_m), m[rows])  # noqa: E731
+        out[i] = affine_frame(frames[i], maps, noise)
     return out
 
 

@@ -14,9 +14,9 @@ so its peak opacity is ``alpha (D / (D + a))^2`` (the same light over a larger d
 pixel it covers one pixel with opacity ``alpha (fx D / 2d / 0.5)^2``. During the exposure it falls
 ``v tau`` metres, ``fx v tau / d`` pixels, at one angle from vertical per sequence (wind drift): its
 footprint is that disc averaged along the path. Far layers are small and sharp, near ones large,
-soft and faint. A flake pixel is hidden where the scene is nearer than the flake's layer. Within a
-layer flakes take the maximum opacity; layers compose as ``S = 1 - prod(1 - S_i)``, and the flakes
-(grey ``b``) are blended in: ``out = x2 (1 - S) + b S``.
+soft and faint. A flake pixel is hidden where the scene is nearer than the flake's layer;
+overlapping flakes take the largest opacity ``S`` (as rain's streaks), and the flakes (grey ``b``)
+are blended in: ``out = x2 (1 - S) + b S``.
 
 Rig: one snowfall for the scene (veil extinction, grey, flat light, fall angle and flake look),
 drawn from the camera-less key; the flakes are drawn per lens (``flake_seed`` keyed by the camera:
@@ -34,13 +34,14 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import cv2
 import numpy as np
 
 from corruptions import sensor
 from corruptions.base import (
     PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
 )
-from corruptions.blend import affine_u8, row_strips
+from corruptions.blend import affine_frame
 from corruptions.errors import BadParameter
 from corruptions.geometry import KITTI_FX_PER_WIDTH, distance_maps, transmission
 from corruptions.keys import Keys, Stream, noise_rng
@@ -233,65 +234,72 @@ def flake_sprite(p: SnowParams, distance_m: float, fx: float) -> Sprite:
 
 @dataclass(frozen=True, slots=True)
 class FlakeLayer:
-    """The flake pixels of one depth layer: flat indices ``row * W + col`` (int64), opacity (float32), distance (m)."""
+    """The flakes of one depth layer on a canvas padded by ``pad`` pixels on every side.
+
+    ``index`` (n, k) int64: flat indices ``(row + pad) * (W + 2 pad) + col + pad`` of the ``k``
+    sprite pixels of each of the ``n`` flakes (a flake near the border reaches into the padding,
+    which is cut off at the end); ``alpha`` (k,) float32, the sprite's opacities; ``distance_m``.
+    """
 
     index: np.ndarray
     alpha: np.ndarray
     distance_m: float
 
 
-def flake_layers(p: SnowParams, flake_seed: int, height: int, width: int, fx: float) -> list[FlakeLayer]:
-    """The flakes of one frame, far layer first; shared by both backends (integer positions, fixed opacities)."""
+def flake_layers(p: SnowParams, flake_seed: int, height: int, width: int, fx: float) -> tuple[int, list[FlakeLayer]]:
+    """The flakes of one frame, far layer first, and the canvas padding; shared by both backends (integers).
+
+    A flake's centre is uniform over the frame widened by its sprite's reach, rounded to a pixel.
+    """
     rng = noise_rng(flake_seed)
     layers = p.layer_distances_m
     per_layer = int(round(p.flake_density * height * width / 1.0e6 / len(layers)))
+    sprites = [flake_sprite(p, d, fx) for d in layers]
+    pad = 2 * max(sprite.reach for sprite in sprites)  # a centre up to a reach outside, its sprite a reach further
+    stride = width + 2 * pad
     out = []
     for index in range(len(layers) - 1, -1, -1):
         draws = rng.random((per_layer, 2))
         if per_layer == 0:
             continue
-        sprite = flake_sprite(p, layers[index], fx)
+        sprite = sprites[index]
         m = sprite.reach
         cols = np.floor(-m + (width + 2 * m) * draws[:, 0] + 0.5).astype(np.int64)
         rows = np.floor(-m + (height + 2 * m) * draws[:, 1] + 0.5).astype(np.int64)
-        r = (rows[:, None] + sprite.dy[None, :]).ravel()
-        c = (cols[:, None] + sprite.dx[None, :]).ravel()
-        keep = (r >= 0) & (r < height) & (c >= 0) & (c < width)
-        alpha = np.broadcast_to(sprite.alpha[None, :], (per_layer, sprite.alpha.size)).ravel()[keep]
-        out.append(FlakeLayer(index=r[keep] * width + c[keep], alpha=alpha, distance_m=float(layers[index])))
-    return out
+        centres = (rows + pad) * stride + (cols + pad)
+        offsets = sprite.dy * stride + sprite.dx
+        out.append(FlakeLayer(index=centres[:, None] + offsets[None, :], alpha=sprite.alpha, distance_m=float(layers[index])))
+    return pad, out
 
 
 def flake_mask(p: SnowParams, frame: SnowFrameParams, distance: np.ndarray, fx: float) -> np.ndarray:
     """Opacity ``S`` of the flakes of one frame, (H, W) float32 in [0, 1]; ``distance`` (H, W) metres.
 
-    A flake pixel counts where the scene is farther than its layer; max within a layer,
-    ``1 - prod(1 - S_i)`` over the layers (far to near).
+    A flake pixel counts where the scene is farther than its layer; overlapping flakes, of one layer
+    or of several, take the largest opacity (as rain's streaks), an order-free exact maximum.
     """
     height, width = distance.shape
-    flat = distance.reshape(-1)
-    clear = np.ones(height * width, dtype=np.float32)
-    layer = np.zeros(height * width, dtype=np.float32)
-    for fl in flake_layers(p, frame.flake_seed, height, width, fx):
-        visible = flat[fl.index] > fl.distance_m
-        index = fl.index[visible]
-        np.maximum.at(layer, index, fl.alpha[visible])
-        clear[index] *= np.float32(1.0) - layer[index]  # duplicates: the same value written again
-        layer[index] = 0.0
-    return (np.float32(1.0) - clear).reshape(height, width)
+    pad, layers = flake_layers(p, frame.flake_seed, height, width, fx)
+    far = cv2.copyMakeBorder(distance, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0.0).reshape(-1)  # 0: no flake
+    mask = np.zeros(far.size, dtype=np.float32)
+    for fl in layers:
+        alpha = np.where(far[fl.index] > fl.distance_m, fl.alpha[None, :], np.float32(0.0))
+        np.maximum.at(mask, fl.index.reshape(-1), alpha.reshape(-1))
+    return mask.reshape(height + 2 * pad, width + 2 * pad)[pad : pad + height, pad : pad + width].copy()
 
 
 def snow_maps(p: SnowParams, t: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Gain and offset (H, W) float32 of veil + flakes, from t (H, W) and flake opacity S (H, W).
 
-    ``gain = c t (1 - S)``; ``offset = 255 (A (1 - c t)(1 - S) + b S)`` (grey levels).
+    ``gain = c t (1 - S)``; ``offset = A (1 - c t)(1 - S) + b S``, evaluated as
+    ``255 (A + (b - A) S - A c t (1 - S))`` (grey levels).
     """
-    clear = np.float32(1.0) - mask
-    ct = t * np.float32(p.contrast)
-    gain = ct * clear
-    offset = (np.float32(1.0) - ct) * clear
-    offset *= np.float32(255.0 * p.airlight)
-    offset += mask * np.float32(255.0 * p.flake_brightness)
+    veiled = np.subtract(np.float32(1.0), mask)
+    veiled *= t  # t (1 - S)
+    gain = np.multiply(veiled, np.float32(p.contrast))
+    offset = np.multiply(veiled, np.float32(-255.0 * p.airlight * p.contrast))
+    offset += mask * np.float32(255.0 * (p.flake_brightness - p.airlight))
+    offset += np.float32(255.0 * p.airlight)
     return gain, offset
 
 
@@ -306,14 +314,9 @@ def apply(
     out = np.empty_like(frames)
     for i in range(n):
         mask = flake_mask(p, record.frame_params[i], dists[i], fx)
-        if p.sensor_noise:
-            sigma = sensor.estimate_sigma(frames[i])
-            field = sensor.standard_normal_field(record.frame_params[i].sensor_seed, h, w)
-        for rows in row_strips(h, w):
-            t = transmission(dists[i][rows], p.beta_per_m)
-            gain, offset = snow_maps(p, t, mask[rows])
-            noise = sensor.restoring_noise(gain, sigma, field[rows]) if p.sensor_noise else None
-            out[i, rows] = affine_u8(frames[i, rows], gain, offset, noise)
+        noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
+        maps = lambda rows, d=dists[i], m=mask: snow_maps(p, transmission(d[rows], p.beta_per_m), m[rows])  # noqa: E731
+        out[i] = affine_frame(frames[i], maps, noise)
     return out
 
 
@@ -328,15 +331,14 @@ def flake_masks_torch(
     device = distance.device
     masks = torch.empty((n, height, width), dtype=torch.float32, device=device)
     for i, frame in enumerate(frames):
-        flat = distance[i if distance.shape[0] == n else 0].reshape(-1)
-        clear = torch.ones(height * width, dtype=torch.float32, device=device)
-        for fl in flake_layers(p, frame.flake_seed, height, width, fx):
-            index = torch.from_numpy(fl.index).to(device)
-            alpha = torch.from_numpy(np.ascontiguousarray(fl.alpha)).to(device)
-            visible = flat[index] > fl.distance_m
-            layer = torch.zeros_like(clear).scatter_reduce_(0, index[visible], alpha[visible], reduce="amax")
-            clear *= 1.0 - layer
-        masks[i] = (1.0 - clear).reshape(height, width)
+        pad, layers = flake_layers(p, frame.flake_seed, height, width, fx)
+        far = torch.nn.functional.pad(distance[i if distance.shape[0] == n else 0], (pad, pad, pad, pad)).reshape(-1)
+        mask = torch.zeros_like(far)
+        for fl in layers:
+            index = torch.from_numpy(fl.index.reshape(-1)).to(device)
+            alpha = torch.from_numpy(np.ascontiguousarray(np.broadcast_to(fl.alpha, fl.index.shape)).reshape(-1)).to(device)
+            mask.scatter_reduce_(0, index, torch.where(far[index] > fl.distance_m, alpha, torch.zeros_like(alpha)), reduce="amax")
+        masks[i] = mask.reshape(height + 2 * pad, width + 2 * pad)[pad : pad + height, pad : pad + width]
     return masks
 
 

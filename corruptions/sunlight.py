@@ -39,7 +39,7 @@ from corruptions import sensor
 from corruptions.base import (
     PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
 )
-from corruptions.blend import quantise_u8, row_strips
+from corruptions.blend import row_strips, screen_frame
 from corruptions.errors import BadParameter
 from corruptions.keys import Keys, Stream
 
@@ -247,30 +247,18 @@ def _glare_maps(p: SunlightParams, height: int, width: int) -> tuple[np.ndarray,
     return gain, scale
 
 
-def screen_u8(frame: np.ndarray, gain: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
-    """``255 - round((255 - frame) * gain)``, or ``round(255 - (255 - frame) * gain + noise)``.
-
-    Args:
-        frame: (H, W, 3) uint8.
-        gain: (H, W, 3) float32 gain on ``255 - frame``.
-        noise: optional (H, W, 3) float32 grey levels added before the one quantisation.
-
-    Returns:
-        (H, W, 3) uint8.
-    """
-    dark = cv2.multiply(255 - frame, gain, dtype=cv2.CV_32F)
-    if noise is None:
-        return np.subtract(255, cv2.convertScaleAbs(dark), dtype=np.uint8)
-    values = cv2.subtract(noise, dark)
-    values += np.float32(255.0)
-    return quantise_u8(values, signed=True)
-
-
 def pixel_box(cx: float, cy: float, reach: float, width: int, height: int) -> tuple[int, int, int, int]:
     """Pixel bounds [x0, x1) x [y0, y1) of the square of half-side ``reach`` around (cx, cy), clipped."""
     x0, x1 = max(0, int(math.floor(cx - reach))), min(width, int(math.ceil(cx + reach)) + 1)
     y0, y1 = max(0, int(math.floor(cy - reach))), min(height, int(math.ceil(cy + reach)) + 1)
     return x0, x1, y0, y1
+
+
+@functools.lru_cache(maxsize=8)
+def glare_planes(p: SunlightParams, height: int, width: int) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """:func:`glare_gain` and :func:`noise_scale` as three contiguous (H, W) channel planes each (cached)."""
+    gain, scale = _glare_maps(_without_noise_switch(p), int(height), int(width))
+    return tuple(cv2.split(gain)), tuple(cv2.split(scale))
 
 
 def apply(
@@ -279,16 +267,11 @@ def apply(
     """Sunlight on (T, H, W, 3) uint8 frames; the gain is built once for the sequence."""
     p: SunlightParams = record.sequence_params
     n, h, w = frames.shape[:3]
-    gain = glare_gain(p, h, w)
-    scale = noise_scale(p, h, w) if p.sensor_noise else None
+    gains, scales = glare_planes(_without_noise_switch(p), h, w)
     out = np.empty_like(frames)
     for i in range(n):
-        if scale is not None:
-            sigma = sensor.estimate_sigma(frames[i])
-            field = sensor.standard_normal_field(record.frame_params[i].sensor_seed, h, w)
-        for rows in row_strips(h, w):
-            noise = None if scale is None else sensor.scaled_noise(scale[rows], sigma, field[rows])
-            out[i, rows] = screen_u8(frames[i, rows], gain[rows], noise)
+        noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
+        out[i] = screen_frame(frames[i], gains, scales if p.sensor_noise else None, noise)
     return out
 
 

@@ -7,9 +7,8 @@ users never load torch. The torch backend replays the same numpy-sampled
 streak pixels come from the shared integer rasteriser; the sensor-noise field is the numpy array of
 :func:`corruptions.sensor.standard_normal_field`, moved to the device), so the two backends agree
 within ``PARITY_TOLERANCE`` grey levels after quantisation. Only functional torch and kornia ops are
-used (``kornia.filters.gaussian_blur2d`` for the streaks; ``kornia.color.rgb_to_grayscale``,
-``kornia.filters.spatial_gradient`` and ``kornia.filters.filter2d`` for the noise estimator), never
-kornia augmentation modules, whose randomness is global. The device and dtype follow the input
+used (``kornia.filters.filter2d_separable`` for the rain streaks' blur, tensor slicing for the noise
+estimator), never kornia augmentation modules, whose randomness is global. The device and dtype follow the input
 frames; maps are computed in float32.
 
 :func:`apply_uint8` is the ``backend="kornia"`` path of :func:`corruptions.apply`: uint8 numpy in,
@@ -22,7 +21,6 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-import kornia
 import numpy as np
 import torch
 
@@ -133,21 +131,31 @@ def _window_extremes(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
 def estimate_sigma(frames: torch.Tensor) -> torch.Tensor:
     """Twin of :func:`corruptions.sensor.estimate_sigma` for a batch: (T, 3) float32 in [0, 1] units.
 
+    The same bands, integer luma, Sobel gradient, order statistic and Immerkaer response, on grey
+    levels held exactly in float32 (every value an integer below 2^13).
+
     Args:
-        frames: (T, 3, H, W) float in [0, 1] (any float dtype; computed in float32 grey levels).
+        frames: (T, 3, H, W) float in [0, 1] (any float dtype).
     """
-    x = frames.float() * 255.0
-    t, _, h, w = x.shape
+    t, _, h, w = frames.shape
+    sigma = torch.zeros((t, 3), dtype=torch.float64, device=frames.device)
+    rows = sensor.estimator_rows(h, w)
+    if not rows or w < 3:
+        return sigma.float()
+    x = torch.round(frames.float() * 255.0)
+    x = torch.cat([x[:, :, y0 - 1 : y1 + 1] for y0, y1 in rows], dim=2)
+    centre = torch.zeros(x.shape[2] - 2, dtype=torch.bool, device=x.device)
+    start = 0
+    for y0, y1 in rows:
+        centre[start : start + (y1 - y0)] = True
+        start += y1 - y0 + 2
     low, high = _window_extremes(x)
-    usable = (low > 0.0) & (high < 255.0)
-    grey = kornia.color.rgb_to_grayscale(x)
-    grad = kornia.filters.spatial_gradient(grey, mode="sobel", order=1, normalized=False)[:, 0, :, 1:-1, 1:-1]
-    gradient = grad[:, 0].abs() + grad[:, 1].abs()
-    mask = torch.tensor(sensor.IMMERKAER_MASK, device=x.device)[None]
-    # one channel per batch entry: on the CPU kornia's filter2d is faster so than on 3 grouped channels
-    response = kornia.filters.filter2d(x.reshape(t * 3, 1, h, w), mask, border_type="reflect")
-    response = response.reshape(t, 3, h, w)[..., 1:-1, 1:-1].abs()
-    sigma = torch.zeros((t, 3), dtype=torch.float64, device=x.device)
+    usable = (low > 0.0) & (high < 255.0) & centre[None, :, None]
+    luma = x[:, 0] + 2.0 * x[:, 1] + x[:, 2]
+    dx, dy = luma[:, :, 2:] - luma[:, :, :-2], luma[:, 2:] - luma[:, :-2]
+    gradient = (dx[:, :-2] + 2.0 * dx[:, 1:-1] + dx[:, 2:]).abs() + (dy[:, :, :-2] + 2.0 * dy[:, :, 1:-1] + dy[:, :, 2:]).abs()
+    along_x = x[..., :-2] - 2.0 * x[..., 1:-1] + x[..., 2:]
+    response = (along_x[:, :, :-2] - 2.0 * along_x[:, :, 1:-1] + along_x[:, :, 2:]).abs()
     for i in range(t):  # the order statistic is per frame, over its usable pixels
         candidates = gradient[i][usable[i]]
         if candidates.numel() == 0:
@@ -162,7 +170,7 @@ def estimate_sigma(frames: torch.Tensor) -> torch.Tensor:
 def noise_fields(record: Record, height: int, width: int, device: torch.device) -> torch.Tensor:
     """The record's unit Gaussian sensor-noise fields, (T, 3, H, W) float32 on ``device`` (drawn by numpy)."""
     fields = np.stack([sensor.standard_normal_field(fp.sensor_seed, height, width) for fp in record.frame_params])
-    return torch.from_numpy(fields).to(device).permute(0, 3, 1, 2)
+    return torch.from_numpy(fields).to(device)
 
 
 def restoring_noise(frames: torch.Tensor, record: Record, scale: torch.Tensor) -> torch.Tensor:

@@ -109,6 +109,7 @@ def test_record_must_fit_the_frames() -> None:
         (lambda d: d.update(camera=""), "camera id"),
         (lambda d: d.pop("camera"), "lacks keys \\['camera'\\]"),
         (lambda d: d.update(format=1), "format 1 predates cameras"),
+        (lambda d: d.update(format=2), "format 2 was written with the previous sensor-noise model"),
         (lambda d: d["frame_params"][0].pop("sensor_seed"), "missing keys \\['sensor_seed'\\]"),
     ],
 )

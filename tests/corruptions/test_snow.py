@@ -110,8 +110,9 @@ def test_flakes_move_between_frames_the_veil_and_angle_stay() -> None:
     record = corruptions.sample(name, sev, tab, seed=0, sequence="08", frames=[0, 1])
     seeds = [fp.flake_seed for fp in record.frame_params]
     assert seeds[0] != seeds[1]
-    a, b = (flake_layers(record.sequence_params, s, 100, 300, 170.0) for s in seeds)
+    (pad, a), (_, b) = (flake_layers(record.sequence_params, s, 100, 300, 170.0) for s in seeds)
     assert [x.distance_m for x in a] == sorted(tab.layer_distances_m, reverse=True)
+    assert pad >= max(flake_sprite(record.sequence_params, d, 170.0).reach for d in tab.layer_distances_m)
     assert not np.array_equal(a[-1].index, b[-1].index)
     assert abs(record.sequence_params.angle_rad) <= math.radians(tab.angle_deg)
     assert corruptions.sample(name, sev, tab, seed=0, sequence="08", frames=[7]).sequence_params == record.sequence_params
