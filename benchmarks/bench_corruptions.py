@@ -6,7 +6,8 @@ Prints three tables in one run.
    thread (``cv2.setNumThreads(1)``, ``torch.set_num_threads(1)``), opencv backend, for every
    condition and severity of the params file: the optics alone (``sensor_noise: false``) and with
    the sensor noise (the default), the median wall-clock time with its distribution-free 95 %
-   interval, the median CPU time of the thread, and the verdict on the target of 10 ms (holds when
+   interval, the median CPU time of the thread, the median number of minor page faults per call
+   (each one costs microseconds in a virtual machine), and the verdict on the target of 10 ms (holds when
    the whole interval is below it); then the sensor model's two pieces alone (the noise-level
    estimate and the noise field). Timed in rounds together with the pair table below, every cell
    once per round in a fresh random order, so the cells see the same load.
@@ -29,7 +30,11 @@ Prints three tables in one run.
    grey frame, the test street (piecewise flat), the street with a surface grain, and noise-free
    renders of the project's generator when its API is importable.
 
-Run: ``.venv/bin/python benchmarks/bench_corruptions.py [--repeats N] [--params P] [--kitti-only]``.
+With ``--against REV`` the first table is followed by the same frames corrupted by git revision
+REV's ``corruptions`` package (a temporary copy imported under another name), timed in the same
+rounds, and the ratio per round.
+
+Run: ``.venv/bin/python benchmarks/bench_corruptions.py [--repeats N] [--params P] [--kitti-only] [--against REV]``.
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ import dataclasses
 import math
 import os
 import random
+import resource
 import statistics
 import sys
 import time
@@ -69,15 +75,20 @@ class Cell:
     """One timed call ``fn()``: wall-clock and this thread's CPU time per call, reported as medians in ms."""
 
     def __init__(self, fn: Callable[[], object], sync: Callable[[], None] | None = None) -> None:
-        self.fn, self.sync, self.times, self.cpu = fn, sync, [], []  # type: ignore[var-annotated]
+        self.fn, self.sync, self.times, self.cpu, self.faults = fn, sync, [], [], []  # type: ignore[var-annotated]
 
     def run(self) -> None:
+        faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         start, cpu = time.perf_counter(), time.thread_time()
         self.fn()
         if self.sync is not None:
             self.sync()
         self.times.append(time.perf_counter() - start)
         self.cpu.append(time.thread_time() - cpu)
+        self.faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults)
+
+    def faults_per_call(self) -> str:
+        return f"{statistics.median(self.faults):.0f}"
 
     def median_ms(self) -> str:
         return f"{statistics.median(self.times) * 1000.0:.2f}"
@@ -94,6 +105,12 @@ class Cell:
         """``holds`` / ``MISSED`` / ``not resolved`` for ``median <= limit`` from the median's 95 % interval."""
         lo, _, hi = median_interval(self.times)
         return "holds" if hi <= limit_s else "MISSED" if lo > limit_s else "not resolved"
+
+
+def ratio_interval(before: Cell, after: Cell) -> str:
+    """``median [low, high]`` of after / before thread CPU time, round by round (robust to the machine's load)."""
+    lo, mid, hi = median_interval([b / a for a, b in zip(before.cpu, after.cpu)])
+    return f"{mid:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
 def median_interval(values: list[float]) -> tuple[float, float, float]:
@@ -169,6 +186,46 @@ def kitti_rows(tables: dict[str, dict[str, Any]]) -> tuple[list[str], list[tuple
     return header, rows
 
 
+def import_revision(revision: str) -> Any:
+    """The ``corruptions`` package of git ``revision``, imported as ``corruptions_<revision>`` (a temporary copy
+    with its imports renamed), to time it side by side with the working tree's."""
+    import re
+    import subprocess
+    import tarfile
+    import tempfile
+
+    name = "corruptions_" + re.sub(r"\W", "_", revision)
+    folder = Path(tempfile.mkdtemp(prefix="bench_corruptions_"))
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision, "corruptions"], capture_output=True, check=True).stdout
+    with tarfile.open(fileobj=__import__("io").BytesIO(archive)) as tar:
+        tar.extractall(folder, filter="data")
+    (folder / "corruptions").rename(folder / name)
+    for path in (folder / name).glob("*.py"):
+        text = re.sub(r"\b(from|import) corruptions\b", rf"\1 {name}", path.read_text())
+        path.write_text(re.sub(r'"corruptions\.', f'"{name}.', text))
+    sys.path.insert(0, str(folder))
+    return __import__(name)
+
+
+def against_rows(revision: str, tables: dict[str, dict[str, Any]]) -> list[tuple[str, Cell, Cell]]:
+    """Per condition: the working tree's and ``revision``'s opencv backend on one 1241 x 376 frame with noise."""
+    old = import_revision(revision)
+    frame, depth, k = street_scene(KITTI_HEIGHT, KITTI_WIDTH)
+    frames, depth = frame[None], depth[None]
+    section = yaml.safe_load((ROOT / "params.yaml").read_text())["corruptions"]
+    rows = []
+    for name, by_sev in tables.items():
+        if name not in old.names():
+            continue
+        for sev, table in by_sev.items():
+            new_record = corruptions.sample(name, sev, table, seed=0, sequence="bench", frames=[0])
+            old_record = old.sample(name, sev, old.severity_from_mapping(name, section[name][sev]), seed=0, sequence="bench", frames=[0])
+            rows.append((f"{name}-{sev}",
+                         Cell(lambda r=old_record: old.apply(frames, r, depth=depth, intrinsics=k)),
+                         Cell(lambda r=new_record: corruptions.apply(frames, r, depth=depth, intrinsics=k))))
+    return rows
+
+
 def noise_cells() -> dict[str, Cell]:
     """The sensor model's own pieces on one 1241 x 376 frame: the level estimate and the field."""
     frame = street_scene(KITTI_HEIGHT, KITTI_WIDTH)[0]
@@ -238,6 +295,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=21)
     parser.add_argument("--params", type=Path, default=ROOT / "params.yaml")
     parser.add_argument("--kitti-only", action="store_true", help="Only the 1241x376 table (no pair or estimator table).")
+    parser.add_argument("--against", metavar="REV", help="Also time git revision REV's corruptions package side by side "
+                        "(1241x376 with noise, ratio per round).")
     args = parser.parse_args()
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
@@ -245,7 +304,9 @@ def main() -> None:
     kitti_header, kitti = kitti_rows(tables)
     pieces = noise_cells()
     header, rows = ([], []) if args.kitti_only else pair_rows(tables)
+    against = against_rows(args.against, tables) if args.against else []
     cells = [cell for _, row in kitti + rows for cell in row if cell is not None] + list(pieces.values())
+    cells += [cell for _, old, new in against for cell in (old, new)]
     before = load_average()
     for cell in cells:  # warm-up (imports, caches of the per-sequence maps)
         cell.fn()
@@ -261,11 +322,17 @@ def main() -> None:
     for label, (optics, full) in kitti:
         worst = full if full is not None else optics
         kitti_table.append([label, optics.interval_ms(), full.interval_ms() if full is not None else "",
-                            worst.cpu_ms(), worst.verdict(TARGET_MS / 1000.0)])
-    print(table([*kitti_header, "CPU ms (all of it)", f"<= {TARGET_MS:g} ms"], kitti_table))
+                            worst.cpu_ms(), worst.faults_per_call(), worst.verdict(TARGET_MS / 1000.0)])
+    print(table([*kitti_header, "CPU ms (all of it)", "page faults", f"<= {TARGET_MS:g} ms"], kitti_table))
     print()
     print(table(["sensor model piece (ms per 1241x376 frame)", "wall-clock", "CPU"],
                 [[label, cell.interval_ms(), cell.cpu_ms()] for label, cell in pieces.items()]))
+    if against:
+        print()
+        print(table(["condition (1241x376, with noise)", f"{args.against} wall ms", "now wall ms", f"{args.against} CPU ms",
+                     "now CPU ms", "now / then CPU, median per round [95 %]"],
+                    [[label, old.median_ms(), new.median_ms(), old.cpu_ms(), new.cpu_ms(), ratio_interval(old, new)]
+                     for label, old, new in against]))
     if args.kitti_only:
         return
     print()

@@ -203,7 +203,7 @@ def _check_format(value: Any, what: str) -> None:
         )
     if value == 2:
         raise BadRecord(
-            f"{what} format 2 was written with the previous sensor-noise model, whose bytes this "
+            f"{what} format 2 was written with the previous sensor-noise model and float maths, whose bytes this "
             f"version does not reproduce; corrupt the frames again to write format {RECORD_FORMAT}"
         )
     raise BadRecord(f"{what} format {value!r} is not supported; expected {RECORD_FORMAT}")

@@ -29,8 +29,8 @@ from corruptions.errors import BadImage, BadParameter, BadRecord
 from corruptions.keys import DEFAULT_CAMERA, Keys
 from corruptions.naming import SEVERITY_NAME, check_severity_name  # noqa: F401 - re-exported; the grammar lives there
 
-RECORD_FORMAT = 3  # 3: 2's fields, replayed with the 8-bit noise field and the banded integer estimator; 2: a
-# camera per record, per-frame sensor-noise seeds; 1 (no camera). Formats 1 and 2 are refused, each with its reason.
+RECORD_FORMAT = 3  # 3: 2 replayed by instruction-set-exact maths and the 8-bit noise field; 2: a camera per
+# record, per-frame sensor-noise seeds; 1 (no camera). Formats 1 and 2 are refused, each with its reason.
 MIN_SIDE_PX = 4
 SHARED = "shared"
 PER_CAMERA = "per_camera"

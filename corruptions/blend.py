@@ -9,10 +9,11 @@ depends on the frame width only.
 
 The result is rounded to nearest, ties to even, and saturated to [0, 255] (OpenCV's
 ``saturate_cast``); the torch backend quantises with ``torch.round`` (also ties to even), so the
-two agree to a grey level. Every step is one operation per value in a fixed order (numpy ``*``
-and ``+``; ``cv2.multiply`` of a uint8 plane by a float32 map with scale 1: an exact conversion,
-then one product; ``cv2.split`` / ``cv2.merge`` / ``cv2.LUT`` copies; and ``cv2.add(a, b,
-dtype=CV_8U)``: one float add, then round and saturate).
+two agree to a grey level. Every step is one IEEE operation per value in a fixed order (numpy
+``*`` and ``+``; ``cv2.multiply`` of a uint8 plane by a float32 map with scale 1: an exact
+conversion, then one product; ``cv2.split`` / ``cv2.merge`` / ``cv2.LUT`` copies; and
+``cv2.add(a, b, dtype=CV_8U)``: one float add, then round and saturate), so the bytes do not
+depend on the instruction set (see :mod:`corruptions.exact`; ``tests/corruptions/test_isa.py``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
+
+from corruptions.scratch import scratch
 
 if TYPE_CHECKING:
     from corruptions.sensor import FrameNoise
@@ -42,7 +45,24 @@ def add_u8(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return cv2.add(a, b, dtype=cv2.CV_8U)
 
 
-def affine_frame(frame: np.ndarray, maps: Maps, noise: FrameNoise | None = None) -> np.ndarray:
+def _planes(frame: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The frame's three channel planes and three output planes, in this thread's scratch buffers."""
+    height, width = frame.shape[:2]
+    planes = cv2.split(frame, [scratch(f"blend.in{c}", (height, width), np.uint8) for c in range(3)])
+    return list(planes), [scratch(f"blend.out{c}", (height, width), np.uint8) for c in range(3)]
+
+
+def _merged(planes: list[np.ndarray], out: np.ndarray | None) -> np.ndarray:
+    """The planes interleaved into ``out`` (H, W, 3) uint8 when given, else into a new array."""
+    if out is None:
+        return cv2.merge(planes)
+    merged = cv2.merge(planes, out)
+    if merged.ctypes.data != out.ctypes.data:  # OpenCV wrote elsewhere (an unexpected layout): copy
+        out[...] = merged
+    return out
+
+
+def affine_frame(frame: np.ndarray, maps: Maps, noise: FrameNoise | None = None, out: np.ndarray | None = None) -> np.ndarray:
     """``round(frame * gain + offset [+ noise])`` saturated to [0, 255], quantised once.
 
     Args:
@@ -51,15 +71,15 @@ def affine_frame(frame: np.ndarray, maps: Maps, noise: FrameNoise | None = None)
             (in [0, 1] when there is noise) and the offset in grey levels, the same for the channels.
         noise: the frame's sensor noise (:class:`corruptions.sensor.FrameNoise`), restored with
             ``sqrt(1 - gain^2)``; None or silent: none.
+        out: optional (H, W, 3) uint8 C-contiguous array to write the result into.
 
     Returns:
-        (H, W, 3) uint8.
+        (H, W, 3) uint8 (``out`` when given).
     """
     from corruptions.sensor import restoring_scale
 
     height, width = frame.shape[:2]
-    planes = cv2.split(frame)
-    out = [np.empty((height, width), dtype=np.uint8) for _ in planes]
+    planes, result = _planes(frame)
     restore = noise is not None and not noise.silent
     for rows in row_strips(height, width):
         gain, offset = maps(rows)
@@ -67,17 +87,21 @@ def affine_frame(frame: np.ndarray, maps: Maps, noise: FrameNoise | None = None)
         for c, plane in enumerate(planes):
             scaled = cv2.multiply(plane[rows], gain, dtype=cv2.CV_32F)  # x g: one exact conversion and product
             if scale is None:
-                out[c][rows] = add_u8(scaled, offset)
+                result[c][rows] = add_u8(scaled, offset)
             else:
                 shift = noise.field(c, rows)  # sigma_c z, grey levels
                 shift *= scale
                 shift += offset
-                out[c][rows] = add_u8(scaled, shift)
-    return cv2.merge(out)
+                result[c][rows] = add_u8(scaled, shift)
+    return _merged(result, out)
 
 
 def screen_frame(
-    frame: np.ndarray, gains: Sequence[np.ndarray], scales: Sequence[np.ndarray] | None, noise: FrameNoise | None
+    frame: np.ndarray,
+    gains: Sequence[np.ndarray],
+    scales: Sequence[np.ndarray] | None,
+    noise: FrameNoise | None,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """``255 - round((255 - frame) g_c)``, or ``round(255 - (255 - frame) g_c + s_c n_c)``, per channel.
 
@@ -86,22 +110,22 @@ def screen_frame(
         gains: three (H, W) float32 gains on ``255 - frame``, one per channel.
         scales: three (H, W) float32 scales of the restored noise (None without noise).
         noise: the frame's sensor noise; None or silent: none.
+        out: optional (H, W, 3) uint8 C-contiguous array to write the result into.
 
     Returns:
-        (H, W, 3) uint8.
+        (H, W, 3) uint8 (``out`` when given).
     """
     height, width = frame.shape[:2]
-    planes = cv2.split(frame)
-    out = [np.empty((height, width), dtype=np.uint8) for _ in planes]
+    planes, result = _planes(frame)
     restore = noise is not None and not noise.silent and scales is not None
     for rows in row_strips(height, width):
         for c, plane in enumerate(planes):
             dark = cv2.multiply(cv2.subtract(255, plane[rows]), gains[c][rows], dtype=cv2.CV_32F)
             if not restore:
-                out[c][rows] = np.subtract(255, cv2.convertScaleAbs(dark), dtype=np.uint8)
+                result[c][rows] = np.subtract(255, cv2.convertScaleAbs(dark), dtype=np.uint8)
             else:
                 lifted = noise.field(c, rows)
                 lifted *= scales[c][rows]
                 lifted += np.float32(255.0)
-                out[c][rows] = add_u8(lifted, np.negative(dark, out=dark))
-    return cv2.merge(out)
+                result[c][rows] = add_u8(lifted, np.negative(dark, out=dark))
+    return _merged(result, out)

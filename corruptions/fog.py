@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import cv2
 import numpy as np
 
 from corruptions import sensor
@@ -105,8 +104,8 @@ def sample(keys: Keys, window: Window, severity: FogSeverity) -> tuple[FogParams
 def fog_maps(distance_m: np.ndarray, p: FogParams) -> tuple[np.ndarray, np.ndarray]:
     """Gain ``t`` and offset ``255 A (1 - t)``, (H, W) float32 each, from distance (H, W) metres."""
     t = transmission(distance_m, p.beta_per_m)
-    air = 255.0 * p.airlight
-    offset = cv2.addWeighted(t, -air, t, 0.0, air)
+    offset = np.subtract(np.float32(1.0), t)
+    offset *= np.float32(255.0 * p.airlight)
     return t, offset
 
 
@@ -120,7 +119,7 @@ def apply(
     out = np.empty_like(frames)
     for i in range(n):
         noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
-        out[i] = affine_frame(frames[i], lambda rows, d=dists[i]: fog_maps(d[rows], p), noise)
+        affine_frame(frames[i], lambda rows, d=dists[i]: fog_maps(d[rows], p), noise, out=out[i])
     return out
 
 

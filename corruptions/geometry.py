@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import functools
 
-import cv2
 import numpy as np
+
+from corruptions import exact
 
 KITTI_FX_PER_WIDTH = 707.0912 / 1241.0
 KITTI_CX_PER_WIDTH = 601.8873 / 1241.0
@@ -73,7 +74,11 @@ def distance_maps(
 
 
 def transmission(distance_m: np.ndarray, beta_per_m: float) -> np.ndarray:
-    """``exp(-beta * l)``, (H, W) float32 in [0, 1]; ``l = inf`` gives 0 (1 when beta is 0)."""
+    """``exp(-beta * l)``, (H, W) float32 in [0, 1]; ``l = inf`` gives 0 (1 when beta is 0).
+
+    Computed by :func:`corruptions.exact.exp_neg` (basic operations only: the same bits on any
+    instruction set; relative error < 3e-7).
+    """
     if beta_per_m == 0.0:
         return np.ones(distance_m.shape, dtype=np.float32)
-    return cv2.exp(cv2.multiply(distance_m, -float(beta_per_m)))
+    return exact.exp_neg(distance_m, float(beta_per_m))

@@ -27,10 +27,9 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import cv2
 import numpy as np
 
-from corruptions import sensor
+from corruptions import exact, sensor
 from corruptions.base import (
     PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
 )
@@ -38,6 +37,7 @@ from corruptions.blend import affine_frame
 from corruptions.errors import BadParameter
 from corruptions.geometry import distance_maps, transmission
 from corruptions.keys import Keys, Stream, noise_rng
+from corruptions.scratch import scratch
 
 if TYPE_CHECKING:
     import torch
@@ -144,8 +144,8 @@ def rig(params: RainParams) -> tuple[RigGroup, ...]:
 
 
 def extinction_per_m(rain_rate_mm_h: float) -> float:
-    """Rain extinction coefficient, 1/m: 0.312 R^0.67 per km (rain-rendering's veil model)."""
-    return 0.312 * rain_rate_mm_h**0.67 / 1000.0
+    """Rain extinction coefficient, 1/m: 0.312 R^0.67 per km (rain-rendering's veil model; exact power)."""
+    return 0.312 * exact.pow_scalar(float(rain_rate_mm_h), 0.67) / 1000.0
 
 
 def sample(keys: Keys, window: Window, severity: RainSeverity) -> tuple[RainParams, tuple[RainFrameParams, ...]]:
@@ -190,7 +190,7 @@ def streak_layers(p: RainParams, streak_seed: int, height: int, width: int) -> l
     rng = noise_rng(streak_seed)
     layers = np.asarray(p.layer_distances_m, dtype=np.float64)
     per_layer = int(round(p.streak_density * height * width / 1.0e6 / len(layers)))
-    sin_a, cos_a = math.sin(p.angle_rad), math.cos(p.angle_rad)
+    sin_a, cos_a = exact.sin_scalar(p.angle_rad), exact.cos_scalar(p.angle_rad)
     out = []
     for index in range(len(layers) - 1, -1, -1):
         scale = float(layers[0] / layers[index])
@@ -204,13 +204,12 @@ def streak_layers(p: RainParams, streak_seed: int, height: int, width: int) -> l
         x0 = x_lo + (x_hi - x_lo) * draws[:, 0]
         y0 = -float(np.max(dy)) + (height + float(np.max(dy))) * draws[:, 1]
         steps = max(2, int(math.ceil(hi)) + 1)
-        t = np.linspace(0.0, 1.0, steps)
+        t = np.arange(steps, dtype=np.float64) / float(steps - 1)
         cols = np.floor(x0[:, None] + t[None, :] * dx[:, None] + 0.5).astype(np.int64).ravel()
         rows = np.floor(y0[:, None] + t[None, :] * dy[:, None] + 0.5).astype(np.int64).ravel()
         keep = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-        out.append(
-            StreakLayer(rows=rows[keep], cols=cols[keep], alpha=p.streak_alpha * math.sqrt(scale), distance_m=float(layers[index]))
-        )
+        alpha = float(exact.quantise(np.float32(p.streak_alpha * math.sqrt(scale)), dtype=np.float64))  # 2^-11 grid
+        out.append(StreakLayer(rows=rows[keep], cols=cols[keep], alpha=alpha, distance_m=float(layers[index])))
     return out
 
 
@@ -224,25 +223,30 @@ def line_peak(sigma_px: float) -> float:
     if sigma_px <= 0.0:
         return 1.0
     k = blur_kernel_size(sigma_px)
-    x = np.arange(k, dtype=np.float64) - k // 2
-    w = np.exp(-(x**2) / (2.0 * sigma_px**2))
-    return float(w[k // 2] / w.sum())
+    return float(exact.dyadic_kernel(k, sigma_px)[k // 2])
 
 
 def streak_mask(p: RainParams, frame: RainFrameParams, distance: np.ndarray) -> np.ndarray:
-    """Opacity of the streaks of one frame, (H, W) float32 in [0, 1]; ``distance`` (H, W) metres."""
+    """Opacity of the streaks of one frame, (H, W) float32 in [0, 1]; ``distance`` (H, W) metres.
+
+    The streak pixels take the largest opacity of their visible layers (on the ``2^-11`` grid), the layer is
+    blurred exactly (:func:`corruptions.exact.blur_exact`), then scaled by ``1 / line_peak`` so that
+    a blurred 1-px line keeps its opacity, and clipped to 1.
+    """
     height, width = distance.shape
     sigma = p.blur_sigma * width
-    gain = 1.0 / line_peak(sigma)  # a blurred 1-px line keeps its opacity
-    mask = np.zeros(height * width, dtype=np.float32)
+    units = scratch("rain.units", (height * width,), np.float32)  # opacity in units of 2^-11
+    units.fill(0.0)
     flat = distance.reshape(-1)
     for layer in streak_layers(p, frame.streak_seed, height, width):  # far first: a nearer layer is never fainter,
         index = layer.rows * width + layer.cols                       # so writing it over is the maximum
-        mask[index[flat[index] > layer.distance_m]] = np.float32(layer.alpha * gain)
-    mask = mask.reshape(height, width)
+        units[index[flat[index] > layer.distance_m]] = np.float32(layer.alpha * (1 << exact.BLUR_BITS))
+    units = units.reshape(height, width)
     if sigma > 0.0:
-        k = blur_kernel_size(sigma)
-        mask = cv2.GaussianBlur(mask, (k, k), sigma, sigmaY=sigma, borderType=cv2.BORDER_REPLICATE)
+        mask = exact.blur_exact(units, blur_kernel_size(sigma), sigma)
+        mask *= np.float32(1.0 / line_peak(sigma))
+    else:
+        mask = np.multiply(units, np.float32(1.0 / (1 << exact.BLUR_BITS)))
     return np.minimum(mask, np.float32(1.0), out=mask)
 
 
@@ -273,12 +277,12 @@ def apply(
         mask = streak_mask(p, record.frame_params[i], dists[i])
         noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
         maps = lambda rows, d=dists[i], m=mask: rain_maps(p, transmission(d[rows], p.beta_per_m), m[rows])  # noqa: E731
-        out[i] = affine_frame(frames[i], maps, noise)
+        affine_frame(frames[i], maps, noise, out=out[i])
     return out
 
 
 def streak_masks_torch(p: RainParams, frames: tuple[RainFrameParams, ...], distance: torch.Tensor) -> torch.Tensor:
-    """Twin of :func:`streak_mask` for every frame: (T, H, W) float32.
+    """Twin of :func:`streak_mask` for every frame: (T, H, W) float32 (the same dyadic kernel, float32 sums).
 
     ``distance`` is (T, H, W) or (1, H, W) metres; the blur runs once on the whole batch.
     """
@@ -288,7 +292,6 @@ def streak_masks_torch(p: RainParams, frames: tuple[RainFrameParams, ...], dista
     n = len(frames)
     height, width = distance.shape[-2:]
     sigma = p.blur_sigma * width
-    gain = 1.0 / line_peak(sigma)
     masks = torch.zeros((n, height, width), dtype=torch.float32, device=distance.device)
     for i, frame in enumerate(frames):
         dist, mask = distance[i if distance.shape[0] == n else 0], masks[i]
@@ -297,10 +300,15 @@ def streak_masks_torch(p: RainParams, frames: tuple[RainFrameParams, ...], dista
             cols = torch.from_numpy(layer.cols).to(distance.device)
             visible = dist[rows, cols] > layer.distance_m
             rows, cols = rows[visible], cols[visible]
-            mask[rows, cols] = torch.clamp(mask[rows, cols], min=float(np.float32(layer.alpha * gain)))
+            mask[rows, cols] = torch.clamp(mask[rows, cols], min=layer.alpha)
     if sigma > 0.0:
         k = blur_kernel_size(sigma)
-        masks = kornia.filters.gaussian_blur2d(masks[:, None], (k, k), (sigma, sigma), border_type="replicate")[:, 0]
+        kernel = torch.from_numpy(np.array(exact.dyadic_kernel(k, sigma))).to(distance.device)[None]
+        one = torch.ones((1, 1), dtype=torch.float32, device=distance.device)
+        grid = float(1 << exact.BLUR_BITS)
+        along_x = kornia.filters.filter2d_separable(masks[:, None] * grid, kernel, one, border_type="replicate")
+        masks = kornia.filters.filter2d_separable(torch.round(along_x) / grid, one, kernel, border_type="replicate")[:, 0]
+        masks = masks * float(np.float32(1.0 / line_peak(sigma)))
     return masks.clamp_(max=1.0)
 
 

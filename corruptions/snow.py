@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 import cv2
 import numpy as np
 
-from corruptions import sensor
+from corruptions import exact, sensor
 from corruptions.base import (
     PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
 )
@@ -45,6 +45,7 @@ from corruptions.blend import affine_frame
 from corruptions.errors import BadParameter
 from corruptions.geometry import KITTI_FX_PER_WIDTH, distance_maps, transmission
 from corruptions.keys import Keys, Stream, noise_rng
+from corruptions.scratch import scratch
 
 if TYPE_CHECKING:
     import torch
@@ -213,7 +214,7 @@ def flake_sprite(p: SnowParams, distance_m: float, fx: float) -> Sprite:
     radius = max(0.5, fx * (d_m + a_m) / (2.0 * distance_m))
     peak = p.flake_alpha * min(1.0, (flake_r / radius) ** 2)
     path = fx * p.fall_speed_m_s * p.exposure_ms / 1000.0 / distance_m  # pixels fallen during the exposure
-    sin_a, cos_a = math.sin(p.angle_rad), math.cos(p.angle_rad)
+    sin_a, cos_a = exact.sin_scalar(p.angle_rad), exact.cos_scalar(p.angle_rad)
     steps = max(1, int(math.ceil(path)) + 1)
     offsets = (np.arange(steps, dtype=np.float64) / max(1, steps - 1) - 0.5) * path if steps > 1 else np.zeros(1)
     reach = int(math.ceil(radius + 0.5 + path / 2.0))
@@ -280,8 +281,11 @@ def flake_mask(p: SnowParams, frame: SnowFrameParams, distance: np.ndarray, fx: 
     """
     height, width = distance.shape
     pad, layers = flake_layers(p, frame.flake_seed, height, width, fx)
-    far = cv2.copyMakeBorder(distance, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0.0).reshape(-1)  # 0: no flake
-    mask = np.zeros(far.size, dtype=np.float32)
+    shape = (height + 2 * pad, width + 2 * pad)
+    far = cv2.copyMakeBorder(distance, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0.0,  # 0: no flake there
+                             dst=scratch("snow.far", shape, np.float32)).reshape(-1)
+    mask = scratch("snow.mask", (far.size,), np.float32)
+    mask.fill(0.0)
     for fl in layers:
         alpha = np.where(far[fl.index] > fl.distance_m, fl.alpha[None, :], np.float32(0.0))
         np.maximum.at(mask, fl.index.reshape(-1), alpha.reshape(-1))
@@ -316,7 +320,7 @@ def apply(
         mask = flake_mask(p, record.frame_params[i], dists[i], fx)
         noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
         maps = lambda rows, d=dists[i], m=mask: snow_maps(p, transmission(d[rows], p.beta_per_m), m[rows])  # noqa: E731
-        out[i] = affine_frame(frames[i], maps, noise)
+        affine_frame(frames[i], maps, noise, out=out[i])
     return out
 
 

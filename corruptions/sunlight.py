@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 import cv2
 import numpy as np
 
-from corruptions import sensor
+from corruptions import exact, sensor
 from corruptions.base import (
     PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
 )
@@ -220,9 +220,13 @@ def _glare_maps(p: SunlightParams, height: int, width: int) -> tuple[np.ndarray,
     scaled_dx2 = (dx2 * inv_r2).astype(np.float32)[None, :]
     for rows in row_strips(height, width):
         # halo: strength / (1 + r^2 / R^2); per channel 1 - L = 1 - c (halo + veil), L clipped to 1
-        halo = cv2.divide(np.float32(p.halo_strength), (dy2[rows] * inv_r2 + 1.0).astype(np.float32)[:, None] + scaled_dx2)
-        planes = [cv2.addWeighted(halo, -float(c), halo, 0.0, 1.0 - float(c) * p.veil) for c in p.colour]
-        gain[rows] = cv2.max(cv2.merge(planes), 0.0)
+        halo = np.divide(np.float32(p.halo_strength), (dy2[rows] * inv_r2 + 1.0).astype(np.float32)[:, None] + scaled_dx2)
+        planes = []
+        for c in p.colour:
+            plane = np.multiply(halo, np.float32(-float(c)))
+            plane += np.float32(1.0 - float(c) * p.veil)
+            planes.append(plane)
+        gain[rows] = np.maximum(cv2.merge(planes), np.float32(0.0))
     for gu, gv, gr, ga, rgb in zip(p.ghost_u, p.ghost_v, p.ghost_radius, p.ghost_alpha, p.ghost_rgb):
         radius = gr * width
         x0, x1, y0, y1 = pixel_box(gu * width, gv * height, radius, width, height)
@@ -236,8 +240,8 @@ def _glare_maps(p: SunlightParams, height: int, width: int) -> tuple[np.ndarray,
     scale = sensor.restoring_scale(gain)  # before the core: its (1 - a) enters once below
     x0, x1, y0, y1 = pixel_box(sx, sy, CORE_REACH_SIGMAS * sigma, width, height)
     if x0 < x1 and y0 < y1:
-        gy = (p.core_gain * np.exp(-dy2[y0:y1] / (2 * sigma**2))).astype(np.float32)
-        gx = np.exp(-dx2[x0:x1] / (2 * sigma**2)).astype(np.float32)
+        gy = (p.core_gain * exact.exp_neg(dy2[y0:y1], 1.0 / (2 * sigma**2), np.float64)).astype(np.float32)
+        gx = exact.exp_neg(dx2[x0:x1], 1.0 / (2 * sigma**2), np.float64).astype(np.float32)
         keep = cv2.merge([1.0 - np.minimum(np.outer(gy, gx), np.float32(1.0))] * 3)
         box = gain[y0:y1, x0:x1]
         box *= keep
@@ -271,7 +275,7 @@ def apply(
     out = np.empty_like(frames)
     for i in range(n):
         noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
-        out[i] = screen_frame(frames[i], gains, scales if p.sensor_noise else None, noise)
+        screen_frame(frames[i], gains, scales if p.sensor_noise else None, noise, out=out[i])
     return out
 
 

@@ -82,6 +82,7 @@ def test_noise_field_is_keyed_unit_gaussian_and_pinned() -> None:
     assert sensor.standard_normal_field(12345, 2, 3).ravel()[:5].tolist() == pinned
     table = sensor.normal_table()
     assert table.size == 256 and table[0] == -table[-1] and abs(float(np.mean(table**2)) - 1.0) < 1e-12
+    assert np.allclose(table, sensor.normal_quantiles(), rtol=0, atol=1e-15)  # the shipped table is the quantiles
 
 
 def test_seeds_are_per_camera_and_per_frame() -> None:
