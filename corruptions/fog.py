@@ -18,14 +18,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import cv2
 import numpy as np
 
 from corruptions import sensor
 from corruptions.base import (
     PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
 )
-from corruptions.blend import affine_u8, row_strips
+from corruptions.blend import affine_frame
 from corruptions.geometry import distance_maps, transmission
 from corruptions.keys import Keys, Stream
 
@@ -105,8 +104,8 @@ def sample(keys: Keys, window: Window, severity: FogSeverity) -> tuple[FogParams
 def fog_maps(distance_m: np.ndarray, p: FogParams) -> tuple[np.ndarray, np.ndarray]:
     """Gain ``t`` and offset ``255 A (1 - t)``, (H, W) float32 each, from distance (H, W) metres."""
     t = transmission(distance_m, p.beta_per_m)
-    air = 255.0 * p.airlight
-    offset = cv2.addWeighted(t, -air, t, 0.0, air)
+    offset = np.subtract(np.float32(1.0), t)
+    offset *= np.float32(255.0 * p.airlight)
     return t, offset
 
 
@@ -119,13 +118,8 @@ def apply(
     dists = distance_maps(depth, n, h, w, intrinsics, p.fallback_camera_height_m, p.fallback_max_distance_m)
     out = np.empty_like(frames)
     for i in range(n):
-        if p.sensor_noise:
-            sigma = sensor.estimate_sigma(frames[i])
-            field = sensor.standard_normal_field(record.frame_params[i].sensor_seed, h, w)
-        for rows in row_strips(h, w):
-            gain, offset = fog_maps(dists[i][rows], p)
-            noise = sensor.restoring_noise(gain, sigma, field[rows]) if p.sensor_noise else None
-            out[i, rows] = affine_u8(frames[i, rows], gain, offset, noise)
+        noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
+        affine_frame(frames[i], lambda rows, d=dists[i]: fog_maps(d[rows], p), noise, out=out[i])
     return out
 
 

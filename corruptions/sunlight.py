@@ -35,11 +35,11 @@ from typing import TYPE_CHECKING, Any
 import cv2
 import numpy as np
 
-from corruptions import sensor
+from corruptions import exact, sensor
 from corruptions.base import (
     PER_CAMERA, SHARED, CorruptionSpec, Record, RigGroup, Window, check_flag, check_interval, check_number,
 )
-from corruptions.blend import quantise_u8, row_strips
+from corruptions.blend import row_strips, screen_frame
 from corruptions.errors import BadParameter
 from corruptions.keys import Keys, Stream
 
@@ -220,9 +220,13 @@ def _glare_maps(p: SunlightParams, height: int, width: int) -> tuple[np.ndarray,
     scaled_dx2 = (dx2 * inv_r2).astype(np.float32)[None, :]
     for rows in row_strips(height, width):
         # halo: strength / (1 + r^2 / R^2); per channel 1 - L = 1 - c (halo + veil), L clipped to 1
-        halo = cv2.divide(np.float32(p.halo_strength), (dy2[rows] * inv_r2 + 1.0).astype(np.float32)[:, None] + scaled_dx2)
-        planes = [cv2.addWeighted(halo, -float(c), halo, 0.0, 1.0 - float(c) * p.veil) for c in p.colour]
-        gain[rows] = cv2.max(cv2.merge(planes), 0.0)
+        halo = np.divide(np.float32(p.halo_strength), (dy2[rows] * inv_r2 + 1.0).astype(np.float32)[:, None] + scaled_dx2)
+        planes = []
+        for c in p.colour:
+            plane = np.multiply(halo, np.float32(-float(c)))
+            plane += np.float32(1.0 - float(c) * p.veil)
+            planes.append(plane)
+        gain[rows] = np.maximum(cv2.merge(planes), np.float32(0.0))
     for gu, gv, gr, ga, rgb in zip(p.ghost_u, p.ghost_v, p.ghost_radius, p.ghost_alpha, p.ghost_rgb):
         radius = gr * width
         x0, x1, y0, y1 = pixel_box(gu * width, gv * height, radius, width, height)
@@ -236,8 +240,8 @@ def _glare_maps(p: SunlightParams, height: int, width: int) -> tuple[np.ndarray,
     scale = sensor.restoring_scale(gain)  # before the core: its (1 - a) enters once below
     x0, x1, y0, y1 = pixel_box(sx, sy, CORE_REACH_SIGMAS * sigma, width, height)
     if x0 < x1 and y0 < y1:
-        gy = (p.core_gain * np.exp(-dy2[y0:y1] / (2 * sigma**2))).astype(np.float32)
-        gx = np.exp(-dx2[x0:x1] / (2 * sigma**2)).astype(np.float32)
+        gy = (p.core_gain * exact.exp_neg(dy2[y0:y1], 1.0 / (2 * sigma**2), np.float64)).astype(np.float32)
+        gx = exact.exp_neg(dx2[x0:x1], 1.0 / (2 * sigma**2), np.float64).astype(np.float32)
         keep = cv2.merge([1.0 - np.minimum(np.outer(gy, gx), np.float32(1.0))] * 3)
         box = gain[y0:y1, x0:x1]
         box *= keep
@@ -247,30 +251,18 @@ def _glare_maps(p: SunlightParams, height: int, width: int) -> tuple[np.ndarray,
     return gain, scale
 
 
-def screen_u8(frame: np.ndarray, gain: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
-    """``255 - round((255 - frame) * gain)``, or ``round(255 - (255 - frame) * gain + noise)``.
-
-    Args:
-        frame: (H, W, 3) uint8.
-        gain: (H, W, 3) float32 gain on ``255 - frame``.
-        noise: optional (H, W, 3) float32 grey levels added before the one quantisation.
-
-    Returns:
-        (H, W, 3) uint8.
-    """
-    dark = cv2.multiply(255 - frame, gain, dtype=cv2.CV_32F)
-    if noise is None:
-        return np.subtract(255, cv2.convertScaleAbs(dark), dtype=np.uint8)
-    values = cv2.subtract(noise, dark)
-    values += np.float32(255.0)
-    return quantise_u8(values, signed=True)
-
-
 def pixel_box(cx: float, cy: float, reach: float, width: int, height: int) -> tuple[int, int, int, int]:
     """Pixel bounds [x0, x1) x [y0, y1) of the square of half-side ``reach`` around (cx, cy), clipped."""
     x0, x1 = max(0, int(math.floor(cx - reach))), min(width, int(math.ceil(cx + reach)) + 1)
     y0, y1 = max(0, int(math.floor(cy - reach))), min(height, int(math.ceil(cy + reach)) + 1)
     return x0, x1, y0, y1
+
+
+@functools.lru_cache(maxsize=8)
+def glare_planes(p: SunlightParams, height: int, width: int) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """:func:`glare_gain` and :func:`noise_scale` as three contiguous (H, W) channel planes each (cached)."""
+    gain, scale = _glare_maps(_without_noise_switch(p), int(height), int(width))
+    return tuple(cv2.split(gain)), tuple(cv2.split(scale))
 
 
 def apply(
@@ -279,16 +271,11 @@ def apply(
     """Sunlight on (T, H, W, 3) uint8 frames; the gain is built once for the sequence."""
     p: SunlightParams = record.sequence_params
     n, h, w = frames.shape[:3]
-    gain = glare_gain(p, h, w)
-    scale = noise_scale(p, h, w) if p.sensor_noise else None
+    gains, scales = glare_planes(_without_noise_switch(p), h, w)
     out = np.empty_like(frames)
     for i in range(n):
-        if scale is not None:
-            sigma = sensor.estimate_sigma(frames[i])
-            field = sensor.standard_normal_field(record.frame_params[i].sensor_seed, h, w)
-        for rows in row_strips(h, w):
-            noise = None if scale is None else sensor.scaled_noise(scale[rows], sigma, field[rows])
-            out[i, rows] = screen_u8(frames[i, rows], gain[rows], noise)
+        noise = sensor.frame_noise(frames[i], record.frame_params[i].sensor_seed, p.sensor_noise)
+        screen_frame(frames[i], gains, scales if p.sensor_noise else None, noise, out=out[i])
     return out
 
 
