@@ -158,6 +158,8 @@ def free_voxels(origin: np.ndarray, points: np.ndarray, grid: Grid, stride: int)
 
 def class_votes(points: np.ndarray, rgb: np.ndarray, ground_z: float) -> np.ndarray:
     """(N,) index into ``RULE_CLASSES`` of each point, by height above ``ground_z`` and colour."""
+    if len(points) == 0:  # a lost (black) frame matches nothing: no points, no votes
+        return np.zeros(0, dtype=np.int64)
     hsv = cv2.cvtColor(rgb.reshape(-1, 1, 3), cv2.COLOR_RGB2HSV).reshape(-1, 3).astype(np.int32)
     green = (hsv[:, 0] >= 35) & (hsv[:, 0] <= 85) & (hsv[:, 1] >= 60) & (hsv[:, 2] >= 30)
     height = points[:, 2] - ground_z

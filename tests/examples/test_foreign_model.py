@@ -114,3 +114,18 @@ def test_bad_inputs_are_one_line(tree: Path, tmp_path: Path, case: str) -> None:
     assert done.returncode == 1 and done.stderr.startswith("error:") and done.stderr.count("\n") == 1, done.stderr
     assert expected in done.stderr
     assert not (tmp_path / "p").exists()
+
+
+def test_lost_frames_give_empty_predictions_not_a_crash(tree: Path, tmp_path: Path) -> None:
+    """Frame drop blackens frames: nothing matches in them, so nothing is occupied (found by the tiny pipeline)."""
+    dark = tmp_path / "dark"
+    shutil.copytree(tree, dark, ignore=shutil.ignore_patterns("voxels", "depth_*", "manifest.json"))
+    import cv2
+
+    for image in dark.rglob("image_*/*.png"):
+        cv2.imwrite(str(image), np.zeros((CONFIG.image_height, CONFIG.image_width, 3), np.uint8))
+    pred = tmp_path / "pred"
+    done = _model("--dataset", str(dark), "--predictions", str(pred), "--sequences", "00", "--grid", "64", "64", "8")
+    assert done.returncode == 0, done.stderr
+    labels = [np.fromfile(p, dtype="<u2") for p in sorted(pred.rglob("*.label"))]
+    assert labels and all((raw == 0).all() for raw in labels)
