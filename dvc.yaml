@@ -30,6 +30,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/cli.py
       - pipeline/data.py
+      - pipeline/groups.py
       - pipeline/options.py
       - pipeline/params/__init__.py
       - pipeline/params/base.py
@@ -63,6 +64,7 @@ stages:
       - reliocc/stereo
       - pipeline/__init__.py
       - pipeline/cli.py
+      - pipeline/groups.py
       - pipeline/options.py
       - pipeline/params/__init__.py
       - pipeline/params/loading.py
@@ -85,6 +87,7 @@ stages:
         --out data/conditions/${key} --diagnostics reports/stereo/${key}.json
       deps:
         - data/dataset/manifest.json
+        - corruptions/${item.corruption}.py
         - reliocc/__init__.py
         - reliocc/atomic.py
         - reliocc/classes.py
@@ -107,10 +110,26 @@ stages:
         - reliocc/stereo/matcher.py
         - reliocc/stereo/settings.py
         - reliocc/stereo/tree.py
-        - corruptions
+        - corruptions/__init__.py
+        - corruptions/api.py
+        - corruptions/base.py
+        - corruptions/blend.py
+        - corruptions/clean.py
+        - corruptions/errors.py
+        - corruptions/exact.py
+        - corruptions/geometry.py
+        - corruptions/keys.py
+        - corruptions/naming.py
+        - corruptions/preview.py
+        - corruptions/registry.py
+        - corruptions/rig.py
+        - corruptions/scratch.py
+        - corruptions/sensor.py
+        - corruptions/torch_ops.py
         - pipeline/__init__.py
         - pipeline/cli.py
         - pipeline/corrupt.py
+        - pipeline/groups.py
         - pipeline/options.py
         - pipeline/params/__init__.py
         - pipeline/params/base.py
@@ -120,7 +139,7 @@ stages:
       params:
         - corruptions.seed
         - corruptions.backend
-        - ${item}
+        - corruptions.${item.corruption}.${item.severity}
         - data.window
         - stereo
       outs:
@@ -181,6 +200,7 @@ stages:
       - reliocc/seeds.py
       - pipeline/__init__.py
       - pipeline/cli.py
+      - pipeline/groups.py
       - pipeline/options.py
       - pipeline/params/__init__.py
       - pipeline/params/base.py
@@ -258,6 +278,7 @@ stages:
         - reliocc/seeds.py
         - pipeline/__init__.py
         - pipeline/cli.py
+        - pipeline/groups.py
         - pipeline/options.py
         - pipeline/params/__init__.py
         - pipeline/params/base.py
@@ -331,6 +352,7 @@ stages:
         - pipeline/__init__.py
         - pipeline/calibrate.py
         - pipeline/cli.py
+        - pipeline/groups.py
         - pipeline/options.py
         - pipeline/params/__init__.py
         - pipeline/params/base.py
@@ -426,6 +448,7 @@ stages:
         - pipeline/display.py
         - pipeline/evaluate.py
         - pipeline/evaluate_condition.py
+        - pipeline/groups.py
         - pipeline/options.py
         - pipeline/params/__init__.py
         - pipeline/params/base.py
@@ -513,6 +536,7 @@ stages:
       - pipeline/display.py
       - pipeline/evaluate.py
       - pipeline/evaluate_external.py
+      - pipeline/groups.py
       - pipeline/options.py
       - pipeline/params/__init__.py
       - pipeline/params/base.py
@@ -601,6 +625,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/cli.py
       - pipeline/corrupt.py
+      - pipeline/groups.py
       - pipeline/options.py
       - pipeline/params/__init__.py
       - pipeline/params/base.py

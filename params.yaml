@@ -32,6 +32,8 @@ corruptions:
   # level 5 of the 5-level anchor tables (RoboBEV's easy / hard); docs/corruptions.md has the reasons.
   seed: 0                   # corruption draws are keyed by (seed, corruption, severity, sequence, frame[, camera])
   backend: opencv           # opencv (numpy reference) or kornia (torch; on CUDA when device resolves to it): equal within 2/255
+  clean:                    # the clean condition's one level: no parameters (its frames are copied byte for byte)
+    none: {}
   frame_drop:               # sensor failure: each stored frame lost independently
     weak:
       probability: 0.3333333333333333  # RoboBEV FrameLost level 2 (easy): s/6 = 1/3; inside MultiCorrupt's 0.2..0.6
@@ -256,18 +258,20 @@ evaluate:
   calibration_base: baseline
   # Offline calibrators fitted on the calib split on top of that frozen network (calibrate@ stages).
   calibrators: [temps, diris, metac, depts, reliocc_cal, reliocc_cal_noaffine, reliocc_cal_scale, reliocc_cal_abs, reliocc_cal_rel]
-  # Condition name -> the params key holding its corruption parameters (DVC tracks exactly that key,
-  # so changing one severity re-runs only that condition). `clean` reads only the seed.
+  # Condition name -> its corruption and severity, a level of the corruptions section. Each condition is its own
+  # stage (condition@<name>, evaluate@<name>) depending on that level (corruptions.<corruption>.<severity>) and on
+  # that corruption's module alone (corruptions/<corruption>.py): changing one level or one corruption's code
+  # re-runs only its conditions. A new condition: `dvc exp run -S '+evaluate.conditions.snow-strong={corruption: snow, severity: strong}'`.
   conditions:
-    clean: corruptions.seed
-    frame_drop-weak: corruptions.frame_drop.weak
-    frame_drop-strong: corruptions.frame_drop.strong
-    sunlight-weak: corruptions.sunlight.weak
-    sunlight-strong: corruptions.sunlight.strong
-    fog-weak: corruptions.fog.weak
-    fog-strong: corruptions.fog.strong
-    rain-weak: corruptions.rain.weak
-    rain-strong: corruptions.rain.strong
+    clean: {corruption: clean, severity: none}
+    frame_drop-weak: {corruption: frame_drop, severity: weak}
+    frame_drop-strong: {corruption: frame_drop, severity: strong}
+    sunlight-weak: {corruption: sunlight, severity: weak}
+    sunlight-strong: {corruption: sunlight, severity: strong}
+    fog-weak: {corruption: fog, severity: weak}
+    fog-strong: {corruption: fog, severity: strong}
+    rain-weak: {corruption: rain, severity: weak}
+    rain-strong: {corruption: rain, severity: strong}
   batch_size: 2              # scans per forward pass
   workers: 0                # DataLoader worker processes (results do not depend on it)
   threads: 2                # torch CPU threads of an evaluation

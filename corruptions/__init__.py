@@ -48,7 +48,7 @@ _LAZY: dict[str, str] = {
     ),
     **dict.fromkeys(("PER_CAMERA", "SHARED", "CorruptionSpec", "Record", "RigGroup", "Window"), "corruptions.base"),
     **dict.fromkeys(("DEFAULT_CAMERA", "Keys", "rng_for", "torch_generator_for"), "corruptions.keys"),
-    **dict.fromkeys(("REGISTRY", "get", "pick_severity", "severity_from_mapping"), "corruptions.registry"),
+    **dict.fromkeys(("get", "pick_severity", "severity_from_mapping", "specs"), "corruptions.registry"),
     **dict.fromkeys(("check_rig", "check_rig_agreement", "rig_groups"), "corruptions.rig"),
     "estimate_sigma": "corruptions.sensor",
 }
@@ -60,9 +60,9 @@ def _severity_type(name: str) -> type | None:
     """The severity dataclass of a registered corruption whose class is called ``name``, if any."""
     if not name.endswith("Severity"):
         return None
-    from corruptions.registry import CLEAN_SPEC, REGISTRY
+    from corruptions.registry import get, specs
 
-    for spec in (CLEAN_SPEC, *REGISTRY.values()):
+    for spec in (get(CLEAN), *specs().values()):
         if spec.severity_type.__name__ == name:
             return spec.severity_type
     return None
@@ -82,9 +82,9 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    from corruptions.registry import REGISTRY
+    from corruptions.registry import specs
 
-    severities = [spec.severity_type.__name__ for spec in REGISTRY.values()]
+    severities = [spec.severity_type.__name__ for spec in specs().values()]
     return sorted({*globals(), *_LAZY, *_SUBMODULES, "CleanSeverity", *severities})
 
 

@@ -1,66 +1,72 @@
-"""The corruptions by name, built from their modules, and severity tables built from plain mappings.
+"""The corruptions by name, each loaded from its own module on first use, and severity tables built from mappings.
 
 Each corruption is one module ``corruptions.<name>`` (its severity dataclass, record types,
 ``sample``, ``apply``, torch ``apply_torch`` and rig rule) that exposes ``SPEC``, a
-:class:`~corruptions.base.CorruptionSpec`. The registry imports the modules that
-:data:`corruptions.naming.CORRUPTIONS` names (statically, so the project's import graph sees them)
-and checks at import that the two lists agree and that each ``SPEC`` carries its module's name.
-The names grammar (``condition_name``, ``parse_condition``) lives in :mod:`corruptions.naming`
-and is re-exported here.
+:class:`~corruptions.base.CorruptionSpec`. :data:`corruptions.naming.CORRUPTIONS` lists them; the
+registry imports a module only when its corruption is asked for (``get``), so corrupting frames with
+fog runs no other corruption's code (and a DVC stage of a fog condition depends on ``fog.py`` alone:
+``tools/dvc_deps.py``). ``specs()`` loads them all (listings, previews, the params' severity types)
+and checks each ``SPEC`` against its module's name. The names grammar (``condition_name``,
+``parse_condition``) lives in :mod:`corruptions.naming` and is re-exported here.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import importlib
 from collections.abc import Mapping
-from types import ModuleType
 from typing import Any
 
-from corruptions import clean, fog, frame_drop, rain, snow, sunlight
 from corruptions.base import CorruptionSpec
 from corruptions.errors import BadParameter, BadSeverity
 from corruptions.naming import CLEAN, CORRUPTIONS, check_corruption, condition_name, parse_condition
 
 __all__ = [
-    "CLEAN", "CLEAN_SPEC", "REGISTRY", "condition_name", "get", "names", "parse_condition", "pick_severity",
-    "severity_from_mapping",
+    "CLEAN", "condition_name", "get", "names", "parse_condition", "pick_severity", "severity_from_mapping", "specs",
 ]
 
-PLUGINS: tuple[ModuleType, ...] = (frame_drop, sunlight, fog, rain, snow)
-"""The corruption modules; their order and names must be :data:`corruptions.naming.CORRUPTIONS`."""
+
+MODULES: dict[str, str] = {
+    "clean": "corruptions.clean",
+    "frame_drop": "corruptions.frame_drop",
+    "sunlight": "corruptions.sunlight",
+    "fog": "corruptions.fog",
+    "rain": "corruptions.rain",
+    "snow": "corruptions.snow",
+}
+"""Each corruption's module, spelled out so that the project's import graph (``reliocc.imports``) sees exactly these
+targets of the import by name below; checked against :data:`corruptions.naming.CORRUPTIONS` at import."""
+if tuple(MODULES) != (CLEAN, *CORRUPTIONS):
+    raise TypeError(f"corruptions.registry.MODULES lists {tuple(MODULES)} but corruptions.naming lists {CORRUPTIONS}")
 
 
-def _specs(modules: tuple[ModuleType, ...]) -> dict[str, CorruptionSpec]:
-    """``{name: SPEC}`` of the modules, checked against their module names and the names list."""
-    specs = {}
-    for module in modules:
-        spec = getattr(module, "SPEC", None)
-        expected = module.__name__.rpartition(".")[2]
-        if not isinstance(spec, CorruptionSpec) or spec.name != expected:
-            raise TypeError(f"{module.__name__} must expose SPEC, a CorruptionSpec named {expected!r}")
-        specs[spec.name] = spec
-    if tuple(specs) != CORRUPTIONS:
-        raise TypeError(f"corruptions.registry imports {tuple(specs)} but corruptions.naming lists {CORRUPTIONS}")
-    return specs
-
-
-CLEAN_SPEC: CorruptionSpec = clean.SPEC
-REGISTRY: dict[str, CorruptionSpec] = _specs(PLUGINS)
+@functools.lru_cache(maxsize=None)
+def _load(name: str) -> CorruptionSpec:
+    module = importlib.import_module(MODULES[name])
+    spec = getattr(module, "SPEC", None)
+    if not isinstance(spec, CorruptionSpec) or spec.name != name:
+        raise TypeError(f"{module.__name__} must expose SPEC, a CorruptionSpec named {name!r}")
+    return spec
 
 
 def names() -> tuple[str, ...]:
     """The corruption names (``clean`` excluded), in report order."""
-    return tuple(REGISTRY)
+    return CORRUPTIONS
 
 
 def get(name: str) -> CorruptionSpec:
-    """The spec of a corruption, ``clean`` included.
+    """The spec of a corruption, ``clean`` included (its module imported on first use).
 
     Raises:
         UnknownCorruption: the name is not registered.
     """
-    check_corruption(name)
-    return CLEAN_SPEC if name == CLEAN else REGISTRY[name]
+    return _load(check_corruption(name))
+
+
+def specs() -> dict[str, CorruptionSpec]:
+    """``{name: SPEC}`` of every corruption (``clean`` excluded), in report order: imports every module."""
+    return {name: _load(name) for name in CORRUPTIONS}
 
 
 def severity_from_mapping(corruption: str, values: Mapping[str, Any]) -> Any:

@@ -7,13 +7,13 @@ Command modules are imported only when their command runs (``LazyCommands``), so
 
 from __future__ import annotations
 
-import importlib
 import os
 import sys
 from typing import Any
 
 import typer
-from typer.core import TyperGroup
+
+from pipeline.groups import LazyCommands
 
 COMMANDS: dict[str, str] = {
     "data": "pipeline.data",
@@ -26,34 +26,6 @@ COMMANDS: dict[str, str] = {
     "report": "pipeline.report",
 }
 """Command name -> the module whose ``app`` (a typer app) implements it."""
-
-
-class LazyCommands(TyperGroup):
-    """A group whose subcommands are the ``app`` of modules imported on first use (``commands_by_module``)."""
-
-    modules: dict[str, str] = {}
-
-    def list_commands(self, ctx: Any) -> list[str]:
-        return list(self.modules)
-
-    def get_command(self, ctx: Any, name: str) -> Any:
-        if name not in self.modules:
-            return None
-        command = typer.main.get_command(importlib.import_module(self.modules[name]).app)
-        command.name = name
-        return command
-
-
-class DefaultApplyGroup(TyperGroup):
-    """A group whose first argument, when it is no subcommand, starts the default ``apply`` command
-    (``reliocc corrupt INPUT OUTPUT`` = ``reliocc corrupt apply INPUT OUTPUT``)."""
-
-    default_command = "apply"
-
-    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
-        if args and args[0] not in self.commands and args[0] not in ctx.help_option_names:
-            args = [self.default_command, *args]
-        return super().parse_args(ctx, args)
 
 
 class RootCommands(LazyCommands):

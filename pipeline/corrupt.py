@@ -31,7 +31,7 @@ from corruptions.api import check_backend
 from corruptions.errors import BadParameter
 from corruptions.base import to_jsonable
 from corruptions.preview import BACKGROUND, GAP_PX, contact_sheet
-from pipeline.cli import DefaultApplyGroup
+from pipeline.groups import DefaultApplyGroup
 from pipeline.options import DataDir, Force, ParamsPath, SetOverrides, load, record_timing, reports_errors, resolve_device
 from pipeline.params.corruptions import CorruptionsParams
 from pipeline.params.data import DataParams

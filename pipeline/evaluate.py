@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from pipeline.cli import LazyCommands
+from pipeline.groups import LazyCommands
 
 
 class EvaluateCommands(LazyCommands):

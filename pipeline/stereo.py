@@ -20,7 +20,7 @@ from typing import Annotated
 
 import typer
 
-from pipeline.cli import DefaultApplyGroup
+from pipeline.groups import DefaultApplyGroup
 from pipeline.options import DataDir, Force, ParamsPath, SetOverrides, load, record_timing, reports_errors
 from reliocc.stereo.settings import StereoSettings
 

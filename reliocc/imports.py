@@ -1,8 +1,9 @@
 """The project's static import graph: which of its files a module can execute.
 
 Every ``import`` statement counts, those inside functions too, plus ``importlib.import_module``
-with a literal name, and with a name built from a literal prefix (``f"corruptions.plugins.{name}"``):
-that one reaches every module of the named package. Importing a module also runs its parent
+with a literal name; with a name built from a literal prefix (``f"corruptions.{name}"``) it reaches
+every module of the named package, with a name from elsewhere (``_LAZY[name]``) every project module
+whose name the file spells as a string. Importing a module also runs its parent
 packages' ``__init__``. The graph over-approximates what a run executes, so code that a module
 reaches can never change without the module's dependents knowing.
 
@@ -46,7 +47,8 @@ def package_modules(package: str, root: Path = ROOT) -> list[str]:
 
 
 def _dynamic_target(call: ast.Call) -> tuple[str, bool] | None:
-    """``importlib.import_module(X)``: (the literal name, False) or (the literal prefix of a built name, True)."""
+    """``importlib.import_module(X)``: (the literal name, False), (the literal prefix of a built name, True),
+    or ("", True) for a name from elsewhere (a table of names: every module name the file spells)."""
     func = call.func
     named = (isinstance(func, ast.Attribute) and func.attr == "import_module") or (
         isinstance(func, ast.Name) and func.id == "import_module")
@@ -59,18 +61,23 @@ def _dynamic_target(call: ast.Call) -> tuple[str, bool] | None:
         return str(arg.values[0].value).rstrip("."), True
     if isinstance(arg, ast.BinOp) and isinstance(arg.left, ast.Constant) and isinstance(arg.left.value, str):
         return arg.left.value.rstrip("."), True
-    return None
+    return "", True
 
 
 @functools.lru_cache(maxsize=None)
-def direct_imports(name: str, root: Path = ROOT, packages: tuple[str, ...] = PACKAGES) -> frozenset[str]:
-    """Project modules that module ``name`` imports anywhere in its file (static imports and importlib)."""
+def direct_imports(name: str, root: Path = ROOT, packages: tuple[str, ...] = PACKAGES, *,
+                   built: bool = True) -> frozenset[str]:
+    """Project modules that module ``name`` imports anywhere in its file: static imports, literal importlib
+    targets and (``built``) every module of a package whose modules it imports by a built name."""
     path = module_path(name, root, packages)
     if path is None:
         return frozenset()
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    tree = ast.parse(path.read_text(), str(path))
+    spelled = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)
+               and module_path(n.value, root, packages) is not None}
+    for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -87,7 +94,9 @@ def direct_imports(name: str, root: Path = ROOT, packages: tuple[str, ...] = PAC
             target = _dynamic_target(node)
             if target is not None:
                 target_name, prefix = target
-                if prefix and module_path(target_name, root, packages) is not None:
+                if prefix and built and not target_name:
+                    found.update(spelled)
+                elif prefix and built and module_path(target_name, root, packages) is not None:
                     found.update(package_modules(target_name, root))
                 elif not prefix:
                     found.add(target_name)
@@ -101,8 +110,10 @@ def parents(name: str) -> list[str]:
     return [".".join(parts[:i]) for i in range(1, len(parts))]
 
 
-def reached_modules(entries: Iterable[str], root: Path = ROOT, packages: tuple[str, ...] = PACKAGES) -> set[str]:
-    """Every project module that importing ``entries`` can execute (imports and parent packages)."""
+def reached_modules(entries: Iterable[str], root: Path = ROOT, packages: tuple[str, ...] = PACKAGES, *,
+                    built: bool = True) -> set[str]:
+    """Every project module that importing ``entries`` can execute (imports and parent packages); without
+    ``built``, leaving out the modules reached only through imports by a built name."""
     seen: set[str] = set()
     todo = list(entries)
     while todo:
@@ -110,11 +121,12 @@ def reached_modules(entries: Iterable[str], root: Path = ROOT, packages: tuple[s
         if name in seen or module_path(name, root, packages) is None:
             continue
         seen.add(name)
-        todo.extend(direct_imports(name, root, packages))
+        todo.extend(direct_imports(name, root, packages, built=built))
         todo.extend(parents(name))
     return seen
 
 
-def reached_files(entries: Iterable[str], root: Path = ROOT, packages: tuple[str, ...] = PACKAGES) -> set[Path]:
+def reached_files(entries: Iterable[str], root: Path = ROOT, packages: tuple[str, ...] = PACKAGES, *,
+                  built: bool = True) -> set[Path]:
     """The files of :func:`reached_modules`."""
-    return {module_path(m, root, packages) for m in reached_modules(entries, root, packages)}  # type: ignore[misc]
+    return {module_path(m, root, packages) for m in reached_modules(entries, root, packages, built=built)}  # type: ignore[misc]

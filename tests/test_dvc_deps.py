@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from reliocc.imports import ROOT, direct_imports, reached_files
-from tools.dvc_deps import command_modules, compress, differences, entry_modules
+from tools.dvc_deps import command_modules, compress, differences, entry_modules, resolved_files
 from tools.layers import measures
 
 
@@ -48,8 +48,16 @@ def test_code_deps_are_exactly_what_each_stage_reaches() -> None:
 
 @pytest.mark.parametrize(("stage", "commands", "deps"), STAGES, ids=[s[0] for s in STAGES])
 def test_every_resolved_stage_covers_what_its_commands_import(stage: str, commands: list[str], deps: list[str]) -> None:
-    missing = sorted({f for cmd in commands for f in uncovered(reached_files(entry_modules(cmd)), deps)})
+    missing = uncovered(resolved_files(commands, deps), deps)
     assert not missing, f"stage {stage}: imports files its deps do not list: {', '.join(missing)}"
+
+
+def test_a_condition_stage_depends_on_its_own_corruption_only() -> None:
+    deps = {s: d for s, _, d in STAGES}
+    fog = [s for s in deps if s.startswith("condition@fog-")]
+    assert fog and all("corruptions/fog.py" in deps[s] and "corruptions/rain.py" not in deps[s] for s in fog)
+    assert all("corruptions/fog.py" not in deps[s] for s in deps if s.startswith(("condition@rain-", "evaluate@", "train@")))
+    assert "corruptions/fog.py" in {f for f in map(str, deps["report"])} or "corruptions" in deps["report"]
 
 
 def test_a_removed_dep_is_caught_and_an_extra_one_too() -> None:

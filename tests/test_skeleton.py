@@ -55,15 +55,17 @@ def test_root_app_help() -> None:
         ("evaluate.references=[empty, mean]", "evaluate.references: unknown 'mean'"),
         ("evaluate.calibrators=[temp]", "evaluate.calibrators: unknown 'temp' (did you mean 'temps'?)"),
         ("evaluate.models=[baseline, baseline]", "listed twice"),
-        ("evaluate.conditions={clean: corruptions.seed, hail-strong: corruptions.hail.strong}",
+        ("evaluate.conditions={clean: {corruption: clean, severity: none}, hail-strong: {corruption: hail, severity: strong}}",
          "evaluate.conditions: unknown 'hail-strong'"),
-        ("evaluate.conditions={clean: corruptions.seed, fog-medium: corruptions.fog.medium}",
+        ("evaluate.conditions={clean: {corruption: clean, severity: none}, fog-medium: {corruption: fog, severity: medium}}",
          "evaluate.conditions: unknown 'fog-medium'"),
+        ("evaluate.conditions={clean: {corruption: clean, severity: none}, fog-strong: {corruption: rain, severity: strong}}",
+         "must be {corruption: fog, severity: strong}"),
         ("report.map_condition=fog-weak", "report.map_condition: unknown 'fog-weak'"),
     ],
 )
 def test_names_in_evaluate_must_exist(override: str, expected: str) -> None:
-    base = ["evaluate.conditions={clean: corruptions.seed, fog-strong: corruptions.fog.strong}"]
+    base = ["evaluate.conditions={clean: {corruption: clean, severity: none}, fog-strong: {corruption: fog, severity: strong}}"]
     overrides = [override] if override.startswith("evaluate.conditions") else [*base, override]
     with pytest.raises(ParamsError) as info:
         load_params(ROOT / "params.yaml", overrides)

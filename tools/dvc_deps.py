@@ -4,9 +4,12 @@
     python -m tools.dvc_deps --check    # exit 1, naming each stage whose code deps are not what it reaches
 
 A stage's code deps are exactly the project files its ``reliocc`` commands can execute
-(``reliocc.imports``: static imports, those inside functions too, literal importlib targets, parent
+(``reliocc.imports``: static imports, those inside functions too, importlib targets, parent
 packages), written as a folder where every file of that folder is reached and as files elsewhere;
-its other deps (data) are kept as they are, first. A command is ``pipeline.cli`` (the root app),
+its other deps (data) are kept as they are, first. A plugin dep written with the stage's item
+(``corruptions/${item.corruption}.py``: the corruption of a ``condition@K`` stage) stands for the
+plugin modules the stage reaches only through the registry's import by name (``PLUGINS``): the
+registry imports the one it is asked for, so those modules are not listed one by one. A command is ``pipeline.cli`` (the root app),
 its group's module and its command's module (``pipeline.cli.COMMANDS`` and the groups' ``modules``).
 """
 
@@ -23,6 +26,16 @@ from typing import Any
 from reliocc.imports import PACKAGES, ROOT, reached_files
 
 CODE_ROOTS = tuple(f"{p}/" for p in PACKAGES)
+
+
+def _corruption_plugins() -> set[Path]:
+    from corruptions.naming import CLEAN, CORRUPTIONS
+
+    return {ROOT / "corruptions" / f"{name}.py" for name in (CLEAN, *CORRUPTIONS)}
+
+
+PLUGINS = {"corruptions/${item.corruption}.py": _corruption_plugins}
+"""A templated dep -> the plugin files it stands for (each stage of the template imports exactly one of them)."""
 
 
 def command_modules() -> dict[str, str]:
@@ -59,9 +72,28 @@ def commands_of(body: Any) -> list[str]:
     return [part.strip() for cmd in cmds for part in str(cmd).split("&&")]
 
 
+def resolved_files(commands: list[str], deps: list[str]) -> set[Path]:
+    """What a resolved stage (``condition@fog-strong``) must list: every file its commands reach, less the
+    plugins it reaches only by name other than those its deps name (``corruptions/fog.py``)."""
+    files = {f for command in commands for f in reached_files(entry_modules(command))}
+    named = {ROOT / d for d in deps}
+    for plugins in PLUGINS.values():
+        every = plugins()
+        if every & named:
+            static = {f for command in commands for f in reached_files(entry_modules(command), built=False)}
+            files -= every - static - named
+    return files
+
+
 def stage_files(body: Any) -> set[Path]:
-    """Every project file the stage's commands can execute."""
-    return {f for command in commands_of(body) for f in reached_files(entry_modules(command))}
+    """Every project file the stage's commands can execute, less the plugins a templated dep stands for
+    (those the stage reaches only by a built name; a plugin imported by name stays)."""
+    files = {f for command in commands_of(body) for f in reached_files(entry_modules(command))}
+    for dep, plugins in PLUGINS.items():
+        if dep in [str(d) for d in (body.get("deps") or [])]:
+            static = {f for command in commands_of(body) for f in reached_files(entry_modules(command), built=False)}
+            files -= plugins() - static
+    return files
 
 
 def compress(files: set[Path]) -> list[str]:
@@ -85,7 +117,8 @@ def compress(files: set[Path]) -> list[str]:
 
 
 def is_code(dep: str) -> bool:
-    return dep in PACKAGES or dep.startswith(CODE_ROOTS)
+    """A generated code dep (a templated one such as ``corruptions/${item.corruption}.py`` is kept as written)."""
+    return "${" not in dep and (dep in PACKAGES or dep.startswith(CODE_ROOTS))
 
 
 def _body(stage: Any) -> Any:

@@ -1,9 +1,12 @@
 """``corruptions`` section: the seed, the backend and, per corruption, severity name -> level.
 
-Each level is the corruption's own frozen severity dataclass (``corruptions.FogSeverity``, ...),
-validated by its own checks; see the comments in ``params.yaml`` and ``docs/corruptions.md``. The
-fields are taken from the library's registry, one required mapping per registered corruption, so a
-new corruption needs no edit here (only its levels in the params files); unknown keys are rejected.
+One mapping per corruption of :data:`corruptions.naming.CORRUPTIONS` (so a new corruption needs no
+edit here, only its levels in the params files; unknown and missing corruption keys are rejected),
+plus ``clean: {none: {}}``, the level of the clean condition. A level becomes the corruption's own
+frozen severity dataclass (``corruptions.FogSeverity``, ...) when it is asked for (``severity``,
+``condition``, ``levels``): a stage validates the levels of the corruption it runs and imports no
+other corruption's code. A bad level is one line naming ``corruptions.<corruption>.<severity>``.
+See the comments in ``params.yaml`` and ``docs/corruptions.md``.
 """
 
 from __future__ import annotations
@@ -14,39 +17,53 @@ import pydantic
 from pydantic import Field, StringConstraints
 
 import corruptions
-from corruptions.naming import CLEAN_SEVERITY
-from corruptions.registry import REGISTRY
+from corruptions.errors import CorruptionError
+from corruptions.naming import CLEAN, CLEAN_SEVERITY, CORRUPTIONS
 from pipeline.params.base import StrictModel
+from pipeline.params.loading import ParamsError
 
 SeverityName = Annotated[str, StringConstraints(pattern=r"^[a-z0-9_]+$")]
+RawLevels = dict[SeverityName, dict[str, Any]]
 
 
 class _CorruptionsSection(StrictModel):
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)]
     backend: Literal["opencv", "kornia"]
+    clean: dict[Literal["none"], dict[str, Any]]
 
     def levels(self, corruption: str) -> dict[str, Any]:
-        """The severity mapping of one corruption (``{}`` for clean; raises UnknownCorruption)."""
-        corruptions.get(corruption)
-        return {} if corruption == corruptions.CLEAN else dict(getattr(self, corruption))
+        """``{severity name: table}`` of one corruption, in file order (``{}`` for clean; UnknownCorruption)."""
+        corruptions.naming.check_corruption(corruption)
+        if corruption == CLEAN:
+            return {}
+        return {severity: self._table(corruption, severity) for severity in getattr(self, corruption)}
+
+    def _table(self, corruption: str, severity: str) -> Any:
+        try:
+            return corruptions.severity_from_mapping(corruption, getattr(self, corruption)[severity])
+        except (CorruptionError, TypeError) as exc:
+            raise ParamsError(f"corruptions.{corruption}.{severity}: {exc}") from None
 
     def conditions(self) -> list[str]:
         """``clean`` then every ``<corruption>-<severity>``: corruptions in registry order, levels in file order."""
-        return [corruptions.CLEAN, *(corruptions.condition_name(c, s) for c in corruptions.names() for s in getattr(self, c))]
+        return [CLEAN, *(corruptions.condition_name(c, s) for c in CORRUPTIONS for s in getattr(self, c))]
 
     def severity(self, corruption: str, severity: str | None) -> tuple[str, Any]:
         """(severity name, the level's table) of a condition; clean -> (``none``, CleanSeverity()).
 
         Raises:
-            UnknownCorruption, BadSeverity
+            UnknownCorruption, BadSeverity, ParamsError (a malformed level)
         """
-        corruptions.get(corruption)
-        if corruption == corruptions.CLEAN:
+        corruptions.naming.check_corruption(corruption)
+        if corruption == CLEAN:
             return CLEAN_SEVERITY, corruptions.CleanSeverity()
-        levels = self.levels(corruption)
+        levels = getattr(self, corruption)
         if severity is None:
             raise corruptions.BadSeverity(f"--severity is required for {corruption}; expected one of {', '.join(levels)}")
-        return severity, corruptions.pick_severity(corruption, severity, levels)
+        if severity not in levels:
+            raise corruptions.BadSeverity(f"severity {severity!r} is not defined for {corruption}; "
+                                          f"expected one of {', '.join(levels) or '(none)'}")
+        return severity, self._table(corruption, severity)
 
     def condition(self, condition: str) -> tuple[str, str, Any]:
         """(corruption, severity name, table) of a condition name such as ``fog-strong``."""
@@ -58,6 +75,6 @@ CorruptionsParams: type[_CorruptionsSection] = pydantic.create_model(  # type: i
     "CorruptionsParams",
     __base__=_CorruptionsSection,
     __module__=__name__,
-    __doc__="The ``corruptions`` section: ``seed``, ``backend`` and one ``{severity: level}`` per registered corruption.",
-    **{name: (dict[SeverityName, spec.severity_type], ...) for name, spec in REGISTRY.items()},
+    __doc__="The ``corruptions`` section: ``seed``, ``backend``, ``clean`` and one ``{severity: level}`` per corruption.",
+    **{name: (RawLevels, ...) for name in CORRUPTIONS},
 )

@@ -15,7 +15,7 @@ from typing import Annotated, Any
 from pydantic import Field, StringConstraints, ValidationInfo, field_validator, model_validator
 
 from corruptions.errors import CorruptionError
-from corruptions.registry import CLEAN, parse_condition
+from corruptions.naming import CLEAN, CLEAN_SEVERITY, condition_name, parse_condition
 from pipeline.params.base import StrictModel
 from pipeline.params.loading import ParamsError
 from reliocc.calibration.config import METHOD_SECTIONS
@@ -23,23 +23,30 @@ from reliocc.engine.settings import EvaluationSettings
 from reliocc.engine.settings import EXTERNAL_PLACEHOLDERS as PLACEHOLDERS
 from reliocc.methods.references import REFERENCES
 
-CLEAN_PARAMS_KEY = "corruptions.seed"
 NON_LEVEL_KEYS = ("seed", "backend")
 """Keys of the ``corruptions`` section that are not a corruption's severity mapping."""
 
 
 def condition_params_key(condition: str) -> str:
-    """``fog-strong`` -> ``corruptions.fog.strong``; ``clean`` -> ``corruptions.seed``: the params key
-    DVC tracks for a condition, so changing one severity re-runs only that condition."""
+    """``fog-strong`` -> ``corruptions.fog.strong``; ``clean`` -> ``corruptions.clean.none``: the level DVC tracks
+    for a condition, so changing one severity re-runs only that condition."""
     corruption, severity = parse_condition(condition)
-    return CLEAN_PARAMS_KEY if corruption == CLEAN else f"corruptions.{corruption}.{severity}"
+    return f"corruptions.{corruption}.{severity}"
 
 
 def available_conditions(tree: dict[str, Any]) -> list[str]:
     """``clean`` and every ``<corruption>-<severity>`` the file's ``corruptions`` section defines."""
     section = tree.get("corruptions") or {}
-    levels = [(c, s) for c, table in section.items() if c not in NON_LEVEL_KEYS and isinstance(table, dict) for s in table]
+    levels = [(c, s) for c, table in section.items()
+              if c not in NON_LEVEL_KEYS and c != CLEAN and isinstance(table, dict) for s in table]
     return [CLEAN, *(f"{c}-{s}" for c, s in levels)]
+
+
+class ConditionEntry(StrictModel):
+    """One condition of ``evaluate.conditions``: its corruption and severity (a level of ``corruptions``)."""
+
+    corruption: str
+    severity: str
 
 
 def _unknown(name: str, known: list[str] | tuple[str, ...]) -> ValueError:
@@ -98,7 +105,7 @@ class EvaluateParams(StrictModel):
     references: list[str]
     calibration_base: str
     calibrators: list[str]
-    conditions: dict[str, str]
+    conditions: dict[str, ConditionEntry]
     batch_size: int = Field(ge=1)
     workers: int = Field(ge=0)
     threads: int = Field(ge=1)
@@ -145,13 +152,18 @@ class EvaluateParams(StrictModel):
 
     @field_validator("conditions")
     @classmethod
-    def _conditions(cls, conditions: dict[str, str], info: ValidationInfo) -> dict[str, str]:
+    def _conditions(cls, conditions: dict[str, ConditionEntry], info: ValidationInfo) -> dict[str, ConditionEntry]:
         available = available_conditions((info.context or {}).get("tree", {}))
-        for name, key in conditions.items():
+        for name, entry in conditions.items():
             if name not in available:
                 raise _unknown(name, available)
-            if key != condition_params_key(name):
-                raise ValueError(f"condition {name!r} must map to {condition_params_key(name)!r}, got {key!r}")
+            try:
+                expected = condition_name(entry.corruption, entry.severity) if entry.corruption != CLEAN else CLEAN
+            except CorruptionError as exc:
+                raise ValueError(str(exc).strip("\"'")) from None
+            if expected != name or (entry.corruption == CLEAN and entry.severity != CLEAN_SEVERITY):
+                raise ValueError(f"condition {name!r} must be {{corruption: {parse_condition(name)[0]}, severity: "
+                                 f"{parse_condition(name)[1]}}}, got {{corruption: {entry.corruption}, severity: {entry.severity}}}")
         return conditions
 
     @model_validator(mode="after")

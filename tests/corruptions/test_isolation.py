@@ -7,7 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[2] / "corruptions"
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGE = ROOT / "corruptions"
 
 
 def test_no_import_of_reliocc_or_pipeline() -> None:
@@ -59,13 +60,14 @@ def imported_modules(path: Path) -> set[str]:
 
 def test_torch_helpers_import_no_corruption_and_no_module_imports_by_name() -> None:
     """No import cycle hides behind ``importlib``: each corruption's torch code is in its own module, the
-    shared torch helpers import no corruption, and only the package's lazy ``__init__`` uses importlib."""
+    shared torch helpers import no corruption, and only the lazy ``__init__`` and the registry (whose targets
+    are spelled out in ``registry.MODULES``, so the project's import graph sees them) use importlib."""
     from corruptions.naming import CORRUPTIONS
 
     corruption_modules = {f"corruptions.{name}" for name in (*CORRUPTIONS, "clean", "registry", "api", "rig")}
     assert not imported_modules(PACKAGE / "torch_ops.py") & corruption_modules
     for path in PACKAGE.glob("*.py"):
-        if path.name != "__init__.py":
+        if path.name not in ("__init__.py", "registry.py"):
             assert "importlib" not in {m.split(".")[0] for m in imported_modules(path)}, path.name
     for name in CORRUPTIONS:  # every corruption is its own module with both backends
         assert (PACKAGE / f"{name}.py").is_file()
@@ -83,28 +85,28 @@ def _top_level_imports(path: Path) -> set[str]:
     return found
 
 
-def test_the_registry_is_built_from_the_modules_and_checks_them() -> None:
-    import types
+def test_the_registry_loads_each_module_when_asked_and_checks_it(monkeypatch) -> None:
+    import importlib
 
     import pytest
 
     import corruptions
     from corruptions import registry, snow
 
-    assert registry.names() == corruptions.names() and all(registry.get(n) is m.SPEC for n, m in
-                                                           zip(registry.names(), registry.PLUGINS))
+    assert registry.names() == corruptions.names() == tuple(registry.MODULES)[1:]
+    assert all(registry.get(n) is importlib.import_module(registry.MODULES[n]).SPEC for n in registry.MODULES)
     assert corruptions.SnowSeverity is snow.SnowSeverity  # found by name, no export written for it
-    bad = types.ModuleType("corruptions.hail")
-    bad.SPEC = snow.SPEC  # a SPEC named after another module
-    with pytest.raises(TypeError, match="hail"):
-        registry._specs((*registry.PLUGINS, bad))
-    with pytest.raises(TypeError, match="naming lists"):
-        registry._specs(registry.PLUGINS[:-1])
+    registry._load.cache_clear()
+    monkeypatch.setitem(registry.MODULES, "snow", "corruptions.fog")  # a module whose SPEC is another's
+    with pytest.raises(TypeError, match="named 'snow'"):
+        registry.get("snow")
+    registry._load.cache_clear()
 
 
-def test_package_docstring_example_runs() -> None:
-    import doctest
-
-    import corruptions
-
-    assert doctest.testmod(corruptions).failed == 0
+def test_one_corruption_loads_no_other_corruptions_code() -> None:
+    code = ("import sys, corruptions; corruptions.get('fog'); "
+            "print(sorted(m for m in sys.modules if m in ('corruptions.rain', 'corruptions.snow', 'corruptions.sunlight', "
+            "'corruptions.frame_drop', 'corruptions.fog')))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "['corruptions.fog']"

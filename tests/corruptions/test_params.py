@@ -7,6 +7,7 @@ import yaml
 from pydantic import ValidationError
 
 import corruptions
+from pipeline.params import ParamsError
 from pipeline.params.corruptions import CorruptionsParams
 from tests.corruptions.conftest import PARAMS, ROOT
 
@@ -61,10 +62,15 @@ def test_new_keys_default_and_switch() -> None:
     ],
 )
 def test_bad_sections_are_rejected(edit) -> None:
+    """At load (the section's shape) or when a stage asks for the corruption's levels (its tables)."""
     s = section()
     edit(s)
-    with pytest.raises((ValidationError, corruptions.CorruptionError)):
-        CorruptionsParams.model_validate(s)
+    with pytest.raises((ValidationError, corruptions.CorruptionError, ParamsError)) as caught:
+        params = CorruptionsParams.model_validate(s)
+        for name in corruptions.names():
+            params.levels(name)
+    if isinstance(caught.value, ParamsError):
+        assert str(caught.value).startswith("corruptions.") and "\n" not in str(caught.value)
 
 
 def test_users_can_add_a_level() -> None:
