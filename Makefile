@@ -23,7 +23,7 @@ DVC_ARGS ?=
 export PATH := $(VENV_BIN):$(PATH)
 unexport VIRTUAL_ENV PYTHONPATH
 
-.PHONY: setup repro test tiny dvc
+.PHONY: setup repro test tiny dvc deps
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -45,6 +45,10 @@ test: $(VENV)/.installed
 # Any dvc command with the venv on PATH, e.g. `make dvc DVC_ARGS="metrics show"`.
 dvc: $(VENV)/.installed
 	dvc $(DVC_ARGS)
+
+# Rewrite dvc.yaml's code deps from the import graph (tools/dvc_deps.py; a test fails when they are out of date).
+deps: $(VENV)/.installed
+	python -m tools.dvc_deps
 
 # The README's `make repro` on configs/tiny.yaml in a scratch copy of the repository, from a
 # shell without the venv on PATH (what CI runs besides the tests).

@@ -23,6 +23,26 @@ start=$(date +%s)
 newcomer make repro PARAMS=configs/tiny.yaml | tee "$scratch/noop.log"
 echo "tiny pipeline: no-op make repro took $(( $(date +%s) - start )) s"
 if grep -q "Running stage" "$scratch/noop.log"; then echo "no-op repro re-ran a stage" >&2; exit 1; fi
+# Minimal deps (issue: architecture round 2): an edit reaches exactly the stages that run its code.
+stages_after() {  # the stages `dvc repro --dry` would run after the edit "$@" (then undone)
+  "$@"
+  newcomer make dvc DVC_ARGS="repro --dry" | sed -n "s/^Running stage '\(.*\)':$/\1/p" | sort
+  git checkout -q -- corruptions reliocc
+}
+fog=$(stages_after sh -c 'echo "# an edit" >> corruptions/fog.py')
+echo "tiny pipeline: after an edit to corruptions/fog.py: $(echo $fog | tr '\n' ' ')"
+if echo "$fog" | grep -v -e '^condition@fog-' -e '^evaluate@fog-' -e '^external@.*-fog-' -e '^report$' | grep -q .; then
+  echo "an edit to corruptions/fog.py re-runs other stages" >&2; exit 1; fi
+echo "$fog" | grep -q '^condition@fog-strong$' || { echo "an edit to corruptions/fog.py does not re-run condition@fog-strong" >&2; exit 1; }
+calibrator=$(stages_after sh -c 'echo "# an edit" >> reliocc/calibration/temps.py')
+echo "tiny pipeline: after an edit to reliocc/calibration/temps.py: $(echo $calibrator | tr '\n' ' ')"
+if echo "$calibrator" | grep -q -e '^train@' -e '^condition@' -e '^data$' -e '^stereo$' -e '^reference@'; then
+  echo "an edit to a calibrator re-runs training, a condition, the data or the stereo stage" >&2; exit 1; fi
+snow=$(newcomer make dvc DVC_ARGS="exp run --dry -S '+evaluate.conditions.snow-strong={corruption: snow, severity: strong}'" \
+       | sed -n "s/^Running stage '\(.*\)':$/\1/p" | sort)
+echo "tiny pipeline: adding snow-strong runs: $(echo $snow | tr '\n' ' ')"
+if echo "$snow" | grep -q -e '^train@' -e '^calibrate@' -e '^reference@'; then echo "adding a condition re-trains or re-calibrates" >&2; exit 1; fi
+echo "$snow" | grep -q '^condition@snow-strong$' || { echo "adding snow-strong does not run condition@snow-strong" >&2; exit 1; }
 newcomer make dvc DVC_ARGS="plots show -o $scratch/plots" > /dev/null
 if grep -q "<script" "$scratch/plots/index.html"; then echo "dvc plots page loads scripts (not readable offline)" >&2; exit 1; fi
 echo "tiny pipeline: dvc plots page has $(grep -c '<img' "$scratch/plots/index.html") images, no scripts"
