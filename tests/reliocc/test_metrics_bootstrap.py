@@ -387,3 +387,97 @@ def test_module_does_not_import_torch() -> None:
     code = "import sys, reliocc.metrics.bootstrap; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+# ------------------------------------------------------------------------- (e) the street jackknife t interval
+def test_jackknife_rows_leave_out_one_street_each_in_sorted_order(states: S.ScanStates) -> None:
+    rows = B.street_jackknife_counts(states.scans, states.streets)
+    names = sorted(set(states.streets))
+    assert rows.shape == (len(names), states.num_scans) and rows.dtype == np.int64
+    for g, name in enumerate(names):
+        assert [bool(w) for w in rows[g]] == [s != name for s in states.streets]
+    order = np.random.default_rng(1).permutation(states.num_scans)
+    shuffled = B.street_jackknife_counts([states.scans[i] for i in order], [states.streets[i] for i in order])
+    assert (shuffled == rows[:, order]).all()  # columns follow the input, rows the sorted streets
+
+
+def test_jackknife_of_a_mean_is_the_t_interval_on_street_means() -> None:
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=(6, 4)) + rng.normal(size=(6, 1))  # 6 streets of 4 scans
+    means = values.mean(1)
+    left_out = np.array([np.delete(values, g, 0).mean() for g in range(6)])
+    got = B.cluster_t_interval(values.mean(), left_out)
+    half = 2.5706 * means.std(ddof=1) / math.sqrt(6)  # t_{0.975, 5}
+    assert got.method == B.JACKKNIFE_T and got.street_df == 5 and got.seed_df == 0
+    assert got.low == pytest.approx(values.mean() - half, abs=1e-4) and got.high == pytest.approx(values.mean() + half, abs=1e-4)
+    assert B.jackknife_variance(left_out) == pytest.approx(means.var(ddof=1) / 6)
+    # the p-value matches the interval: below 0.05 exactly where it excludes the null
+    for null in (got.low - 1e-6, got.low + 1e-6, got.high + 1e-6, values.mean()):
+        assert (got.p_value(null) < 0.05) == got.excludes(null), null
+    assert got.p_value(values.mean()) == 1.0
+    assert math.isnan(B.cluster_t_interval(0.5, np.array([0.5])).low)  # one street: no between-street variance
+
+
+def test_disagreeing_seeds_widen_the_interval_by_banerjees_rule() -> None:
+    left_out = np.array([0.50, 0.52, 0.49, 0.51, 0.50, 0.48])
+    street = B.cluster_t_interval(0.5, left_out)
+    agree = B.cluster_t_interval(0.5, left_out, seed_values=[0.5, 0.5, 0.5])
+    disagree = B.cluster_t_interval(0.5, left_out, seed_values=[0.45, 0.5, 0.55])
+    assert (agree.low, agree.high) == pytest.approx((street.low, street.high))
+    seed_var = np.var([0.45, 0.5, 0.55], ddof=1) / 3
+    half = math.sqrt(2.5706**2 * street.street_var + 4.3027**2 * seed_var)  # t_5 and t_2
+    assert disagree.high - disagree.point == pytest.approx(half, abs=1e-4) and disagree.seed_df == 2
+    assert disagree.high - disagree.low > street.high - street.low
+    for null in (disagree.low - 1e-5, disagree.low + 1e-5, disagree.high + 1e-5):
+        assert (disagree.p_value(null) < 0.05) == disagree.excludes(null), null
+    assert math.isnan(B.cluster_t_interval(0.5, left_out, seed_values=[0.4, math.nan, 0.5]).low)
+
+
+def test_paired_jackknife_of_identical_states_is_zero_and_of_a_better_model_resolved(states: S.ScanStates) -> None:
+    shuffled = states.take(np.random.default_rng(2).permutation(states.num_scans))
+    for metric in ("iou", "miou", "prr_sem", "ece_geo"):
+        got = B.jackknife_difference(states, shuffled, metric)
+        assert (got.point, got.low, got.high, got.p_value()) == (0.0, 0.0, 0.0, 1.0), metric
+    good = S.ScanStates.from_tallies(*_random_scans(7, 12, noise=6.0), prr_bins=100)
+    bad = S.ScanStates.from_tallies(*_random_scans(7, 12, noise=0.05), prr_bins=100)
+    diff = B.jackknife_difference(good, bad, "miou")
+    assert diff.low > 0 and B.verdict(diff, True) == "better" and diff.p_value() < 0.05
+    points, left_out = B.street_jackknife(good, names=["miou"])
+    assert points["miou"] == B.point_metrics(good, names=["miou"])["miou"]
+    rows = B.street_jackknife_counts(good.scans, good.streets)
+    assert (left_out["miou"] == B.replicate_metrics(good, rows, names=["miou"])["miou"]).all()
+    assert B.jackknife_intervals(good, names=["miou"])["miou"].street_df == 3  # 4 streets
+
+
+def test_student_t_quantiles_and_p_values() -> None:
+    from reliocc.metrics.student_t import t_quantile, two_sided_p
+
+    for df, expected in ((1, 12.7062), (2, 4.3027), (3, 3.1824), (5, 2.5706), (9, 2.2622), (30, 2.0423)):
+        assert t_quantile(0.95, df) == pytest.approx(expected, abs=1e-4)
+        assert two_sided_p(expected, df) == pytest.approx(0.05, abs=1e-5)
+    assert two_sided_p(0.0, 4) == 1.0 and math.isnan(two_sided_p(math.nan, 4))
+    assert two_sided_p(math.inf, 4) == 0.0
+
+
+def test_coverage_of_the_chosen_interval_at_the_review_design() -> None:
+    """G = 6 streets of 6 scans, ICC 0.7 (the review's y_ij = a_i + e_ij): the jackknife t covers 95 % within
+    Monte Carlo error (1500 splits: se 0.56 %, band 3.5 se), the two-stage percentile bootstrap clearly less."""
+    from reliocc.metrics.coverage import Design, simulate_coverage
+
+    found = simulate_coverage(Design(streets=6, scans=6, icc=0.7, statistic="mean"), simulations=1500, seed=1,
+                              methods=("jackknife-t", "percentile"), replicates=300)
+    assert 0.93 <= found["jackknife-t"].coverage <= 0.97
+    assert found["percentile"].coverage < 0.91 and found["percentile"].width < found["jackknife-t"].width
+    seeded = simulate_coverage(Design(streets=6, scans=6, seeds=3, icc=0.7, statistic="difference"), simulations=1000,
+                               seed=1, methods=("jackknife-t",))
+    assert seeded["jackknife-t"].coverage >= 0.94  # Banerjee's rule is conservative
+
+
+def test_one_way_icc_recovers_the_street_share() -> None:
+    from reliocc.metrics.coverage import one_way_icc
+
+    rng = np.random.default_rng(0)
+    streets = [f"{i:02d}" for i in range(200) for _ in range(5)]
+    values = np.repeat(rng.normal(0, math.sqrt(0.7), 200), 5) + rng.normal(0, math.sqrt(0.3), 1000)
+    assert one_way_icc(values, streets) == pytest.approx(0.7, abs=0.06)
+    assert math.isnan(one_way_icc(np.ones(3), ["a", "a", "a"]))
