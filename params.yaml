@@ -283,7 +283,13 @@ report:
   figure_dpi: 110             # PNG resolution (dots per inch): sharp on a laptop screen, a few hundred kB per figure
   map_samples: 2              # val samples drawn in the error/uncertainty top-view figure (rows); at most evaluate.save_samples
   map_condition: clean        # condition of the error/uncertainty maps (the paper's Figure 3 is on clean val)
-  bootstrap:                  # 95 % intervals of every number; verdicts only where a paired interval excludes 0 (docs/statistics.md)
-    replicates: 1000          # two-stage bootstrap replicates (whole val streets, then scans within them)
-    seed: 0                   # seed of the recorded stream numpy_rng(seed, "bootstrap", "report"): same inputs, same intervals
-    level: 0.95               # confidence level of every interval
+  intervals:                  # every number's 95 % interval: the street jackknife t (docs/statistics.md; coverage: benchmarks/bench_coverage.py)
+    level: 0.95               # confidence level of every interval; Holm adjusts the families at 1 - level
+  families:                   # declared before the numbers (docs/statistics.md): primary = clean ReliOcc vs baseline, its 6 claim columns
+    secondary: [claim, robustness]  # tests at every corrupted condition, Holm-adjusted together: the claim re-tested there, the difference of drops
+  non_inferiority:            # accuracy margins of the claim ("accuracy held"), on the paper's scale (its Table 2: ReliOcc vs baseline)
+    iou: {margin: 0.007, scale: absolute}   # -0.7 pp: the paper's own VoxFormer row loses 0.68 pp IoU (SGN gains 0.33)
+    miou: {margin: 0.05, scale: relative}   # -5 % of the baseline's mIoU: 0.66 pp of VoxFormer's 13.17 %; the paper's rows move +0.26 / +0.13 pp
+  attribution:                # drops attributed by ablation: <condition>@clean-stereo and <condition>@clean-images evaluations
+    models: [baseline, reliocc]  # evaluated on both variants of every condition of this severity
+    severity: strong

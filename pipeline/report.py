@@ -16,7 +16,7 @@ import typer  # noqa: E402
 
 from pipeline.options import ParamsPath, SetOverrides, TIMINGS_DIR, load, reports_errors  # noqa: E402
 from pipeline.params import ParamsError, params_hash, read_tree  # noqa: E402
-from pipeline.params.evaluation import EvaluateParams, ReportParams  # noqa: E402
+from pipeline.params.evaluation import EvaluateParams, ReportParams, extra_seeds  # noqa: E402
 
 app = typer.Typer()
 DEFAULT_SEEDS = (0,)
@@ -30,6 +30,16 @@ def training_seeds(params: Path, sets: list[str] | None) -> tuple[int, ...]:
             or not all(isinstance(k, int) and not isinstance(k, bool) and k >= 0 for k in seeds)):
         raise ParamsError(f"{params}: train.seeds: expected a list of distinct non-negative integers, got {seeds!r}")
     return tuple(sorted(seeds))
+
+
+def seed_design(params: Path, sets: list[str] | None) -> tuple[tuple[int, ...], tuple[int, ...], tuple[str, ...]]:
+    """(``train.seeds``, ``train.extra_seeds.seeds``, ``train.extra_seeds.models``) of the params file, from the raw
+    tree (no training code imported); ParamsError for a bad value."""
+    try:
+        extra, models = extra_seeds(read_tree(params, sets or []), str(params))
+    except ValueError as exc:
+        raise ParamsError(str(exc)) from None
+    return training_seeds(params, sets), extra, models
 
 MetricsDir = Annotated[Path, typer.Option("--metrics", help="Per-run metrics: METRICS/<condition>/<model>.json.")]
 TrainLogsDir = Annotated[Path, typer.Option("--train-logs", help="Training logs: TRAIN_LOGS/<model>.csv.")]
@@ -63,14 +73,23 @@ def report(
 ) -> None:
     """Rebuild the report from the metrics, training logs and samples on disk (missing files are listed)."""
     from reliocc.report.build import ReportSettings, ReportSources, build_report
-    from reliocc.report.intervals import BootstrapSettings
+    from reliocc.report.families import FamilySettings, Margin
+    from reliocc.report.intervals import IntervalSettings
 
     cfg = load(params, sets, evaluate=EvaluateParams, report=ReportParams)
-    bootstrap = cfg.report.bootstrap
+    seeds, extra, extra_models = seed_design(params, sets)
+    families = FamilySettings(secondary=tuple(cfg.report.families.secondary),
+                              margins={k: Margin(margin=m.margin, scale=m.scale)
+                                       for k, m in sorted(cfg.report.non_inferiority.items())})
     settings = ReportSettings(
         figure_dpi=cfg.report.figure_dpi,
-        bootstrap=BootstrapSettings(replicates=bootstrap.replicates, seed=bootstrap.seed, level=bootstrap.level),
-        seeds=training_seeds(params, sets),
+        intervals=IntervalSettings(level=cfg.report.intervals.level),
+        families=families,
+        seeds=seeds,
+        extra_seeds=extra,
+        extra_seed_models=extra_models,
+        attribution_models=tuple(cfg.report.attribution.models),
+        attribution_conditions=tuple(cfg.report.attribution_conditions(list(cfg.evaluate.conditions))),
         map_samples=cfg.report.map_samples,
         map_condition=cfg.report.map_condition,
         online_models=tuple(cfg.evaluate.models),

@@ -113,6 +113,16 @@ class EvaluateParams(StrictModel):
         return self
 
     @model_validator(mode="after")
+    def _extra_seed_models(self, info: ValidationInfo) -> EvaluateParams:
+        tree = (info.context or {}).get("tree", {})
+        models = ((tree.get("train") or {}).get("extra_seeds") or {}).get("models") or []
+        unknown = [m for m in models if m not in self.models] if isinstance(models, list) else []
+        if unknown:
+            raise ValueError(f"train.extra_seeds.models names {unknown[0]!r}, which is not one of evaluate.models "
+                             f"({', '.join(self.models)})")
+        return self
+
+    @model_validator(mode="after")
     def _calibration_base(self) -> EvaluateParams:
         if self.calibrators and self.calibration_base not in self.models:
             raise ValueError(f"calibration_base {self.calibration_base!r} (the frozen network the calibrators are fitted on) "
@@ -120,21 +130,79 @@ class EvaluateParams(StrictModel):
         return self
 
 
-class BootstrapParams(StrictModel):
-    """``report.bootstrap``: the intervals of every number of the report (``docs/statistics.md``)."""
+class IntervalParams(StrictModel):
+    """``report.intervals``: the level of every interval of the report (street-jackknife t, ``docs/statistics.md``)."""
 
-    replicates: int = Field(ge=1)
-    seed: int = Field(ge=0)
     level: float = Field(gt=0, lt=1)
 
 
+SECONDARY_PARTS = ("claim", "robustness")
+MARGIN_SCALES = ("absolute", "relative")
+MARGIN_METRICS = ("miou", "iou")
+
+
+class FamiliesParams(StrictModel):
+    """``report.families``: which tests at the corrupted conditions make the secondary family (Holm-adjusted)."""
+
+    secondary: list[str]
+
+    @field_validator("secondary")
+    @classmethod
+    def _secondary(cls, names: list[str]) -> list[str]:
+        return _check_names(names, SECONDARY_PARTS)
+
+
+class MarginParams(StrictModel):
+    """One non-inferiority margin: a fraction (``absolute``: 0.007 = 0.7 pp) or a share of the reference's value
+    (``relative``: 0.05 = 5 %)."""
+
+    margin: float = Field(gt=0, lt=1)
+    scale: str
+
+    @field_validator("scale")
+    @classmethod
+    def _scale(cls, scale: str) -> str:
+        if scale not in MARGIN_SCALES:
+            raise _unknown(scale, MARGIN_SCALES)
+        return scale
+
+
+class AttributionParams(StrictModel):
+    """``report.attribution``: the models evaluated on the attribution variants of every condition of ``severity``
+    (``<condition>@clean-stereo``, ``<condition>@clean-images``); the report expects and reads them."""
+
+    models: list[str]
+    severity: str
+
+    @field_validator("models")
+    @classmethod
+    def _models(cls, names: list[str], info: ValidationInfo) -> list[str]:
+        evaluated = list(((info.context or {}).get("tree", {}).get("evaluate") or {}).get("models") or [])
+        return _check_names(names, evaluated) if evaluated else names
+
+
 class ReportParams(StrictModel):
-    """How ``reliocc report`` draws its figures and judges the paper's claim (paired bootstrap intervals)."""
+    """How ``reliocc report`` draws its figures and judges the paper's claims (``docs/statistics.md``)."""
 
     figure_dpi: int = Field(ge=30, le=600)
     map_samples: int = Field(ge=0)
     map_condition: str
-    bootstrap: BootstrapParams
+    intervals: IntervalParams
+    families: FamiliesParams
+    non_inferiority: dict[str, MarginParams]
+    attribution: AttributionParams
+
+    @field_validator("non_inferiority")
+    @classmethod
+    def _margins(cls, margins: dict[str, MarginParams]) -> dict[str, MarginParams]:
+        for name in margins:
+            if name not in MARGIN_METRICS:
+                raise _unknown(name, MARGIN_METRICS)
+        return margins
+
+    def attribution_conditions(self, conditions: list[str]) -> list[str]:
+        """The conditions of ``conditions`` (``evaluate.conditions``) of ``attribution.severity``."""
+        return [c for c in conditions if c != CLEAN and parse_condition(c)[1] == self.attribution.severity]
 
     @field_validator("map_condition")
     @classmethod
@@ -147,3 +215,31 @@ class ReportParams(StrictModel):
         if conditions and condition not in conditions:
             raise _unknown(condition, conditions)
         return condition
+
+
+def extra_seeds(tree: dict[str, Any], where: str = "params") -> tuple[tuple[int, ...], tuple[str, ...]]:
+    """``train.extra_seeds`` of the raw tree as (seeds, models): more training seeds for some online models (the
+    claim's baseline and ReliOcc) on top of ``train.seeds``; ((), ()) when absent. ValueError (one line) for
+    seeds that are not distinct non-negative integers disjoint from ``train.seeds``, or a model not in
+    ``evaluate.models``."""
+    train = tree.get("train") or {}
+    section = train.get("extra_seeds")
+    if section is None:
+        return (), ()
+    if not isinstance(section, dict) or set(section) != {"models", "seeds"}:
+        raise ValueError(f"{where}: train.extra_seeds: expected a mapping with keys models and seeds, got {section!r}")
+    seeds, models = section["seeds"], section["models"]
+    base = train.get("seeds") or [0]
+    if (not isinstance(seeds, list) or len(set(map(repr, seeds))) != len(seeds)
+            or not all(isinstance(k, int) and not isinstance(k, bool) and k >= 0 for k in seeds)):
+        raise ValueError(f"{where}: train.extra_seeds.seeds: expected distinct non-negative integers, got {seeds!r}")
+    if set(seeds) & set(base):
+        raise ValueError(f"{where}: train.extra_seeds.seeds {sorted(set(seeds) & set(base))} are already in train.seeds")
+    evaluated = list((tree.get("evaluate") or {}).get("models") or [])
+    if not isinstance(models, list):
+        raise ValueError(f"{where}: train.extra_seeds.models: expected a list of model names, got {models!r}")
+    try:
+        _check_names(models, evaluated)
+    except ValueError as exc:
+        raise ValueError(f"{where}: train.extra_seeds.models: {exc}") from None
+    return tuple(sorted(seeds)), tuple(models)

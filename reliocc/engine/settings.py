@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from reliocc.errors import ConfigError
 
@@ -19,6 +19,21 @@ class OccupancyLossWeights:
         for key in ("ce", "geo_scal", "sem_scal"):
             if not getattr(self, key) >= 0:
                 raise ConfigError(f"train.occupancy_loss.{key} must be >= 0, got {getattr(self, key)!r}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ExtraSeeds:
+    """``train.extra_seeds``: more training seeds for a few online models (the paper's claim compares baseline
+    and ReliOcc: they get ``seeds`` on top of ``train.seeds``, the other models keep ``train.seeds``)."""
+
+    models: tuple[str, ...] = ()
+    seeds: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        if len(set(self.seeds)) != len(self.seeds) or any(k < 0 for k in self.seeds):
+            raise ConfigError(f"train.extra_seeds.seeds must be distinct integers >= 0, got {list(self.seeds)!r}")
+        if len(set(self.models)) != len(self.models):
+            raise ConfigError(f"train.extra_seeds.models lists a model twice: {list(self.models)!r}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -40,6 +55,7 @@ class TrainSettings:
         occupancy_loss: weights of L_occ's terms.
         val_every: evaluate the val split after every this many epochs for the training log's
             ``val_*`` columns (0 = never); it never feeds back into training.
+        extra_seeds: more seeds for some models (default none); :meth:`seeds_of` gives a model's seeds.
     """
 
     seeds: tuple[int, ...]
@@ -54,10 +70,14 @@ class TrainSettings:
     cache_samples: bool
     occupancy_loss: OccupancyLossWeights
     val_every: int
+    extra_seeds: ExtraSeeds = field(default_factory=ExtraSeeds)
 
     def __post_init__(self) -> None:
         if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
             raise ConfigError(f"train.seeds must be distinct integers >= 0, at least one, got {list(self.seeds)!r}")
+        if set(self.extra_seeds.seeds) & set(self.seeds):
+            raise ConfigError(f"train.extra_seeds.seeds {sorted(set(self.extra_seeds.seeds) & set(self.seeds))} are "
+                              "already in train.seeds")
         for key in ("epochs", "batch_size", "threads"):
             if getattr(self, key) < 1:
                 raise ConfigError(f"train.{key} must be >= 1, got {getattr(self, key)!r}")
@@ -68,3 +88,8 @@ class TrainSettings:
                 raise ConfigError(f"train.{key} must be >= 0, got {getattr(self, key)!r}")
         if not 0 <= self.final_lr_ratio <= 1:
             raise ConfigError(f"train.final_lr_ratio must be in [0, 1], got {self.final_lr_ratio!r}")
+
+    def seeds_of(self, model: str) -> tuple[int, ...]:
+        """The training seeds of ``model``: ``seeds``, plus ``extra_seeds.seeds`` for its models, sorted."""
+        extra = self.extra_seeds.seeds if model in self.extra_seeds.models else ()
+        return tuple(sorted((*self.seeds, *extra)))

@@ -345,14 +345,34 @@ def combined_t_p(distance: float, street_var: float, street_df: int, seed_var: f
         return two_sided_p(distance / math.sqrt(street_var), street_df)
     if street_var <= 0.0:
         return two_sided_p(distance / math.sqrt(seed_var), seed_df)
-    low, high = 0.0, 1.0  # the level where the half-width reaches the distance: half grows with the level
-    for _ in range(48):
-        mid = (low + high) / 2
-        if float(combined_half_width(street_var, street_df, seed_var, seed_df, mid)) < distance:
-            low = mid
+    def gap(p: float) -> float:  # half-width at level 1 - p minus the distance: decreasing in p
+        return float(combined_half_width(street_var, street_df, seed_var, seed_df, 1.0 - p)) - distance
+
+    # Illinois regula falsi on log p (the half-width grows as p falls), bracketed in [1e-14, 1 - 1e-12]; a point
+    # beyond the 1 - 1e-14 interval gets p = 0 (level 1 - 1e-14 is the last one float64 tells apart from 1)
+    low, high = math.log(1e-14), math.log(1.0 - 1e-12)
+    g_low, g_high = gap(math.exp(low)), gap(math.exp(high))
+    if g_low <= 0:
+        return 0.0
+    if g_high >= 0:
+        return 1.0
+    side = 0
+    for _ in range(100):
+        x = (low * g_high - high * g_low) / (g_high - g_low)
+        g = gap(math.exp(x))
+        if g > 0:
+            low, g_low = x, g
+            if side == 1:
+                g_high /= 2
+            side = 1
         else:
-            high = mid
-    return 1.0 - (low + high) / 2
+            high, g_high = x, g
+            if side == -1:
+                g_low /= 2
+            side = -1
+        if high - low < 1e-12 or abs(g) <= 1e-13 * distance:
+            break
+    return math.exp(x)
 
 
 def cluster_t_bounds(

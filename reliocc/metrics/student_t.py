@@ -47,19 +47,35 @@ def two_sided_p(t: float, df: int) -> float:
     return max(0.0, 1.0 - two_sided_probability(abs(t), df))
 
 
-@functools.lru_cache(maxsize=4096)
+def _density(t: float, df: int) -> float:
+    """The density of Student's t at ``t``."""
+    log_norm = math.lgamma((df + 1) / 2) - math.lgamma(df / 2) - 0.5 * math.log(df * math.pi)
+    return math.exp(log_norm - (df + 1) / 2 * math.log1p(t * t / df))
+
+
+@functools.lru_cache(maxsize=65536)
 def t_quantile(level: float, df: int) -> float:
-    """The two-sided ``level`` quantile of Student's t: ``t_quantile(0.95, 2)`` = t_{0.975, 2} = 4.303."""
+    """The two-sided ``level`` quantile of Student's t: ``t_quantile(0.95, 2)`` = t_{0.975, 2} = 4.303.
+
+    Safeguarded Newton on P(|T| <= t) = level (a bisection step wherever Newton would leave the bracket), to
+    about 1e-13 relative."""
     df = _check_df(df)
     if not 0.0 < level < 1.0:
         raise ValueError(f"t quantile needs 0 < level < 1; got {level!r}")
     low, high = 0.0, 1.0
     while two_sided_probability(high, df) < level:
-        high *= 2.0
-    for _ in range(100):
-        mid = (low + high) / 2
-        if two_sided_probability(mid, df) < level:
-            low = mid
+        low, high = high, high * 2.0
+    t = (low + high) / 2
+    for _ in range(200):
+        gap = two_sided_probability(t, df) - level
+        if gap < 0:
+            low = t
         else:
-            high = mid
-    return (low + high) / 2
+            high = t
+        slope = 2.0 * _density(t, df)
+        step = t - gap / slope if slope > 0 else math.nan
+        following = step if low < step < high else (low + high) / 2
+        if abs(following - t) <= 1e-13 * max(t, 1e-300) or high - low <= 1e-13 * high:
+            return following
+        t = following
+    return t

@@ -21,13 +21,16 @@ from reliocc.report.figures.robustness import robustness_figure
 from reliocc.report.figures.training import training_figure
 from reliocc.report.headline import headline_files
 from reliocc.report.inputs import ReportInputs, check_one_run, gather_inputs, read_samples
-from reliocc.report.intervals import BootstrapSettings, Stats
+from reliocc.report.families import FamilySettings
+from reliocc.report.intervals import IntervalSettings, Stats
 from reliocc.report.provenance import collect_provenance, data_manifest
 from reliocc.report.readme import ReadmeContent, render_readme
 from reliocc.report.reading import honest_reading
+from reliocc.report.seeds import SeedPlan
 from reliocc.seeds import seed_folder
 from reliocc.report.summary import build_summary, standard_comparisons
 from reliocc.report.verdicts import BootstrapJudge
+from reliocc.report.catalog import ATTRIBUTION_VARIANTS, variant_name
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 HEADLINE_DIR = "headline"
@@ -42,8 +45,13 @@ class ReportSettings:
     figure_dpi: int
     map_samples: int
     map_condition: str
-    bootstrap: BootstrapSettings = field(default_factory=BootstrapSettings)
-    seeds: tuple[int, ...] = (0,)  # training seeds of every network and calibrator
+    intervals: IntervalSettings = field(default_factory=IntervalSettings)
+    families: FamilySettings = field(default_factory=FamilySettings)
+    seeds: tuple[int, ...] = (0,)  # training seeds of every network and calibrator (train.seeds)
+    extra_seeds: tuple[int, ...] = ()  # train.extra_seeds.seeds, on top of ``seeds`` for ``extra_seed_models``
+    extra_seed_models: tuple[str, ...] = ()
+    attribution_models: tuple[str, ...] = ()  # report.attribution.models: evaluated on the attribution variants
+    attribution_conditions: tuple[str, ...] = ()  # the conditions of report.attribution.severity
     online_models: tuple[str, ...] = ()  # trained networks, run under every condition (each has a training log)
     offline_methods: tuple[str, ...] = ()  # calibrators on the frozen network, run under every condition
     references: tuple[str, ...] = ()  # trivial predictors, run on clean only
@@ -52,6 +60,11 @@ class ReportSettings:
     @property
     def roles(self) -> Roles:
         return Roles(online=self.online_models, offline=self.offline_methods, references=self.references)
+
+    @property
+    def plan(self) -> SeedPlan:
+        return SeedPlan(seeds=tuple(sorted(self.seeds or (0,))), extra=tuple(sorted(self.extra_seeds)),
+                        extra_models=self.extra_seed_models)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -96,9 +109,11 @@ def find_missing(inputs: ReportInputs, sources: ReportSources, settings: ReportS
         missing.append(f"metrics folder `{sources.metrics}`")
     if sources.states is not None and not sources.states.is_dir():
         missing.append(f"states folder `{sources.states}` (no intervals)")
-    seeds, first = settings.seeds or (0,), (settings.seeds or (0,))[0]
-    expected = [(m, settings.conditions, seeds) for m in (*settings.online_models, *settings.offline_methods)]
+    plan, first = settings.plan, (settings.seeds or (0,))[0]
+    expected = [(m, settings.conditions, plan.of(m)) for m in (*settings.online_models, *settings.offline_methods)]
     expected += [(m, (CLEAN,), (None,)) for m in settings.references]
+    variants = tuple(variant_name(c, v) for c in settings.attribution_conditions for v in ATTRIBUTION_VARIANTS)
+    expected += [(m, variants, plan.of(m)) for m in settings.attribution_models]
     for model, conditions, model_seeds in expected:
         for condition in conditions:
             found = inputs.seed_runs.get((model, condition), {})
@@ -212,13 +227,13 @@ def build_report(
     """Read every input, then write ``out/figures/``, ``out/summary.json`` and ``out/README.md``."""
     train_dirs = [d for d in (sources.train, sources.calibration) if d is not None]
     inputs = gather_inputs(sources.metrics, train_dirs, sources.samples, settings.roles, sources.stereo, sources.states,
-                           seeds=settings.seeds, conditions=settings.conditions)
+                           seeds=settings.seeds, conditions=settings.conditions, plan=settings.plan)
     fingerprint = dataset_fingerprint(sources.data)
     unverified = check_one_run(inputs, fingerprint)
     _check_preview(sources.preview)
     missing = find_missing(inputs, sources, settings)
     missing += [f"data fingerprint of `{p}` (an older metrics file: not checked against the others)" for p in unverified]
-    stats = Stats(inputs, settings=settings.bootstrap)
+    stats = Stats(inputs, settings=settings.intervals)
     notes, note_problem = read_notes(sources.notes, fingerprint or _runs_fingerprint(inputs))
     if note_problem:
         missing.append(note_problem)
@@ -228,7 +243,7 @@ def build_report(
         inputs, repo=repo, params_hash=params_hash, params_path=params_path, data=sources.data, timings=sources.timings,
         exclude=[r for r in (_relative(p, repo) for p in exclude) if r is not None],
     )
-    judge = BootstrapJudge(stats=stats)
+    judge = BootstrapJudge(stats=stats, families=settings.families)
     reading_text, reading_facts = honest_reading(inputs, judge=judge)
     figures_dir = out / "figures"
     with atomic_dir(figures_dir) as tmp:
@@ -236,8 +251,8 @@ def build_report(
     figures = {k: (f"figures/{p.name}" if p is not None else None) for k, p in drawn.items()}
     for candidate, reference, metric in standard_comparisons(inputs):
         judge.record(candidate, reference, metric)
-    summary = build_summary(inputs, stats=stats, differences=judge.differences(), reading=reading_facts,
-                            missing=missing, provenance=provenance)
+    summary = build_summary(inputs, stats=stats, judge=judge, reading=reading_facts, missing=missing,
+                            provenance=provenance)
     missing = missing + stats.problems
     summary["missing"] = missing
     write_json(out / "summary.json", summary)
@@ -246,7 +261,7 @@ def build_report(
             write_json(tmp / name, values)
     content = ReadmeContent(
         inputs=inputs, figures=figures, reading=reading_text, notes=notes, provenance=provenance,
-        missing=missing, judge=judge.describe(), map_condition=settings.map_condition, stats=stats,
+        missing=missing, judge=judge.describe(), map_condition=settings.map_condition, stats=stats, verdicts=judge,
         sources={k: str(v) for k, v in (("metrics", sources.metrics), ("train", sources.train),
                                          ("calibration", sources.calibration), ("stereo", sources.stereo),
                                          ("samples", sources.samples), ("states", sources.states)) if v is not None},

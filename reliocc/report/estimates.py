@@ -1,13 +1,12 @@
-"""A reported number with its interval, a paired comparison with its verdict, how both are printed, and the
-:class:`Quantity` behind them (point, per-seed values, seed-mean bootstrap replicates).
+"""A reported number with its interval, a paired comparison with its verdict and p-value, how both are printed,
+and the :class:`Quantity` behind them (point, per-seed values, seed-mean leave-one-street-out values).
 
 Values are fractions (the metrics contract); text is percent (rates too: 1.0 prints as 100.00).
 
 - A value prints as ``x ± h`` where h is the larger distance from x to either end of its 95 %
-  interval, so ``x ± h`` always contains the whole (possibly asymmetric) percentile interval; the
-  exact ends are in ``summary.json``. Without an interval (no states) it prints as ``x`` alone.
-  With several training seeds ``x`` is their mean and the sample standard deviation over the seeds
-  follows: ``x ± h (sd s)``.
+  interval (the street-jackknife t interval is symmetric, so h is its half-width); the exact ends are
+  in ``summary.json``. Without an interval (no states) it prints as ``x`` alone. With several training
+  seeds ``x`` is their mean and the sample standard deviation over the seeds follows: ``x ± h (sd s)``.
 - A difference prints as ``x [lo, hi]`` with its exact ends, since its verdict is whether they
   exclude 0 (a rate: 100 %).
 """
@@ -79,9 +78,13 @@ class Estimate:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Difference:
-    """candidate - reference (or candidate / reference, ``kind="ratio"``) of one metric, each run (model,
-    condition): the points' difference, the paired bootstrap interval of the seed-mean difference, with
-    several seeds the t-interval of the per-seed differences, and the verdict (``combine_verdicts``)."""
+    """A paired comparison of one metric between two runs (model, condition), or any quantity built from runs
+    (``kind``: "difference" candidate - reference, "ratio" candidate / reference, "relative" candidate /
+    reference - 1, "difference of drops", "lead kept", ...): the point, its street-jackknife t interval (with
+    several seeds the seed variance included), the two-sided p-value against ``null`` and the verdict.
+
+    ``seeds``: per-seed values behind the seed variance (0 or 1: none); ``one_seed``: models of the comparison
+    trained with one seed only (their seed variation is not in the interval)."""
 
     candidate: tuple[str, str]
     reference: tuple[str, str]
@@ -90,10 +93,11 @@ class Difference:
     value: float
     low: float
     high: float
-    seeds: int
-    t_low: float
-    t_high: float
     verdict: str
+    p: float = math.nan
+    null: float = 0.0
+    seeds: int = 0
+    one_seed: tuple[str, ...] = ()
 
     @property
     def has_interval(self) -> bool:
@@ -111,15 +115,18 @@ class Difference:
         out = {"candidate": {"model": self.candidate[0], "condition": self.candidate[1]},
                "reference": {"model": self.reference[0], "condition": self.reference[1]},
                "metric": self.metric, "kind": self.kind, "value": _clean(self.value), "low": _clean(self.low),
-               "high": _clean(self.high), "verdict": self.verdict}
+               "high": _clean(self.high), "p": _clean(self.p), "verdict": self.verdict}
+        if self.null != (1.0 if self.kind == "ratio" else 0.0):
+            out["null"] = self.null
         if self.seeds > 1:
-            out["seeds"] = {"n": self.seeds, "t_low": _clean(self.t_low), "t_high": _clean(self.t_high)}
+            out["seeds"] = {"n": self.seeds}
+        if self.one_seed:
+            out["one_seed"] = list(self.one_seed)
         return out
 
 
 def combine_verdicts(verdicts: list[str]) -> str:
-    """BETTER or WORSE only when every rule (the paired bootstrap interval; with several seeds also the
-    seed-level t-interval) says so; otherwise NOT_RESOLVED."""
+    """BETTER or WORSE only when every rule says so; otherwise NOT_RESOLVED."""
     if verdicts and all(v == verdicts[0] for v in verdicts) and verdicts[0] in (BETTER, WORSE):
         return verdicts[0]
     return NOT_RESOLVED
@@ -137,41 +144,60 @@ def divide(a, b):
     return a / b if b != 0 else math.nan
 
 
+def _broadcast_keys(a: dict, b: dict) -> list:
+    """Seed keys of a combination: a side with one value (one seed, or a reference without seed) stands for every
+    seed of the other; otherwise the seeds both have (paired by seed number)."""
+    if len(a) <= 1 and len(b) <= 1:
+        return sorted(b or a, key=lambda k: -1 if k is None else k)
+    if len(a) <= 1:
+        return sorted(b)
+    if len(b) <= 1:
+        return sorted(a)
+    return sorted(set(a) & set(b))
+
+
+def _value(values: dict, key):
+    if key in values:
+        return values[key]
+    return next(iter(values.values())) if len(values) == 1 else math.nan
+
+
 @dataclass(frozen=True, slots=True)
 class Quantity:
     """A number with what its uncertainty needs: the point (with seeds, the seed mean), the per-seed values
-    (seed None: a reference without seed, the same for every seed), and the (R,) seed-mean replicate values
-    with the scan set whose count rows drew them (None without states)."""
+    (seed None: a reference without seed), the (G,) seed-mean leave-one-street-out values with the scan set
+    they rest on (None without states), and the models in it trained with one seed only."""
 
     point: float
     seeds: dict
     scan_set: tuple | None = None
     replicates: np.ndarray | None = None
+    one_seed: frozenset = frozenset()
 
     def combine(self, other: Quantity, op) -> Quantity:
-        """``op(self, other)`` of points, of the per-seed values paired by seed (an unseeded side stands for
-        every seed) and of the replicates (paired: only under the same count rows)."""
+        """``op(self, other)`` of points, of the per-seed values (paired by seed number; a one-valued side stands
+        for every seed of the other) and of the leave-one-street-out values (paired: the same street left out
+        of both, only on the same scan set)."""
         a, b = self.seeds, other.seeds
-        if None in a or None in b:
-            keys = sorted(k for k in (b if None in a else a) if k is not None) or [None]
-        else:
-            keys = sorted(set(a) & set(b))
-        seeds = {k: op(a.get(k, a.get(None, math.nan)), b.get(k, b.get(None, math.nan))) for k in keys}
+        keys = _broadcast_keys(a, b)
+        seeds = {k: op(_value(a, k), _value(b, k)) for k in keys}
         point = op(self.point, other.point) if math.isfinite(self.point) and math.isfinite(other.point) else math.nan
         paired = self.replicates is not None and other.replicates is not None and self.scan_set == other.scan_set
         return Quantity(point, seeds, self.scan_set if paired else None,
-                        op(self.replicates, other.replicates) if paired else None)
+                        op(self.replicates, other.replicates) if paired else None, self.one_seed | other.one_seed)
 
     @staticmethod
     def mean(quantities: Sequence[Quantity], complete: int) -> Quantity:
-        """The mean of ``quantities``; replicates only when all ``complete`` of them are there, paired."""
+        """The mean of ``quantities``; left-out values only when all ``complete`` of them are there, paired."""
         if not quantities:
             return Quantity(math.nan, {})
-        keys = set.intersection(*(set(q.seeds) for q in quantities))
-        seeds = {k: float(np.mean([q.seeds[k] for q in quantities])) for k in keys}
+        keys = list(quantities[0].seeds)
+        for q in quantities[1:]:
+            keys = _broadcast_keys(dict.fromkeys(keys), q.seeds)
+        seeds = {k: float(np.mean([_value(q.seeds, k) for q in quantities])) for k in keys}
         first = quantities[0]
         paired = len(quantities) == complete and all(q.replicates is not None and q.scan_set == first.scan_set
                                                      for q in quantities)
         replicates = np.mean([q.replicates for q in quantities], axis=0) if paired else None
         return Quantity(float(np.mean([q.point for q in quantities])), seeds, first.scan_set if paired else None,
-                        replicates)
+                        replicates, frozenset().union(*(q.one_seed for q in quantities)))

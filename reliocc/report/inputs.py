@@ -6,6 +6,9 @@
 - ``<samples>/<condition>/seed<k>/<model>.npz``: ``labels``, ``pred``, ``confidence`` (S, X, Y, Z), optional ``sigma``.
 - ``<states>/<condition>/seed<k>/<model>.npz``: every val scan's metric tallies (``reliocc.metrics.scan_states``),
   indexed here, read by ``reliocc.report.intervals``.
+- the attribution variants of a condition, ``<condition>@clean-stereo`` (its corrupted images with the clean
+  stereo depth) and ``<condition>@clean-images`` (the clean images with its stereo depth), in the same layout:
+  read into :attr:`ReportInputs.variants`, not into ``runs`` (they are not conditions of the tables).
 - ``<stereo>/<condition>.json``: stereo diagnostics, ``{"condition", "total": {"within_5pct", "coverage",
   "median_relative_error", "pixels"}, "sequences": {...}}``; ``train+calib.json`` is the training frames', not a condition.
 
@@ -27,8 +30,8 @@ import numpy as np
 
 from corruptions.registry import CLEAN
 from reliocc.errors import DataFormatError
-from reliocc.report.catalog import SCALAR_METRICS, Roles, is_condition
-from reliocc.report.seeds import assign_seeds, condition_files, first_seed, log_files, mean_record, seed_of
+from reliocc.report.catalog import SCALAR_METRICS, Roles, is_condition, variant_of
+from reliocc.report.seeds import SeedPlan, assign_seeds, condition_files, first_seed, log_files, mean_record, seed_of
 
 TRAIN_BOOKKEEPING_COLUMNS = ("epoch", "lr", "wall_time_s")
 """Columns of a training CSV that are neither loss terms nor val metrics (``val_*``)."""
@@ -91,12 +94,16 @@ class ReportInputs:
 
     ``runs`` holds one record per (model, condition): with several training seeds the mean over them
     (``seeds.mean_record``), each seed's own in ``seed_runs`` (seed None: a reference, no seed).
-    ``train_logs`` and ``sample_paths`` are the first seed's; ``state_paths`` every seed's.
+    ``variants``: the same for the attribution variants (``<condition>@clean-stereo``, ``@clean-images``),
+    whose seeds are in ``seed_runs`` and ``state_paths`` too. ``train_logs`` and ``sample_paths`` are the
+    first seed's; ``state_paths`` every seed's.
     """
 
     roles: Roles = field(default_factory=Roles)
     seeds: tuple[int, ...] = (0,)
+    plan: SeedPlan = field(default_factory=SeedPlan)
     runs: dict[tuple[str, str], RunRecord] = field(default_factory=dict)
+    variants: dict[tuple[str, str], RunRecord] = field(default_factory=dict)
     seed_runs: dict[tuple[str, str], dict[int | None, RunRecord]] = field(default_factory=dict)
     state_paths: dict[tuple[str, str], dict[int | None, Path]] = field(default_factory=dict)
     train_logs: dict[str, TrainLog] = field(default_factory=dict)
@@ -114,6 +121,10 @@ class ReportInputs:
 
     def get(self, model: str, condition: str) -> RunRecord | None:
         return self.runs.get((model, condition))
+
+    def record(self, run: tuple[str, str]) -> RunRecord | None:
+        """The record of a run or of an attribution variant (None when absent)."""
+        return self.runs.get(run) or self.variants.get(run)
 
     def reference_run(self, model: str, condition: str) -> RunRecord | None:
         """A reference predictor's run at ``condition``; it reads no image, so where that condition has no
@@ -263,7 +274,8 @@ def _by_run(root: Path | None, suffix: str, roles: Roles, seeds: tuple[int, ...]
     wanted = set(roles.online) | set(roles.offline) | set(roles.references)
     if root is not None and root.is_dir():
         for model, condition, seed, path in condition_files(root, suffix):
-            if conditions and wanted and (model not in wanted or condition not in conditions):
+            base = (variant_of(condition) or (condition, None))[0]
+            if conditions and wanted and (model not in wanted or base not in conditions):
                 continue
             found.setdefault((model, condition), {})[seed] = path
     return {run: assign_seeds(paths, seeds, run[0] in roles.references) for run, paths in sorted(found.items())}
@@ -271,18 +283,20 @@ def _by_run(root: Path | None, suffix: str, roles: Roles, seeds: tuple[int, ...]
 
 def gather_inputs(metrics_dir: Path | None, train_dirs: list[Path] | tuple[Path, ...] = (), samples_dir: Path | None = None,
                   roles: Roles | None = None, stereo_dir: Path | None = None, states_dir: Path | None = None,
-                  seeds: tuple[int, ...] = (0,), conditions: tuple[str, ...] = ()) -> ReportInputs:
+                  seeds: tuple[int, ...] = (0,), conditions: tuple[str, ...] = (),
+                  plan: SeedPlan | None = None) -> ReportInputs:
     """Read the metrics files, training logs and stereo diagnostics found (in sorted order); index the samples
     and states files. ``seeds``: the expected training seeds (``train.seeds``), the first standing for a flat file.
     With ``conditions`` and ``roles`` (what the params ask for), only their files are read: the models of the
     roles under those conditions, their logs, the conditions' stereo diagnostics (and ``train+calib``)."""
     roles = roles or Roles()
-    inputs = ReportInputs(roles=roles, seeds=tuple(sorted(seeds)) or (0,))
+    inputs = ReportInputs(roles=roles, seeds=tuple(sorted(seeds)) or (0,),
+                          plan=plan or SeedPlan(seeds=tuple(sorted(seeds)) or (0,)))
     selective = bool(conditions) and bool(roles.online or roles.offline or roles.references)
     for run, paths in _by_run(metrics_dir, ".json", roles, inputs.seeds, conditions).items():
         records = {seed: read_run(path) for seed, path in paths.items()}
         inputs.seed_runs[run] = records
-        inputs.runs[run] = mean_record(records, SCALAR_METRICS)
+        (inputs.variants if variant_of(run[1]) else inputs.runs)[run] = mean_record(records, SCALAR_METRICS)
     models = set(roles.online) | set(roles.offline)
     for train_dir in train_dirs:
         logs: dict[str, dict[int | None, Path]] = {}

@@ -1,16 +1,16 @@
-"""Bootstrap intervals of every number of the report, from the per-scan states (``docs/statistics.md``).
+"""Intervals of every number of the report, from the per-scan states (``docs/statistics.md``).
 
-One count matrix per set of val scans: ``bootstrap_counts(scans, streets, R, seed, stream=("report",))``,
-so every model, condition and training seed evaluated on the same scans (the val frames are the same
-under every condition) is resampled with the same rows. Each (model, condition, seed)'s replicate
-metrics are computed once (R values per metric, ``replicate_metrics``) and every interval,
-paired difference and paired ratio is read off those arrays: the difference of two heads' arrays
-under the same rows is exactly ``paired_difference``.
+The street jackknife: each (model, condition, seed)'s metrics are computed once on all scans and once with
+each val street left out (``bootstrap.street_jackknife``, G + 1 rows, no random draw), and every interval,
+paired difference and ratio is read off those arrays: the same street is left out of every run on the same
+scans (the val frames are the same under every condition), so every comparison is paired. An interval is
+``bootstrap.cluster_t_interval`` of the point, the seed-mean left-out values and, with several seeds, the
+per-seed values: t_{G-1} with one seed, Banerjee's combination sqrt(t_{G-1}^2 V_street + t_{k-1}^2 V_seed)
+with k seeds. Its coverage at the val design is checked by ``benchmarks/bench_coverage.py``.
 
-Points are the metrics files' values (with several seeds their mean); intervals are percentile
-intervals of the replicate values of the seed mean (the mean over seeds of each row). A (model,
-condition) without states for every seed of its point, or whose states do not reproduce its metrics
-file's IoU and mIoU, has no interval and is listed (:attr:`Stats.absent`, :attr:`Stats.problems`).
+Points are the metrics files' values (with several seeds their mean). A (model, condition) without states
+for every seed of its point, or whose states do not reproduce its metrics file's IoU and mIoU, has no
+interval and is listed (:attr:`Stats.absent`, :attr:`Stats.problems`).
 """
 
 from __future__ import annotations
@@ -24,46 +24,40 @@ import numpy as np
 
 from corruptions.registry import CLEAN
 from reliocc.classes import CLASS_NAMES
-from reliocc.metrics.bootstrap import (
-    Interval,
-    bootstrap_counts,
-    is_higher_better,
-    metric_names,
-    percentile_interval,
-    replicate_metrics,
-)
+from reliocc.metrics.bootstrap import Interval, cluster_t_interval, is_higher_better, metric_names, street_jackknife_counts
+from reliocc.metrics.bootstrap import replicate_metrics
 from reliocc.metrics.bootstrap import verdict as interval_verdict
 from reliocc.metrics.formulas import class_iou
 from reliocc.metrics.scan_states import ScanStates, read_states
-from reliocc.report.estimates import BETTER, Difference, Estimate, Quantity, combine_verdicts, divide, subtract
+from reliocc.report.estimates import Difference, Estimate, Quantity, BETTER, divide, subtract
 from reliocc.report.inputs import ReportInputs
-from reliocc.report.seeds import SeedSpread, t_interval
+from reliocc.report.seeds import SeedSpread
 
 Run = tuple[str, str]
-STREAM = ("report",)
+METHOD = "street jackknife t"
 CHECKED = ("iou", "miou")
 """Metrics whose states value must equal the metrics file's (both exact; the PRRs differ by the bin coarsening)."""
 MATCH_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class BootstrapSettings:
-    """``report.bootstrap``: replicates R, the seed of the named stream ``("bootstrap", "report")``, the level."""
+class IntervalSettings:
+    """``report.intervals``: the confidence level of every interval (the method is fixed: the street jackknife t)."""
 
-    replicates: int = 1000
-    seed: int = 0
     level: float = 0.95
 
     def facts(self) -> dict:
-        return {"replicates": self.replicates, "seed": self.seed, "level": self.level,
-                "generator": f"reliocc.seeds.numpy_rng({self.seed}, 'bootstrap', {', '.join(map(repr, STREAM))})",
-                "resampling": "streets with replacement, then scans with replacement within each drawn street",
-                "interval": "percentile", "numpy": np.__version__}
+        return {"method": METHOD, "level": self.level,
+                "interval": "point ± sqrt(t_{G-1}^2 V_street + t_{k-1}^2 V_seed): V_street the jackknife variance "
+                            "of the G leave-one-street-out values of the seed mean, V_seed the sample variance of "
+                            "the k per-seed values / k (none with one seed; Banerjee's conservative combination)",
+                "resampling": "each val street left out in turn (no random draw)",
+                "coverage": "benchmarks/bench_coverage.py (docs/statistics.md)", "numpy": np.__version__}
 
 
 @dataclass(frozen=True, slots=True)
 class _Replicates:
-    """One run's seed-mean replicate values per metric, and the scan set (key of its count matrix)."""
+    """One run's seed-mean leave-one-street-out values per metric, and the scan set they rest on."""
 
     scan_set: tuple[tuple[str, str], ...]
     values: dict[str, np.ndarray]
@@ -100,31 +94,22 @@ class Stats:
     """
 
     def __init__(self, inputs: ReportInputs, states: Mapping[Run, Mapping[int | None, Path | ScanStates]] | None = None,
-                 settings: BootstrapSettings | None = None) -> None:
+                 settings: IntervalSettings | None = None) -> None:
         self.inputs = inputs
-        self.settings = settings or BootstrapSettings()
+        self.settings = settings or IntervalSettings()
         self._sources = {run: dict(by_seed) for run, by_seed in (inputs.state_paths if states is None else states).items()}
-        self._counts: dict[tuple, np.ndarray] = {}
+        self._scan_sets: set[tuple] = set()
         self._runs: dict[Run, _Replicates | None] = {}
         self._problems: dict[Run, str] = {}
         self._absent: dict[Run, list[int | None]] = {}
 
-    # ---------------------------------------------------------------- replicate values
+    # ---------------------------------------------------------------- left-out values
     def _resolve(self, run: Run) -> Run:
         """A reference's clean run stands for a condition it has no file for (as ``inputs.reference_run``)."""
         model, condition = run
-        if model in self.inputs.roles.references and run not in self.inputs.runs:
+        if model in self.inputs.roles.references and self.inputs.record(run) is None:
             return (model, CLEAN)
         return run
-
-    def _counts_for(self, states: ScanStates) -> tuple[tuple, np.ndarray]:
-        pairs = tuple(sorted(zip(states.scans, states.streets)))
-        if pairs not in self._counts:
-            scans, streets = zip(*pairs)
-            self._counts[pairs] = bootstrap_counts(scans, streets, self.settings.replicates, self.settings.seed,
-                                                   stream=STREAM)
-        order = {scan: i for i, (scan, _) in enumerate(pairs)}
-        return pairs, self._counts[pairs][:, [order[s] for s in states.scans]]
 
     def _states(self, source: Path | ScanStates) -> ScanStates:
         return source if isinstance(source, ScanStates) else read_states(source)
@@ -141,12 +126,13 @@ class Stats:
         per_seed, scan_set = [], None
         for seed, record in records.items():
             states = self._states(sources[seed])
-            pairs, counts = self._counts_for(states)
+            pairs = tuple(sorted(zip(states.scans, states.streets)))
             if scan_set is not None and pairs != scan_set:
                 self._problems[run] = "states of its seeds hold different scans"
                 return None
             scan_set = pairs
-            rows = np.vstack([counts, np.ones((1, states.num_scans), np.int64)])  # last row: the point
+            rows = np.vstack([street_jackknife_counts(states.scans, states.streets),
+                              np.ones((1, states.num_scans), np.int64)])  # last row: all scans
             values = replicate_metrics(states, rows, names=metric_names(states))
             values.update(_class_ious(states, rows))
             for key in (k for k in CHECKED if k in record.metrics):
@@ -156,11 +142,12 @@ class Stats:
                                            f"{key} {point:.6f} vs {expected:.6f}")
                     return None
             per_seed.append({k: v[:-1] for k, v in values.items()})
+        self._scan_sets.add(scan_set)
         names = set.intersection(*(set(v) for v in per_seed))
         return _Replicates(scan_set, {k: np.mean([v[k] for v in per_seed], axis=0) for k in sorted(names)})
 
     def replicates(self, run: Run, metric: str) -> tuple[tuple, np.ndarray] | None:
-        """(scan set, (R,) seed-mean replicate values) of ``metric`` for ``run``; None without states."""
+        """(scan set, (G,) seed-mean leave-one-street-out values) of ``metric`` for ``run``; None without states."""
         run = self._resolve(run)
         if run not in self._runs:
             self._runs[run] = self._compute(run)
@@ -170,69 +157,79 @@ class Stats:
         return reps.scan_set, reps.values[metric]
 
     # ---------------------------------------------------------------- quantities
+    def seeds_of(self, model: str, condition: str = CLEAN) -> list[int]:
+        """The training seeds behind ``model``'s number at ``condition`` (none for a reference)."""
+        run = self._resolve((model, condition))
+        return sorted(k for k in self.inputs.seed_runs.get(run, {}) if k is not None)
+
     def quantity(self, run: Run, metric: str) -> Quantity:
         """``metric`` of ``run`` (a metric key, or ``class_iou(name)``): the point, the per-seed values and the
-        seed-mean replicates (None without states)."""
-        record = self.inputs.runs.get(self._resolve(run))
+        seed-mean left-out values (None without states)."""
+        run = self._resolve(run)
+        record = self.inputs.record(run)
         point = _point(record, metric) if record is not None else math.nan
-        seeds = {k: _point(r, metric) for k, r in self.inputs.seed_runs.get(self._resolve(run), {}).items()}
+        seeds = {k: _point(r, metric) for k, r in self.inputs.seed_runs.get(run, {}).items()}
         found = self.replicates(run, metric) if math.isfinite(point) else None
-        return Quantity(point, seeds, *(found if found is not None else (None, None)))
+        single = frozenset({run[0]}) if run[0] not in self.inputs.roles.references and len(seeds) == 1 else frozenset()
+        return Quantity(point, seeds, *(found if found is not None else (None, None)), single)
 
     def rate(self, model: str, condition: str, metric: str) -> Quantity:
         """The resilience rate ``metric``(condition) / ``metric``(clean) of ``model``, paired."""
         return self.quantity((model, condition), metric).combine(self.quantity((model, CLEAN), metric), divide)
 
     def mean_rate(self, model: str, conditions: Sequence[str], metric: str) -> Quantity:
-        """mRR over ``conditions``: the mean of the defined rates (as ``resilience.mean_resilience``); its replicates
-        only when every condition has paired states."""
+        """mRR over ``conditions``: the mean of the defined rates (as ``resilience.mean_resilience``); its left-out
+        values only when every condition has paired states."""
         rates = [self.rate(model, c, metric) for c in conditions]
         return Quantity.mean([q for q in rates if math.isfinite(q.point)], complete=len(rates))
 
+    def interval(self, quantity: Quantity) -> Interval | None:
+        """The street-jackknife t interval of ``quantity`` (with its per-seed values when there are several); None
+        without left-out values or an undefined point."""
+        if quantity.replicates is None or not math.isfinite(quantity.point):
+            return None
+        seeded = [v for k, v in sorted(quantity.seeds.items(), key=lambda kv: -1 if kv[0] is None else kv[0])]
+        return cluster_t_interval(quantity.point, quantity.replicates,
+                                  seed_values=seeded if len(seeded) > 1 else None, level=self.settings.level)
+
     def estimate(self, quantity: Quantity) -> Estimate:
-        """The number shown: point, percentile interval of the replicates, spread over seeds (two or more)."""
+        """The number shown: point, interval, spread over seeds (two or more)."""
         seeded = {k: v for k, v in quantity.seeds.items() if k is not None}
         spread = SeedSpread(values=seeded) if len(seeded) > 1 else None
-        if quantity.replicates is None or not math.isfinite(quantity.point):
+        interval = self.interval(quantity)
+        if interval is None:
             return Estimate(value=quantity.point, spread=spread)
-        interval = percentile_interval(quantity.point, quantity.replicates, self.settings.level)
         return Estimate(value=quantity.point, low=interval.low, high=interval.high, spread=spread)
 
     def value(self, run: Run, metric: str) -> Estimate:
         return self.estimate(self.quantity(run, metric))
 
-    def judge(self, quantity: Quantity, metric: str, *, null: float = 0.0) -> tuple[Estimate, tuple[float, float], int, str]:
-        """(estimate, seed t-interval, seeds, verdict) of a difference (``null`` 0) or ratio (``null`` 1) ``quantity``:
-        "better"/"worse" only where its bootstrap interval and, with two or more seeds, its t-interval exclude
-        ``null`` on the same side (``combine_verdicts``)."""
-        estimate = self.estimate(quantity)
-        seeded = [v for k, v in sorted(quantity.seeds.items()) if k is not None]
+    def judge(self, quantity: Quantity, metric: str, *, null: float = 0.0, candidate: Run = ("", ""),
+              reference: Run = ("", ""), kind: str = "difference") -> Difference:
+        """``quantity`` judged against ``null`` (0 for a difference, 1 for a ratio): "better"/"worse" only where its
+        interval excludes ``null``, in the direction of ``metric``; the two-sided p-value beside."""
+        estimate, interval = self.estimate(quantity), self.interval(quantity)
         higher = metric.startswith("class_iou(") or is_higher_better(metric)
-        verdicts = [interval_verdict(Interval(estimate.value, estimate.low, estimate.high), higher, null=null)]
-        t_low = t_high = math.nan
-        if len(seeded) > 1:
-            t_low, t_high = t_interval(seeded, self.settings.level)
-            verdicts.append(interval_verdict(Interval(estimate.value, t_low, t_high), higher, null=null))
-        return estimate, (t_low, t_high), len(seeded), combine_verdicts(verdicts)
-
-    def _difference(self, quantity: Quantity, candidate: Run, reference: Run, metric: str, kind: str) -> Difference:
-        estimate, (t_low, t_high), seeds, verdict = self.judge(quantity, metric, null=1.0 if kind == "ratio" else 0.0)
+        verdict = interval_verdict(Interval(estimate.value, estimate.low, estimate.high), higher, null=null)
+        p = interval.p_value(null) if interval is not None else math.nan
+        seeded = [k for k in quantity.seeds if k is not None]
         return Difference(candidate=candidate, reference=reference, metric=metric, kind=kind, value=estimate.value,
-                          low=estimate.low, high=estimate.high, seeds=seeds, t_low=t_low, t_high=t_high, verdict=verdict)
+                          low=estimate.low, high=estimate.high, verdict=verdict, p=p, null=null,
+                          seeds=len(seeded) if len(seeded) > 1 else 0, one_seed=tuple(sorted(quantity.one_seed)))
 
     def difference(self, candidate: Run, reference: Run, metric: str) -> Difference:
-        """candidate - reference with its paired interval (the same rows for both) and the verdict."""
+        """candidate - reference with its paired interval (the same street left out of both) and the verdict."""
         quantity = self.quantity(candidate, metric).combine(self.quantity(reference, metric), subtract)
-        return self._difference(quantity, candidate, reference, metric, "difference")
+        return self.judge(quantity, metric, candidate=candidate, reference=reference)
 
     def ratio(self, candidate: Run, reference: Run, metric: str) -> Difference:
         """candidate / reference (a resilience rate) with its paired interval; verdict against 1."""
         quantity = self.quantity(candidate, metric).combine(self.quantity(reference, metric), divide)
-        return self._difference(quantity, candidate, reference, metric, "ratio")
+        return self.judge(quantity, metric, null=1.0, candidate=candidate, reference=reference, kind="ratio")
 
     def better(self, candidate: Quantity, reference: Quantity, metric: str) -> bool:
         """Whether ``candidate`` is judged better than ``reference`` (two quantities of ``metric``, e.g. two rates)."""
-        return self.judge(candidate.combine(reference, subtract), metric)[3] == BETTER
+        return self.judge(candidate.combine(reference, subtract), metric).verdict == BETTER
 
     # ---------------------------------------------------------------- bookkeeping
     @property
@@ -248,7 +245,7 @@ class Stats:
 
     def scan_sets(self) -> list[dict]:
         """The sets of val scans the intervals rest on: streets and scans of each."""
-        return [{"streets": len({street for _, street in pairs}), "scans": len(pairs)} for pairs in sorted(self._counts)]
+        return [{"streets": len({street for _, street in pairs}), "scans": len(pairs)} for pairs in sorted(self._scan_sets)]
 
     def basis(self) -> str:
         """``6 val streets and 36 scans``: what the intervals rest on (each set of scans, ``/``-separated)."""
@@ -259,6 +256,8 @@ class Stats:
                           f"scan{'s' * (s['scans'] != 1)}" for s in sets)
 
     def facts(self) -> dict:
-        return {**self.settings.facts(), "stream": list(STREAM), "scan_sets": self.scan_sets(),
-                "seeds": list(self.inputs.seeds), "without_states": self.absent, "problems": self.problems}
+        seeds = {m: self.seeds_of(m) for m in self.inputs.roles.order(self.inputs.models)
+                 if m not in self.inputs.roles.references}
+        return {**self.settings.facts(), "scan_sets": self.scan_sets(), "seeds": seeds,
+                "without_states": self.absent, "problems": self.problems}
 

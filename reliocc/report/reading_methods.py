@@ -20,7 +20,9 @@ from reliocc.report.catalog import (
     PAPER_COLUMNS,
     PROPOSED,
     PROPOSED_OFFLINE,
+    PRR_NOT_COMPARABLE,
     RELIABILITY_COLUMNS,
+    prr_comparable,
 )
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.paper import paper_best
@@ -53,7 +55,10 @@ def resilience_sentence(inputs: ReportInputs, facts: dict) -> str | None:
 
 
 def _clean_values(inputs: ReportInputs, models: Sequence[str], metric: str) -> list[tuple[str, float]]:
-    scored = [(m, inputs.runs[(m, CLEAN)].value(metric)) for m in models if (m, CLEAN) in inputs.runs]
+    """(model, clean value) of the models with a finite value, leaving out a PRR that is not comparable
+    (``catalog.PRR_NOT_COMPARABLE``)."""
+    scored = [(m, inputs.runs[(m, CLEAN)].value(metric)) for m in models
+              if (m, CLEAN) in inputs.runs and prr_comparable(m, metric)]
     return [(m, v) for m, v in scored if math.isfinite(v)]
 
 
@@ -135,6 +140,11 @@ def offline_paragraph(inputs: ReportInputs, judge: Judge) -> tuple[str | None, d
         parts.append(f"{METRICS[metric].label}: {short(best[0])} ({pct(best[1])}{ref}; "
                      f"{_resolution(inputs, judge, methods, metric, best[0])})")
     text = "**Offline calibration:** best value per metric: " + "; ".join(parts) + "."
+    for model in (m for m in methods if m in PRR_NOT_COMPARABLE):
+        values = ", ".join(f"{METRICS[k].label} {pct(inputs.runs[(model, CLEAN)].value(k))}"
+                           for k in ("prr_sem", "prr_geo"))
+        text += f" {short(model)}'s PRR ({values}) is left out of these bests: {PRR_NOT_COMPARABLE[model]}."
+        facts.setdefault("prr_not_comparable", []).append(model)
     if base is not None:
         ece = {m: judge.verdict(compare(inputs, "ece_sem", (BASELINE, CLEAN), (m, CLEAN))) for m in methods}
         worse = [m for m in methods if ece[m] == WORSE]

@@ -6,16 +6,25 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from reliocc.report.attribution import attribution_table
 from reliocc.report.catalog import (
+    BASELINE,
     METHOD_TABLES,
     METRICS,
     PAPER_COLUMNS,
+    PROPOSED,
+    PRR_NOT_COMPARABLE,
     condition_order,
+    display_name,
 )
+from reliocc.report.families import PRIMARY, SECONDARY
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.intervals import Stats
+from reliocc.report.robustness_claim import robustness_block, robustness_section
 from reliocc.report.robustness_tables import mrr_table, robustness_tables, stereo_condition_table
+from reliocc.report.verdicts import Judge
 from reliocc.report.tables import (
+    NOT_COMPARABLE_MARK,
     empty_share,
     format_percent,
     method_table,
@@ -40,6 +49,7 @@ class ReadmeContent:
     judge: str  # how the verdicts are decided, one sentence (``Judge.describe``)
     map_condition: str
     stats: Stats  # the intervals of every number (``reliocc.report.intervals``)
+    verdicts: Judge  # the judge behind every verdict: the robustness claim, attribution and families sections
     sources: Mapping[str, str] = field(default_factory=dict)
 
 
@@ -62,12 +72,36 @@ def _occupied_note(content: ReadmeContent) -> str:
             "count the ground-truth-occupied voxels only.")
 
 
+def _one_seed_note(content: ReadmeContent, rows: tuple[str, ...]) -> str | None:
+    """Which rows of a table have one training seed while others have several (their intervals hold no seed
+    variation)."""
+    plan = content.inputs.plan
+    present = [m for m in rows if any(mm == m for mm, _ in content.inputs.runs)]
+    single = [m for m in present if len(plan.of(m)) < 2]
+    if not single or len(single) == len(present):
+        return None
+    multi = [m for m in present if m not in single]
+    return (f"Training seeds: {plan.describe(present)}. The intervals of {', '.join(f'`{m}`' for m in multi)} include the "
+            f"variation between seeds; those of the one-seed rows do not.")
+
+
+def _not_comparable_note(rows: tuple[str, ...], table) -> str | None:
+    found = [m for m in rows if m in PRR_NOT_COMPARABLE]
+    if not found or table is None or NOT_COMPARABLE_MARK not in table.render():
+        return None
+    return " ".join(f"{NOT_COMPARABLE_MARK} {display_name(m).removeprefix('+ ')}'s PRR is never bold: "
+                    f"{PRR_NOT_COMPARABLE[m]}." for m in found)
+
+
 def _method_sections(content: ReadmeContent) -> list[str]:
     sections = []
     for spec in METHOD_TABLES:
         table = method_table(spec, content.inputs, stats=content.stats)
         body = table.render() if table else "_No metrics files for these methods on `clean`._"
-        note = _occupied_note(content) if "prr_sem_occupied" in spec.metrics and table else None
+        note = " ".join(n for n in (
+            _occupied_note(content) if "prr_sem_occupied" in spec.metrics and table else None,
+            _one_seed_note(content, spec.rows) if table else None,
+            _not_comparable_note(spec.rows, table)) if n) or None
         seeds = seed_range_table(spec, content.inputs, stats=content.stats)
         spread = (f"<details><summary>Range over the training seeds (min \u2013 max)</summary>\n\n{seeds.render()}"
                   "\n\n</details>") if seeds else None
@@ -111,6 +145,16 @@ def _robustness_section(content: ReadmeContent) -> str:
         _figure(content, "robustness_geometric", "Geometric robustness: change of IoU, PRR_geo, ECE_geo from clean"),
         *_stereo_part(content),
     ]
+    attribution = attribution_table(content.verdicts, [m for m in (BASELINE, PROPOSED) if m in content.inputs.models])
+    parts += ["### What a drop is due to: images or stereo depth (attribution runs)",
+              "For each strong corruption, two more evaluations: its corrupted images with the clean stereo depth "
+              "(`<condition>@clean-stereo`: the images' part) and the clean images with its stereo depth "
+              "(`<condition>@clean-images`: the depth's part), each against clean, paired; the interaction is the "
+              "total minus both parts (how far they fail to add up). A part is a cause where its drop is resolved; "
+              "the stereo diagnostics above only describe the depth. All six columns in `summary.json` "
+              "(`attribution`).",
+              attribution or "_No attribution runs (`<condition>@clean-stereo`, `<condition>@clean-images`) found: "
+                             "the causes of the drops are not tested._"]
     summary = mrr_table(content.inputs, PAPER_COLUMNS, stats=content.stats)
     if summary is None:
         return _section("Robustness under corruption", *parts, "_No model has both clean and corrupted runs._")
@@ -127,6 +171,43 @@ def _robustness_section(content: ReadmeContent) -> str:
             f"<details><summary>Resilience rate of {spec.label} per condition</summary>\n\n{rates.render()}\n\n</details>",
         ]
     return _section("Robustness under corruption", *parts)
+
+
+def _families_section(content: ReadmeContent) -> str:
+    """The declared families: what each holds, how many tests resolve before and after Holm, and the primary tests."""
+    families = content.verdicts.families_of_tests()
+    settings = content.verdicts.families
+    parts = [
+        f"Declared in `params.yaml` (`report.families`, `report.non_inferiority`) before the numbers: **primary**: on "
+        f"clean, ReliOcc against the baseline, PRR_sem, ECE_sem, PRR_geo, ECE_geo (two-sided) and mIoU, IoU "
+        f"(non-inferiority at {'; '.join(f'{METRICS[k].label} {m.text()}' for k, m in sorted(settings.margins.items()))}); "
+        f"**secondary**: at every corrupted condition, {' and '.join(settings.secondary) or 'nothing'} "
+        "(claim: the same six tests there; robustness: ReliOcc's drop minus the baseline's in the six columns, per "
+        "condition and averaged); **exploratory**: every other comparison, not adjusted. Holm's step-down "
+        f"adjustment at {100 * families.alpha:.0f} % within primary and within secondary (`reliocc.report.families`).",
+    ]
+    rows = ["| Family | tests | resolved | resolved after Holm |", "|:---|---:|---:|---:|"]
+    for name in (PRIMARY, SECONDARY):
+        block = families.as_dict()[name]
+        rows.append(f"| {name} | {block['tests']} | {block['resolved']} | {block['resolved_after_adjustment']} |")
+    parts.append("\n".join(rows))
+    primary = families.members(PRIMARY)
+    if primary:
+        table = ["| Test | ReliOcc \u2212 baseline (pp; relative margin: %) | against | p | Holm p | verdict | after Holm |",
+                 "|:---|---:|---:|---:|---:|:---|:---|"]
+        for test in primary:
+            d = test.difference
+            margin = settings.margins.get(d.metric) if d.kind == "non-inferiority" else None
+            against = "0" if margin is None else (f"{100 * d.null:+.2f} pp" if margin.scale == "absolute"
+                                                  else f"{100 * d.null:+.1f} %")
+            table.append(f"| {METRICS[d.metric].label} ({d.kind}) | {d.text()} | {against} | {_p(d.p)} | "
+                         f"{_p(test.adjusted_p)} | {d.verdict} | {test.adjusted_verdict} |")
+        parts.append("\n".join(table))
+    return _section("Families of tests and multiplicity", *parts)
+
+
+def _p(value: float) -> str:
+    return f"{value:.4f}" if math.isfinite(value) else "\u2013"
 
 
 def _manifest_cell(data: dict) -> str:
@@ -182,10 +263,11 @@ def _definitions(content: ReadmeContent) -> str:
         "Their intervals are percentile intervals of the paired ratio (the same resampled scans in both "
         "conditions: the val frames are the same under every condition).\n"
         f"- Intervals (`reliocc.report.intervals`, `docs/statistics.md`): {100 * content.stats.settings.level:.0f} % "
-        "percentile bootstrap intervals "
-        "from every val scan's metric tallies (`artifacts/states`); differences are paired (the same resampled "
-        "scans for both sides). With several training seeds a number is their mean and its interval that of the "
-        "per-replicate mean over seeds.\n"
+        "street-jackknife t intervals from every val scan's metric tallies (`artifacts/states`): each val street "
+        "left out in turn, t with G - 1 df; differences are paired (the same street left out of both sides). "
+        "With several training seeds a number is their mean and its interval adds the variance between seeds "
+        "(Banerjee's rule, t with k - 1 df). Their coverage at this design is simulated by "
+        "`benchmarks/bench_coverage.py`.\n"
         f"- Top views: a column is wrong when any valid voxel in it is; its uncertainty is the maximum over "
         f"the column of 1 - confidence (or of sigma). Condition of the maps: `{content.map_condition}`.\n"
         f"- The honest reading's verdicts (`reliocc.report.verdicts`): {content.judge}.",
@@ -196,17 +278,16 @@ def _interval_note(content: ReadmeContent) -> str:
     stats = content.stats
     settings = stats.settings
     basis = stats.basis()
-    text = (f"`x \u00b1 h`: the value and its {100 * settings.level:.0f} % bootstrap interval (whole val streets "
-            f"resampled, then scans within them; {settings.replicates} replicates, seed {settings.seed}; {basis}); "
-            "h is the larger distance from x to either end, so x \u00b1 h covers the whole interval (exact ends in "
-            "`summary.json`); a value without `\u00b1 h` has no per-scan states. **Bold**: the best of the compared "
-            "rows, only where its paired interval against every other row excludes 0 (the resolved best); no "
-            "bold where the best is not resolved.")
-    seeds = content.inputs.seeds
-    if len(seeds) > 1:
-        text += (f" {len(seeds)} training seeds ({', '.join(map(str, seeds))}): x is the mean over the seeds, "
-                 "`(sd s)` the sample standard deviation over them (min \u2013 max folded out under each table); "
-                 "bold also needs the seed-level t-interval of the per-seed differences to exclude 0.")
+    text = (f"`x \u00b1 h`: the value and its {100 * settings.level:.0f} % street-jackknife t interval (each val "
+            f"street left out in turn; {basis}); exact ends in `summary.json`; a value without `\u00b1 h` has no "
+            "per-scan states. **Bold**: the best of the compared rows, only where its paired interval against every "
+            "other row excludes 0 (the resolved best; exploratory, not adjusted for multiplicity); no bold where the "
+            "best is not resolved.")
+    models = [m for m in content.inputs.roles.order(content.inputs.models) if m not in content.inputs.roles.references]
+    if any(len(content.inputs.plan.of(m)) > 1 for m in models):
+        text += (f" Training seeds: {content.inputs.plan.describe(models)}; x is the mean over a model's seeds, "
+                 "`(sd s)` the sample standard deviation over them (min \u2013 max folded out under each table), and "
+                 "its interval includes the variation between seeds.")
     return text
 
 
@@ -256,6 +337,8 @@ def render_readme(content: ReadmeContent) -> str:
     parts = [
         header,
         reading,
+        _families_section(content),
+        robustness_section(content.verdicts, robustness_block(content.verdicts)),
         *_method_sections(content),
         _section("Second semantic view", "mIoU over the classes present in the val ground truth; PRR and ECE over "
                  "ground-truth-occupied voxels only; PRR_\u03c3: voxels ranked by the model's learned sigma instead "

@@ -10,12 +10,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from reliocc.report.catalog import BASELINE, CLEAN, METRICS, PRIOR, PROPOSED, STEREO_COLUMNS, condition_order, display_name
+from reliocc.report.catalog import (
+    BASELINE,
+    CLEAN,
+    METRICS,
+    PRIOR,
+    PROPOSED,
+    STEREO_COLUMNS,
+    condition_order,
+    display_name,
+    prr_comparable,
+)
 from reliocc.report.cells import cell, format_percent, resolved_best
 from reliocc.report.estimates import Quantity
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.intervals import Stats
-from reliocc.report.tables import MarkdownTable, metric_cells, model_cell
+from reliocc.report.tables import NOT_COMPARABLE_MARK, MarkdownTable, metric_cells, model_cell
 
 
 def robustness_models(inputs: ReportInputs) -> list[str]:
@@ -23,10 +33,14 @@ def robustness_models(inputs: ReportInputs) -> list[str]:
     return [m for m in inputs.roles.order(inputs.models) if any(c != CLEAN for mm, c in inputs.runs if mm == m)]
 
 
-def _column(stats: Stats, quantities: Sequence[Quantity], metric: str) -> list[str]:
-    """Cells of one column of ``quantities``, bold on the resolved best."""
-    bold = resolved_best(stats, quantities, metric, METRICS[metric].higher_is_better)
-    return [cell(stats.estimate(q), b) for q, b in zip(quantities, bold)]
+def _column(stats: Stats, quantities: Sequence[Quantity], metric: str, models: Sequence[str]) -> list[str]:
+    """Cells of one column of ``quantities`` (one per model of ``models``), bold on the resolved best; a PRR that
+    is not comparable (``catalog.PRR_NOT_COMPARABLE``) is marked and never compared."""
+    comparable = [i for i, m in enumerate(models) if prr_comparable(m, metric)]
+    flags = resolved_best(stats, [quantities[i] for i in comparable], metric, METRICS[metric].higher_is_better)
+    bold = dict(zip(comparable, flags))
+    return [cell(stats.estimate(q), bold.get(i, False)) + ("" if i in bold else f" {NOT_COMPARABLE_MARK}")
+            for i, q in enumerate(quantities)]
 
 
 def _corrupted(inputs: ReportInputs, model: str) -> list[str]:
@@ -47,8 +61,8 @@ def robustness_tables(inputs: ReportInputs, metric: str, stats: Stats | None = N
     spec = METRICS[metric]
     corrupted = [c for c in conditions if c != CLEAN]
     values = {c: metric_cells(stats, models, models, metric, c) for c in conditions}
-    rates = {c: _column(stats, [stats.rate(m, c, metric) for m in models], metric) for c in corrupted}
-    mrr = _column(stats, [stats.mean_rate(m, _corrupted(inputs, m), metric) for m in models], metric)
+    rates = {c: _column(stats, [stats.rate(m, c, metric) for m in models], metric, models) for c in corrupted}
+    mrr = _column(stats, [stats.mean_rate(m, _corrupted(inputs, m), metric) for m in models], metric, models)
     value_rows = [[model_cell(m), *(values[c][m] for c in conditions), mrr[i]] for i, m in enumerate(models)]
     rate_rows = [[model_cell(m), *(rates[c][i] for c in corrupted), mrr[i]] for i, m in enumerate(models)]
     value_table = MarkdownTable(
@@ -70,7 +84,8 @@ def mrr_table(inputs: ReportInputs, metrics: Sequence[str], stats: Stats | None 
     models = [m for m in robustness_models(inputs) if (m, CLEAN) in inputs.runs]
     if not models:
         return None
-    columns = {k: _column(stats, [stats.mean_rate(m, _corrupted(inputs, m), k) for m in models], k) for k in metrics}
+    columns = {k: _column(stats, [stats.mean_rate(m, _corrupted(inputs, m), k) for m in models], k, models)
+               for k in metrics}
     body = [[model_cell(m), *(columns[k][i] for k in metrics)] for i, m in enumerate(models)]
     header = ["Method", *(f"mRR {METRICS[k].label} (%) {METRICS[k].arrow}" for k in metrics)]
     return MarkdownTable(header=header, rows=body, align=["l", *("r" for _ in metrics)])

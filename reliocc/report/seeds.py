@@ -1,5 +1,5 @@
-"""Training seeds: where each seed's files live, one record per (model, condition) from several seeds,
-the spread over seeds and the seed-level t-interval of a mean.
+"""Training seeds: where each seed's files live, which seeds each model is trained with, one record per
+(model, condition) from several seeds, and the spread over seeds.
 
 Layout (``docs/report.md``, "Training seeds"): a network's or calibrator's seed k writes
 ``<root>/<condition>/seed<k>/<model>.<ext>`` (metrics, states, samples) and ``<root>/seed<k>/<model>.csv``
@@ -67,7 +67,7 @@ def first_seed(by_seed: Mapping[int | None, object]) -> object | None:
     return by_seed[min(by_seed, key=lambda k: -1 if k is None else k)]
 
 
-# -------------------------------------------------------------------------------- spread and t-interval
+# -------------------------------------------------------------------------------- spread
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SeedSpread:
     """One number over n training seeds: their mean, sample standard deviation, min and max (NaN when a
@@ -106,49 +106,6 @@ class SeedSpread:
                 "max": clean(self.high), "values": {str(k): clean(v) for k, v in sorted(self.values.items())}}
 
 
-def _two_sided_t_probability(t: float, df: int) -> float:
-    """P(|T| <= t) for Student's t with integer ``df`` >= 1 (Abramowitz & Stegun 26.7.3 and 26.7.4)."""
-    theta = math.atan(t / math.sqrt(df))
-    c2 = math.cos(theta) ** 2
-    if df % 2:  # odd: 2/pi (theta + sin cos (1 + 2/3 c^2 + 2*4/(3*5) c^4 + ...)), up to c^(df-3)
-        term, total = 1.0, 1.0 if df > 1 else 0.0
-        for k in range(1, (df - 1) // 2):
-            term *= c2 * (2 * k) / (2 * k + 1)
-            total += term
-        return 2.0 / math.pi * (theta + math.sin(theta) * math.cos(theta) * total)
-    term, total = 1.0, 1.0  # even: sin (1 + 1/2 c^2 + 1*3/(2*4) c^4 + ...), up to c^(df-2)
-    for k in range(1, df // 2):
-        term *= c2 * (2 * k - 1) / (2 * k)
-        total += term
-    return math.sin(theta) * total
-
-
-def t_quantile(level: float, df: int) -> float:
-    """The two-sided ``level`` quantile of Student's t (``t_quantile(0.95, 2)`` = t_{0.975, 2} = 4.303)."""
-    if df < 1 or not 0.0 < level < 1.0:
-        raise ValueError(f"t quantile needs df >= 1 and 0 < level < 1; got {df}, {level}")
-    low, high = 0.0, 1.0
-    while _two_sided_t_probability(high, df) < level:
-        high *= 2.0
-    for _ in range(200):
-        mid = (low + high) / 2
-        if _two_sided_t_probability(mid, df) < level:
-            low = mid
-        else:
-            high = mid
-    return (low + high) / 2
-
-
-def t_interval(values: Sequence[float], level: float) -> tuple[float, float]:
-    """mean ± t_{(1+level)/2, n-1} sd / sqrt(n) of per-seed values; NaN for n < 2 or an undefined value."""
-    array = np.asarray(values, dtype=np.float64)
-    if array.size < 2 or not np.isfinite(array).all():
-        return math.nan, math.nan
-    half = t_quantile(level, array.size - 1) * float(array.std(ddof=1)) / math.sqrt(array.size)
-    mean = float(array.mean())
-    return mean - half, mean + half
-
-
 # -------------------------------------------------------------------------------- one record from several seeds
 def _mean(values: Sequence[object]) -> float:
     """Mean of numbers; NaN when any is missing or undefined (a seed without the value)."""
@@ -175,3 +132,32 @@ def mean_record(records: Mapping[int | None, object], scalar_keys: Sequence[str]
         metrics["present_classes"] = present
     run = dict(first.run, seeds=[k for k in sorted(records) if k is not None])
     return type(first)(model=first.model, condition=first.condition, metrics=metrics, run=run, path=first.path)
+
+
+# -------------------------------------------------------------------------------- which seeds each model has
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SeedPlan:
+    """The training seeds the params ask for: ``seeds`` (``train.seeds``) for every network and calibrator,
+    and ``extra`` (``train.extra_seeds.seeds``) on top for the ``extra_models`` (``train.extra_seeds.models``):
+    the models the paper's claim compares get more seeds than the rest."""
+
+    seeds: tuple[int, ...] = (0,)
+    extra: tuple[int, ...] = ()
+    extra_models: tuple[str, ...] = ()
+
+    def of(self, model: str) -> tuple[int, ...]:
+        """The seeds ``model`` is trained (or fitted) with, sorted."""
+        return tuple(sorted(set(self.seeds) | (set(self.extra) if model in self.extra_models else set())))
+
+    def describe(self, models: Sequence[str]) -> str:
+        """``3 training seeds (0, 1, 2) for baseline and reliocc; one (0) for the other models``."""
+        groups: dict[tuple[int, ...], list[str]] = {}
+        for model in models:
+            groups.setdefault(self.of(model), []).append(model)
+        parts = []
+        for seeds, members in sorted(groups.items(), key=lambda kv: (-len(kv[0]), kv[0])):
+            count = "one training seed" if len(seeds) == 1 else f"{len(seeds)} training seeds"
+            who = ("every model" if len(groups) == 1 else
+                   "the other models" if len(members) > 3 and parts else ", ".join(f"`{m}`" for m in members))
+            parts.append(f"{count} ({', '.join(map(str, seeds))}) for {who}")
+        return "; ".join(parts)

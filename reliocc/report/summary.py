@@ -3,14 +3,24 @@
 Values are fractions in [0, 1] as in the metrics contract (the README prints percent);
 resilience rates are ratios (1.0 = 100 %, may exceed 1). Every number is an interval object
 ``{"value", "low", "high"}`` (``low``/``high`` null without states), with ``"seeds": {"n", "mean", "sd",
-"min", "max", "values"}`` when several training seeds were averaged. Layout::
+"min", "max", "values"}`` when several training seeds were averaged. A comparison carries its p-value,
+verdict and family (``primary``, ``secondary``: with the Holm-adjusted p and verdict; ``exploratory``).
+Layout::
 
-    {"schema": "reliocc-report/2", "models": [...], "conditions": [...],
+    {"schema": "reliocc-report/3", "models": [...], "conditions": [...],
      "metrics":    {model: {condition: {<scalar metric>: interval, "per_class_iou": {class: interval},
                                          "present_classes": [...], "undefined": {...}, "num_voxels": int}}},
      "resilience": {model: {"rates": {condition: {metric: interval + "verdict"}}, "mrr": {metric: interval}}},
-     "differences": [{"candidate", "reference", "metric", "kind", "value", "low", "high", "verdict"}],
-     "bootstrap": {"replicates", "seed", "level", "generator", "scan_sets": [{"streets", "scans"}], ...},
+     "differences": [{"candidate", "reference", "metric", "kind", "value", "low", "high", "p", "verdict",
+                      "family", ["adjusted_p", "adjusted_verdict"], ["seeds", "one_seed"]}],
+     "families": {"alpha", "primary": {"tests", "resolved", "resolved_after_adjustment", "members": [...]},
+                  "secondary": {...}},
+     "non_inferiority": {"margins": {metric: {"margin", "scale"}}, "tests": [difference + family]},
+     "robustness_claim": {"candidate", "reference", "conditions": {condition: {metric: entry}}, "mean": {metric: entry}},
+     "attribution": {model: {condition: {metric: {"total", "images", "depth", "interaction", "cause"}}}},
+     "variants": {model: {"<condition>@clean-stereo" | "<condition>@clean-images": {metric: interval}}},
+     "pairwise": {table: [difference + family]},       (the rows of the ablation Tables 4 and 5, clean)
+     "intervals": {"method", "level", "scan_sets": [{"streets", "scans"}], "seeds": {model: [...]}, ...},
      "stereo":     {condition: {"within_5pct", "coverage", "median_relative_error", "pixels"}},  (incl. train+calib)
      "reading": {...}, "missing": [...], "provenance": {...}}
 """
@@ -19,19 +29,26 @@ from __future__ import annotations
 
 import math
 
+from reliocc.report.attribution import attribution_block
 from reliocc.report.catalog import (
+    ABLATION_OFFLINE_TABLE,
+    ABLATION_ONLINE_TABLE,
     BASELINE,
     CLEAN,
     METHOD_COLUMNS,
     PAPER_COLUMNS,
     PROPOSED,
+    RELIABILITY_COLUMNS,
     SCALAR_METRICS,
     condition_order,
 )
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.intervals import Stats, class_iou_key
+from reliocc.report.robustness_claim import robustness_block
+from reliocc.report.verdicts import Comparison, Judge
+from reliocc.report.wording import compare
 
-SCHEMA = "reliocc-report/2"
+SCHEMA = "reliocc-report/3"
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -52,6 +69,16 @@ def metrics_block(inputs: ReportInputs, stats: Stats) -> dict:
     return block
 
 
+def variants_block(inputs: ReportInputs, stats: Stats) -> dict:
+    """model -> attribution variant (``<condition>@clean-stereo`` / ``@clean-images``) -> the paper's 6 columns as
+    intervals (the runs behind ``attribution``)."""
+    block: dict = {}
+    for (model, name), run in sorted(inputs.variants.items()):
+        block.setdefault(model, {})[name] = {k: stats.value((model, name), k).as_dict() for k in PAPER_COLUMNS
+                                             if k in run.metrics}
+    return block
+
+
 def resilience_block(inputs: ReportInputs, stats: Stats) -> dict:
     """model -> {"rates": condition -> metric -> RR with interval and verdict against 1, "mrr": metric -> mRR},
     for models with clean and a corruption."""
@@ -63,8 +90,10 @@ def resilience_block(inputs: ReportInputs, stats: Stats) -> dict:
         rates: dict = {}
         for condition in conditions:
             for key in (k for k in SCALAR_METRICS if k in inputs.runs[(model, condition)].metrics):
-                estimate, _, _, verdict = stats.judge(stats.rate(model, condition, key), key, null=1.0)
-                rates.setdefault(condition, {})[key] = {**estimate.as_dict(), "verdict": verdict}
+                quantity = stats.rate(model, condition, key)
+                judged = stats.judge(quantity, key, null=1.0, kind="ratio")
+                rates.setdefault(condition, {})[key] = {**stats.estimate(quantity).as_dict(), "p": judged.as_dict()["p"],
+                                                        "verdict": judged.verdict}
         mrr = {k: stats.estimate(stats.mean_rate(model, conditions, k)).as_dict() for k in SCALAR_METRICS
                if k in inputs.runs[(model, CLEAN)].metrics}
         block[model] = {"rates": rates, "mrr": mrr}
@@ -94,20 +123,66 @@ def stereo_block(inputs: ReportInputs) -> dict:
     }
 
 
-def build_summary(inputs: ReportInputs, *, stats: Stats, differences: list[dict], reading: dict, missing: list[str],
+def pairwise_block(inputs: ReportInputs, judge: Judge) -> dict:
+    """Table key -> every pair of rows of the ablation Tables 4 and 5 on clean (later row - earlier row) in their
+    reliability columns, with interval, p and verdict: what their bold and "level with" rest on."""
+    block: dict = {}
+    families = judge.families_of_tests()
+    for spec in (ABLATION_ONLINE_TABLE, ABLATION_OFFLINE_TABLE):
+        rows = [m for m in spec.rows if (m, CLEAN) in inputs.runs]
+        found = []
+        for i, reference in enumerate(rows):
+            for candidate in rows[i + 1:]:
+                for metric in RELIABILITY_COLUMNS:
+                    d = judge.difference(compare(inputs, metric, (reference, CLEAN), (candidate, CLEAN)))
+                    if d is not None:
+                        found.append(families.annotate(d))
+        if found:
+            block[spec.key] = found
+    return block
+
+
+def non_inferiority_block(inputs: ReportInputs, judge: Judge) -> dict:
+    """The declared margins and every accuracy non-inferiority test: ReliOcc against the baseline under every
+    condition (the claim's), and every other model against the baseline on clean (exploratory)."""
+    families = judge.families_of_tests()
+    tests = []
+    pairs = [((BASELINE, c), (PROPOSED, c)) for c in condition_order(inputs.conditions)]
+    pairs += [((BASELINE, CLEAN), (m, CLEAN)) for m in inputs.roles.order(inputs.models)
+              if m not in (BASELINE, PROPOSED) and m not in inputs.roles.references]
+    for reference, candidate in pairs:
+        for metric in judge.families.margins:
+            c: Comparison = compare(inputs, metric, reference, candidate)
+            found = judge.non_inferiority(c)
+            if found is not None:
+                tests.append(families.annotate(found))
+    return {"margins": {k: m.as_dict() for k, m in sorted(judge.families.margins.items())}, "tests": tests}
+
+
+def build_summary(inputs: ReportInputs, *, stats: Stats, judge: Judge, reading: dict, missing: list[str],
                   provenance: dict) -> dict:
-    """The whole summary document (JSON-ready); ``differences``: every difference the reading judged."""
+    """The whole summary document (JSON-ready). ``judge``'s differences are read last: every block before adds
+    the comparisons it judged."""
     metrics, resilience = metrics_block(inputs, stats), resilience_block(inputs, stats)
+    robustness = robustness_block(judge)
+    attribution = attribution_block(judge, [m for m in (BASELINE, PROPOSED) if m in inputs.models])
+    pairwise, non_inferiority = pairwise_block(inputs, judge), non_inferiority_block(inputs, judge)
     return {
         "schema": SCHEMA,
         "units": "metrics as fractions in [0, 1]; resilience rates as ratios corrupted / clean (1.0 = 100 %); every "
-                 "number as {value, low, high}: the value and its percentile bootstrap interval (null: no states)",
+                 "number as {value, low, high}: the value and its street-jackknife t interval (null: no states)",
         "models": inputs.roles.order(inputs.models),
         "conditions": condition_order(inputs.conditions),
         "metrics": metrics,
         "resilience": resilience,
-        "differences": differences,
-        "bootstrap": stats.facts(),
+        "differences": judge.differences(),
+        "families": judge.families_of_tests().as_dict(),
+        "non_inferiority": non_inferiority,
+        "robustness_claim": robustness,
+        "attribution": attribution,
+        "variants": variants_block(inputs, stats),
+        "pairwise": pairwise,
+        "intervals": stats.facts(),
         "stereo": stereo_block(inputs),
         "reading": reading,
         "missing": missing,

@@ -22,6 +22,7 @@ from reliocc.report.catalog import (
     SEMANTIC_CLASSES,
     TableSpec,
     display_name,
+    prr_comparable,
 )
 from reliocc.report.cells import best_flags, cell, format_percent, resolved_best
 from reliocc.report.inputs import ReportInputs
@@ -66,13 +67,20 @@ def _metric_columns(inputs: ReportInputs, models: Sequence[str], metrics: Sequen
     return [k for k in metrics if any(math.isfinite(r.value(k)) for r in runs)]
 
 
+NOT_COMPARABLE_MARK = "\u2020"
+"""After a PRR that is not compared with the others' (``catalog.PRR_NOT_COMPARABLE``): never bold."""
+
+
 def metric_cells(stats: Stats, compared: Sequence[str], shown: Sequence[str], metric: str, condition: str) -> dict[str, str]:
     """Model -> cell of ``metric`` at ``condition`` for the ``shown`` models, bold on the resolved best of
-    the ``compared`` ones."""
+    the ``compared`` ones (a PRR that is not comparable is marked and never compared)."""
     quantities = {m: stats.quantity((m, condition), metric) for m in shown}
     higher = METRICS[metric].higher_is_better if metric in METRICS else True
+    compared = [m for m in compared if prr_comparable(m, metric)]
     bold = dict(zip(compared, resolved_best(stats, [quantities[m] for m in compared], metric, higher)))
-    return {m: cell(stats.estimate(quantities[m]), bold.get(m, False)) for m in shown}
+    cells = {m: cell(stats.estimate(quantities[m]), bold.get(m, False)) for m in shown}
+    return {m: (f"{c} {NOT_COMPARABLE_MARK}" if not prr_comparable(m, metric) and c != "\u2013" else c)
+            for m, c in cells.items()}
 
 
 def method_table(spec: TableSpec, inputs: ReportInputs, condition: str = CLEAN, stats: Stats | None = None) -> MarkdownTable | None:

@@ -5,25 +5,9 @@ from __future__ import annotations
 import math
 
 from reliocc.report.catalog import METRICS, display_name
-from reliocc.report.inputs import ReportInputs
-from reliocc.report.verdicts import Comparison, Judge
+from reliocc.report.verdicts import Comparison, Judge, compare  # noqa: F401  (compare: re-exported)
 
 DASH = "\u2013"
-
-
-def compare(
-    inputs: ReportInputs, metric: str, reference: tuple[str, str], candidate: tuple[str, str]
-) -> Comparison:
-    """``metric`` of run ``candidate`` against run ``reference`` (each (model, condition); NaN where missing).
-    A reference predictor's clean run stands in for a condition it has no file for."""
-
-    def value(run: tuple[str, str]) -> float:
-        model, condition = run
-        record = inputs.reference_run(model, condition) if model in inputs.roles.references else inputs.get(*run)
-        return record.value(metric) if record is not None else math.nan
-
-    return Comparison(metric=metric, reference=reference, candidate=candidate,
-                      reference_value=value(reference), candidate_value=value(candidate))
 
 
 def short(model: str) -> str:

@@ -57,14 +57,18 @@ def test_bad_report_params_are_rejected(tmp_path: Path) -> None:
 
 
 def test_report_params_validation() -> None:
-    good = dict(figure_dpi=110, map_samples=2, map_condition="fog-strong",
-                bootstrap={"replicates": 1000, "seed": 0, "level": 0.95})
+    good = dict(figure_dpi=110, map_samples=2, map_condition="fog-strong", intervals={"level": 0.95},
+                families={"secondary": ["claim", "robustness"]},
+                non_inferiority={"iou": {"margin": 0.007, "scale": "absolute"}, "miou": {"margin": 0.05, "scale": "relative"}},
+                attribution={"models": ["baseline", "reliocc"], "severity": "strong"})
     assert ReportParams(**good).map_condition == "fog-strong"
-    for key, value in [("map_condition", "foggy"), ("figure_dpi", 0), ("map_samples", -1)]:
+    assert ReportParams(**good).attribution_conditions(["clean", "fog-weak", "fog-strong"]) == ["fog-strong"]
+    for key, value in [("map_condition", "foggy"), ("figure_dpi", 0), ("map_samples", -1),
+                       ("intervals", {"level": 1.0}), ("families", {"secondary": ["robust"]}),
+                       ("non_inferiority", {"prr_sem": {"margin": 0.01, "scale": "absolute"}}),
+                       ("non_inferiority", {"iou": {"margin": 0.01, "scale": "percent"}}),
+                       ("non_inferiority", {"iou": {"margin": 0.0, "scale": "absolute"}})]:
         with pytest.raises(ValidationError, match=key):
             ReportParams(**{**good, key: value})
-    for bad in ({"replicates": 0, "seed": 0, "level": 0.95}, {"replicates": 1000, "seed": 0, "level": 1.0}):
-        with pytest.raises(ValidationError, match="bootstrap"):
-            ReportParams(**{**good, "bootstrap": bad})
     with pytest.raises(ValidationError, match="extra"):
         ReportParams(**good, colour="red")

@@ -87,7 +87,18 @@ def specimen_metrics(rng: np.random.Generator, *, strength: float = 1.0) -> dict
     return metrics
 
 
+IMAGES_SHARE = 0.2
+"""In the specimen world a corruption's loss is mostly its depth's: ``<c>@clean-stereo`` (corrupted images, clean
+depth) loses this share of it, ``<c>@clean-images`` (clean images, corrupted depth) the rest."""
+
+
 def _strength(condition: str) -> float:
+    from reliocc.report.catalog import CLEAN_STEREO, variant_of
+
+    variant = variant_of(condition)
+    if variant is not None:
+        loss = 1.0 - _strength(variant[0])
+        return 1.0 - loss * (IMAGES_SHARE if variant[1] == CLEAN_STEREO else 1.0 - IMAGES_SHARE)
     severity = parse_condition(condition)[1]
     return {"none": 1.0, "weak": 0.9, "strong": 0.75}.get(severity, 0.8)
 

@@ -11,7 +11,6 @@ import pytest
 
 from reliocc.errors import DataFormatError
 from reliocc.report.build import ReportSettings, ReportSources, build_report
-from reliocc.report.intervals import BootstrapSettings
 from reliocc.report.provenance import data_manifest, git_state
 from tests.reliocc.report_specimen import (
     write_specimen_runs,
@@ -27,7 +26,7 @@ CONDITIONS = ("clean", "fog-strong")
 
 def settings(**kwargs) -> ReportSettings:
     base = dict(
-        figure_dpi=40, map_samples=1, map_condition="clean", bootstrap=BootstrapSettings(replicates=200, seed=0),
+        figure_dpi=40, map_samples=1, map_condition="clean",
         online_models=("baseline", "reliocc"), offline_methods=("reliocc_cal",), references=("empty",),
         conditions=CONDITIONS,
     )
@@ -101,10 +100,11 @@ def test_report_outputs_numbers_and_figures(built: dict) -> None:
     assert "### Per condition: stereo depth beside accuracy and reliability" in readme
     assert f"| fog-strong | {100 * stereo['within_5pct']:.2f} | {100 * stereo['coverage']:.2f} |" in readme
     assert "Training and calibration frames (`train+calib`, not a condition): 35.00 % within 5 %" in readme
-    assert summary["reading"]["judge"] == {"rule": "paired bootstrap", "replicates": 200, "seed": 0, "level": 0.95,
-                                           "training_seeds": [0], "stereo_share": 0.1}
-    assert summary["bootstrap"]["scan_sets"] == [] and summary["differences"]  # no states: no interval, verdicts kept
-    assert {d["verdict"] for d in summary["differences"]} == {"not resolved"}
+    judge = summary["reading"]["judge"]
+    assert (judge["rule"], judge["level"], judge["stereo_share"]) == ("paired street-jackknife t", 0.95, 0.1)
+    assert judge["training_seeds"]["baseline"] == [0] and judge["secondary"] == ["claim", "robustness"]
+    assert summary["intervals"]["scan_sets"] == [] and summary["differences"]  # no states: no interval, verdicts kept
+    assert {d["verdict"] for d in summary["differences"]} <= {"not resolved", "inconclusive"}
     assert "**What the corruptions do to `baseline`**" in readme
     assert "PRR_sem,occ (%) ↑" in readme.split("## Offline calibration")[1].split("##")[0]
 

@@ -1,6 +1,6 @@
-"""Bootstrap intervals in the report, on states built from real ``tally_batch`` tallies: every number gets an
-interval, paired differences agree with ``metrics.bootstrap``, verdicts say "better" only where resolved,
-missing or stale states are listed, and several training seeds combine the bootstrap with a t-interval."""
+"""Street-jackknife t intervals in the report, on states built from real ``tally_batch`` tallies: every number gets
+an interval, paired differences agree with ``metrics.bootstrap``, verdicts say "better" only where resolved,
+missing or stale states are listed, and several training seeds add their variance to the interval."""
 
 from __future__ import annotations
 
@@ -10,19 +10,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reliocc.metrics.bootstrap import bootstrap_counts, paired_difference, paired_ratio, percentile_interval
-from reliocc.metrics.bootstrap import replicate_metrics
+from reliocc.metrics.bootstrap import cluster_t_interval, jackknife_difference, street_jackknife
 from reliocc.report.catalog import ONLINE_TABLE, SCALAR_METRICS
 from reliocc.report.estimates import BETTER, NOT_RESOLVED, WORSE, Estimate
 from reliocc.report.inputs import ReportInputs, RunRecord
-from reliocc.report.intervals import STREAM, BootstrapSettings, Stats
-from reliocc.report.seeds import mean_record, t_interval, t_quantile
+from reliocc.report.intervals import IntervalSettings, Stats
+from reliocc.report.seeds import mean_record
 from reliocc.report.tables import method_table
 from reliocc.report.verdicts import BootstrapJudge, Comparison
 from tests.reliocc.report_specimen import SPECIMEN_ROLES, specimen_run, specimen_scans
 
-SETTINGS = BootstrapSettings(replicates=300, seed=3, level=0.95)
-SCANS, STREETS = specimen_scans(2, 3)
+SETTINGS = IntervalSettings(level=0.95)
+SCANS, STREETS = specimen_scans(4, 2)
 
 
 def run_of(rng: np.random.Generator, skills, sigma: bool = False, grid: tuple[int, int, int] = (8, 8, 4)):
@@ -63,26 +62,31 @@ def test_identical_heads_differ_by_exactly_zero_and_are_not_resolved(two_heads: 
 
 
 def test_a_clearly_better_head_is_better_and_matches_paired_difference(two_heads: dict) -> None:
-    stats, states = two_heads["stats"], two_heads["states"]
+    stats, states, inputs = two_heads["stats"], two_heads["states"], two_heads["inputs"]
     a, b = states[("reliocc", "clean")][0], states[("baseline", "clean")][0]
-    counts = bootstrap_counts(a.scans, a.streets, SETTINGS.replicates, SETTINGS.seed, stream=STREAM)
     for metric in ("iou", "miou", "prr_sem", "ece_sem"):
         d = stats.difference(("reliocc", "clean"), ("baseline", "clean"), metric)
-        reference = paired_difference(a, b, counts, metric, level=SETTINGS.level)
-        assert (d.low, d.high) == (reference.low, reference.high)  # the difference of cached replicate arrays
+        reference = jackknife_difference(a, b, metric, level=SETTINGS.level)
+        point = inputs.runs[("reliocc", "clean")].value(metric) - inputs.runs[("baseline", "clean")].value(metric)
+        assert d.value == pytest.approx(point)  # the metrics files' values, the states' spread
+        assert (d.high - d.low) / 2 == pytest.approx((reference.high - reference.low) / 2, rel=1e-12)
+        if metric in ("iou", "miou"):  # exact in states and files alike (the PRRs differ by the bin coarsening)
+            assert d.p == pytest.approx(reference.p_value(), rel=1e-9)
     for metric in ("iou", "miou"):
         d = stats.difference(("reliocc", "clean"), ("baseline", "clean"), metric)
-        assert d.verdict == BETTER and d.low > 0
+        assert d.verdict == BETTER and d.low > 0 and d.p < 0.05
         assert stats.difference(("baseline", "clean"), ("reliocc", "clean"), metric).verdict == WORSE
     judge = BootstrapJudge(stats=stats)
     c = Comparison(metric="iou", reference=("baseline", "clean"), candidate=("reliocc", "clean"),
                    reference_value=stats.quantity(("baseline", "clean"), "iou").point,
                    candidate_value=stats.quantity(("reliocc", "clean"), "iou").point)
     assert judge.verdict(c) == BETTER and judge.accuracy_held(c) is True
-    assert judge.differences()[0]["verdict"] == BETTER and judge.differences()[0]["low"] > 0
+    assert judge.non_inferiority(c).verdict == "non-inferior"
+    found = [d for d in judge.differences() if d["kind"] == "difference" and d["metric"] == "iou"]
+    assert found[0]["verdict"] == BETTER and found[0]["low"] > 0
 
 
-def test_every_metric_has_an_interval_and_rates_match_paired_ratio(two_heads: dict) -> None:
+def test_every_metric_has_an_interval_and_rates_match_the_paired_ratio(two_heads: dict) -> None:
     stats, states, inputs = two_heads["stats"], two_heads["states"], two_heads["inputs"]
     for metric in SCALAR_METRICS:
         value = stats.value(("reliocc", "clean"), metric)
@@ -91,13 +95,15 @@ def test_every_metric_has_an_interval_and_rates_match_paired_ratio(two_heads: di
         assert value.value - value.half_width <= value.low and value.high <= value.value + value.half_width
     assert not stats.value(("baseline", "clean"), "prr_sem_sigma").has_interval  # no sigma: not a metric of it
     fog, clean = states[("baseline", "fog-strong")][0], states[("baseline", "clean")][0]
-    counts = bootstrap_counts(fog.scans, fog.streets, SETTINGS.replicates, SETTINGS.seed, stream=STREAM)
+    _, a = street_jackknife(fog, names=["iou"])
+    _, b = street_jackknife(clean, names=["iou"])
+    point = inputs.runs[("baseline", "fog-strong")].value("iou") / inputs.runs[("baseline", "clean")].value("iou")
+    reference = cluster_t_interval(point, a["iou"] / b["iou"])
     rate = stats.ratio(("baseline", "fog-strong"), ("baseline", "clean"), "iou")
-    reference = paired_ratio(fog, clean, counts, "iou")
-    assert rate.kind == "ratio" and (rate.low, rate.high) == (reference.low, reference.high)
-    assert stats.estimate(stats.rate("baseline", "fog-strong", "iou")).low == reference.low
+    assert rate.kind == "ratio" and (rate.low, rate.high) == pytest.approx((reference.low, reference.high), rel=1e-12)
+    assert stats.estimate(stats.rate("baseline", "fog-strong", "iou")).low == pytest.approx(reference.low, rel=1e-12)
     mrr = stats.estimate(stats.mean_rate("baseline", ["fog-strong"], "iou"))
-    assert (mrr.low, mrr.high) == (reference.low, reference.high)
+    assert (mrr.low, mrr.high) == pytest.approx((reference.low, reference.high), rel=1e-12)
 
 
 def test_tables_print_intervals_and_bold_only_the_resolved_best(two_heads: dict) -> None:
@@ -128,15 +134,6 @@ def test_missing_and_stale_states_give_numbers_without_intervals(two_heads: dict
     assert len(stats.problems) == 1 and "`reliocc` under `clean`: states do not match the metrics file" in stats.problems[0]
 
 
-def test_t_quantiles_and_interval() -> None:
-    for df, expected in ((1, 12.7062), (2, 4.3027), (3, 3.1824), (4, 2.7764), (9, 2.2622), (30, 2.0423)):
-        assert t_quantile(0.95, df) == pytest.approx(expected, abs=1e-4)
-    assert t_quantile(0.90, 5) == pytest.approx(2.0150, abs=1e-4)
-    low, high = t_interval([1.0, 2.0, 3.0], 0.95)
-    assert (low + high) / 2 == pytest.approx(2.0) and (high - low) / 2 == pytest.approx(4.3027 / math.sqrt(3), abs=1e-4)
-    assert all(math.isnan(x) for x in t_interval([1.0], 0.95))
-
-
 def _seeded(rng, candidate_skills, reference_skill=0.6, grid=(8, 8, 4)):
     """Three seeds: the reference at ``reference_skill`` everywhere, the candidate at ``candidate_skills[k]``."""
     runs = {("baseline", "clean"): {}, ("reliocc", "clean"): {}}
@@ -147,7 +144,7 @@ def _seeded(rng, candidate_skills, reference_skill=0.6, grid=(8, 8, 4)):
     return inputs, states, Stats(inputs, states, SETTINGS)
 
 
-def test_three_seeds_give_the_mean_its_spread_and_the_interval_of_the_seed_mean() -> None:
+def test_three_seeds_give_the_mean_its_spread_and_an_interval_with_the_seed_variance() -> None:
     inputs, states, stats = _seeded(np.random.default_rng(5), [0.9, 0.85, 0.8])
     values = [inputs.seed_runs[("reliocc", "clean")][k].value("miou") for k in range(3)]
     estimate = stats.value(("reliocc", "clean"), "miou")
@@ -155,35 +152,51 @@ def test_three_seeds_give_the_mean_its_spread_and_the_interval_of_the_seed_mean(
     spread = estimate.spread.as_dict()
     assert spread["sd"] == pytest.approx(np.std(values, ddof=1)) and spread["n"] == 3
     assert (spread["min"], spread["max"]) == (min(values), max(values))
-    scans, streets = states[("reliocc", "clean")][0].scans, states[("reliocc", "clean")][0].streets
-    counts = bootstrap_counts(scans, streets, SETTINGS.replicates, SETTINGS.seed, stream=STREAM)
-    per_seed = [replicate_metrics(states[("reliocc", "clean")][k], counts, names=["miou"])["miou"] for k in range(3)]
-    expected = percentile_interval(estimate.value, np.mean(per_seed, axis=0), SETTINGS.level)
-    assert (estimate.low, estimate.high) == (expected.low, expected.high)
+    left_out = np.mean([street_jackknife(states[("reliocc", "clean")][k], names=["miou"])[1]["miou"] for k in range(3)],
+                       axis=0)
+    expected = cluster_t_interval(estimate.value, left_out, seed_values=values)
+    assert (estimate.low, estimate.high) == pytest.approx((expected.low, expected.high), rel=1e-12)
+    assert expected.seed_df == 2 and expected.seed_var == pytest.approx(np.var(values, ddof=1) / 3)
     assert f"(sd {100 * spread['sd']:.2f})" in estimate.text()
-    assert stats.difference(("reliocc", "clean"), ("baseline", "clean"), "miou").verdict == BETTER  # both agree
+    d = stats.difference(("reliocc", "clean"), ("baseline", "clean"), "miou")
+    assert d.verdict == BETTER and d.seeds == 3
 
 
-def test_consistent_seeds_but_a_bootstrap_crossing_zero_is_not_resolved() -> None:
-    """Better on one street, worse on the other, the same in every seed: the seeds agree, the streets do not."""
-    mixed = [0.95] * 3 + [0.4] * 3
+def test_consistent_seeds_but_streets_that_disagree_are_not_resolved() -> None:
+    """Better on two streets, worse on the two others, the same in every seed: the seeds agree, the streets do not."""
+    mixed = [0.95] * 4 + [0.4] * 4
     inputs, _, stats = _seeded(np.random.default_rng(8), [mixed, mixed, mixed], grid=(16, 16, 8))
     d = stats.difference(("reliocc", "clean"), ("baseline", "clean"), "iou")
-    assert d.seeds == 3 and d.t_low > 0  # every seed's difference is positive and close to the others
-    assert d.low < 0 < d.high  # resampling the streets: sometimes only the one where it is worse
-    assert d.verdict == NOT_RESOLVED
+    per_seed = [inputs.seed_runs[("reliocc", "clean")][k].value("iou") - inputs.seed_runs[("baseline", "clean")][k].value("iou")
+                for k in range(3)]
+    assert d.seeds == 3 and min(per_seed) > 0  # every seed's difference is positive
+    assert d.low < 0 < d.high and d.verdict == NOT_RESOLVED
 
 
-def test_a_resolved_bootstrap_with_inconsistent_seeds_is_not_resolved() -> None:
-    """One seed far better everywhere, two slightly worse: the seed mean is resolved, the seeds are not."""
-    inputs, _, stats = _seeded(np.random.default_rng(9), [0.97, 0.55, 0.55])
+def test_disagreeing_seeds_widen_the_interval_until_it_is_not_resolved() -> None:
+    """One seed far better everywhere, two slightly worse: the seed mean is resolved on the streets alone, not once the
+    seed variance is in."""
+    inputs, states, stats = _seeded(np.random.default_rng(9), [0.97, 0.55, 0.55])
     d = stats.difference(("reliocc", "clean"), ("baseline", "clean"), "iou")
     per_seed = [inputs.seed_runs[("reliocc", "clean")][k].value("iou") - inputs.seed_runs[("baseline", "clean")][k].value("iou")
                 for k in range(3)]
     assert per_seed[0] > 0 > max(per_seed[1:])
-    assert d.low > 0 and d.t_low < 0 < d.t_high
-    assert d.verdict == NOT_RESOLVED
+    left_out = [street_jackknife(states[(m, "clean")][k], names=["iou"])[1]["iou"] for m in ("reliocc", "baseline")
+                for k in range(3)]
+    streets_only = cluster_t_interval(d.value, np.mean(left_out[:3], axis=0) - np.mean(left_out[3:], axis=0))
+    assert streets_only.low > 0  # the streets alone would resolve it
+    assert d.low < 0 < d.high and d.verdict == NOT_RESOLVED and d.high - d.low > streets_only.high - streets_only.low
     assert d.as_dict()["seeds"]["n"] == 3
+
+
+def test_a_one_seed_model_is_named_in_its_comparisons() -> None:
+    rng = np.random.default_rng(4)
+    runs = {("baseline", "clean"): {k: run_of(rng, 0.5) for k in range(3)}, ("hau", "clean"): {0: run_of(rng, 0.6)}}
+    inputs, states = inputs_with(runs, seeds=(0,))
+    stats = Stats(inputs, states, SETTINGS)
+    d = stats.difference(("hau", "clean"), ("baseline", "clean"), "iou")
+    assert d.one_seed == ("hau",) and d.seeds == 3 and d.as_dict()["one_seed"] == ["hau"]
+    assert stats.difference(("baseline", "clean"), ("baseline", "clean"), "iou").one_seed == ()
 
 
 def test_estimate_text_and_half_width() -> None:
@@ -194,6 +207,7 @@ def test_estimate_text_and_half_width() -> None:
 
 def test_per_class_ious_equal_functional_class_iou(two_heads: dict) -> None:
     from reliocc.classes import CLASS_NAMES
+    from reliocc.metrics.bootstrap import bootstrap_counts
     from reliocc.metrics.functional import class_iou
     from reliocc.report.intervals import _class_ious, class_iou_key
 

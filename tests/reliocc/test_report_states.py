@@ -15,7 +15,7 @@ import pytest
 from reliocc.report.build import ReportSettings, ReportSources, build_report
 from reliocc.report.figures import robustness
 from reliocc.report.inputs import gather_inputs
-from reliocc.report.intervals import BootstrapSettings, Stats
+from reliocc.report.intervals import IntervalSettings, Stats
 from tests.reliocc.report_specimen import (
     SPECIMEN_ROLES,
     write_specimen_train_log,
@@ -29,13 +29,13 @@ SKILLS = {"baseline": 0.5, "reliocc": 0.8, "reliocc_cal": 0.5}
 def settings(seeds=(0,)) -> ReportSettings:
     return ReportSettings(figure_dpi=30, map_samples=0, map_condition="clean", online_models=("baseline", "reliocc"),
                           offline_methods=("reliocc_cal",), references=("prior",), conditions=CONDITIONS,
-                          bootstrap=BootstrapSettings(replicates=200, seed=1), seeds=seeds)
+                          seeds=seeds)
 
 
 def write_tree(root: Path, seeds=None) -> dict:
     rng = np.random.default_rng(4)
     written = write_specimen_tree_with_states(root / "metrics", root / "states", SKILLS, CONDITIONS, rng, seeds=seeds,
-                                              references=("prior",), sigma=("reliocc",))
+                                              references=("prior",), sigma=("reliocc",), streets=4, per_street=2)
     for seed in seeds or [None]:
         folder = root / "train" / (f"seed{seed}" if seed is not None else "")
         for model in ("baseline", "reliocc"):
@@ -70,19 +70,22 @@ def test_summary_holds_an_interval_for_every_metric_and_the_readings_differences
     rate = summary["resilience"]["baseline"]["rates"]["fog-strong"]["iou"]
     assert rate["low"] <= rate["high"] and rate["verdict"] in ("better", "worse", "not resolved")
     assert summary["resilience"]["baseline"]["mrr"]["iou"]["low"] is not None
-    boot = summary["bootstrap"]
-    assert (boot["replicates"], boot["seed"], boot["level"]) == (200, 1, 0.95)
-    assert boot["scan_sets"] == [{"streets": 2, "scans": 6}] and boot["without_states"] == []
+    facts = summary["intervals"]
+    assert (facts["method"], facts["level"]) == ("street jackknife t", 0.95)
+    assert facts["scan_sets"] == [{"streets": 4, "scans": 8}] and facts["without_states"] == []
     differences = summary["differences"]
     claim = [d for d in differences if d["candidate"] == {"model": "reliocc", "condition": "clean"}
              and d["reference"] == {"model": "baseline", "condition": "clean"}]
     assert {d["metric"] for d in claim} >= {"prr_sem", "ece_sem", "prr_geo", "ece_geo", "miou", "iou"}
     for d in differences:
-        assert set(d) >= {"candidate", "reference", "metric", "value", "low", "high", "verdict"}
-        assert d["verdict"] in ("better", "worse", "not resolved")
-    iou = next(d for d in claim if d["metric"] == "iou")
+        assert set(d) >= {"candidate", "reference", "metric", "value", "low", "high", "p", "verdict", "family"}
+        assert d["family"] in ("primary", "secondary", "exploratory")
+    iou = next(d for d in claim if d["metric"] == "iou" and d["kind"] == "difference")
     assert iou["verdict"] == "better" and iou["low"] > 0  # skill 0.8 against 0.5 on every scan
-    assert summary["reading"]["conditions"]["clean"]["verdicts"]["iou"] == "better"
+    assert iou["family"] == "exploratory"  # the claim tests accuracy by non-inferiority
+    ni = next(d for d in claim if d["metric"] == "iou" and d["kind"] == "non-inferiority")
+    assert ni["family"] == "primary" and ni["verdict"] == "non-inferior" and ni["null"] == -0.007
+    assert summary["reading"]["conditions"]["clean"]["verdicts"]["iou"] == "non-inferior"
 
 
 def test_readme_shows_intervals_and_says_what_they_rest_on(flat: dict) -> None:
@@ -91,7 +94,8 @@ def test_readme_shows_intervals_and_says_what_they_rest_on(flat: dict) -> None:
     iou = summary["metrics"]["reliocc"]["clean"]["iou"]
     half = max(iou["high"] - iou["value"], iou["value"] - iou["low"])
     assert f"**{100 * iou['value']:.2f} \u00b1 {100 * half:.2f}**" in table2  # resolved best: bold
-    assert "2 val streets and 6 scans" in readme.split("## Honest reading")[1].split("\n## ")[0]
+    assert "4 val streets and 8 scans" in readme.split("## Honest reading")[1].split("\n## ")[0]
+    assert "## Families of tests and multiplicity" in readme and "## Robustness claim (paper Fig. 4)" in readme
     assert "\u00b1" in readme.split("### mIoU (%)")[1].split("###")[0]
     assert "(+" in readme and "pp [" in readme  # differences with their paired interval
     assert " unchanged" not in readme.split("### Human reading")[0]
@@ -107,7 +111,7 @@ def test_rebuild_is_byte_identical(flat: dict) -> None:
 
 def test_robustness_figure_has_paired_error_bars(flat: dict) -> None:
     inputs = gather_inputs(flat["root"] / "metrics", (), None, SPECIMEN_ROLES, None, flat["root"] / "states")
-    stats = Stats(inputs, settings=BootstrapSettings(replicates=200, seed=1))
+    stats = Stats(inputs)
     panels = robustness.robustness_data(inputs, "geo", stats=stats)
     low, high = panels[0].intervals["baseline"][0]
     d = stats.difference(("baseline", "fog-strong"), ("baseline", "clean"), "iou")
@@ -129,7 +133,7 @@ def test_missing_states_are_listed_and_their_numbers_shown_alone(tmp_path: Path)
     assert f"`{tmp_path / 'states' / 'fog-strong' / 'seed0' / 'reliocc.npz'}`" in result.missing
     entry = summary["metrics"]["reliocc"]["fog-strong"]["iou"]
     assert entry["value"] is not None and entry["low"] is None and entry["high"] is None
-    assert {"model": "reliocc", "condition": "fog-strong", "seeds": [0]} in summary["bootstrap"]["without_states"]
+    assert {"model": "reliocc", "condition": "fog-strong", "seeds": [0]} in summary["intervals"]["without_states"]
 
 
 @pytest.fixture(scope="module")
@@ -154,15 +158,17 @@ def test_seed_layout_is_read_with_mean_and_spread(seeded: dict) -> None:
     assert entry["seeds"]["sd"] == pytest.approx(np.std(values, ddof=1))
     assert (entry["seeds"]["min"], entry["seeds"]["max"], entry["seeds"]["n"]) == (min(values), max(values), 3)
     assert "seeds" not in seeded["summary"]["metrics"]["prior"]["clean"]["miou"]  # a reference has no seed
-    claim = [d for d in seeded["summary"]["differences"] if d["candidate"]["model"] == "reliocc"]
+    claim = [d for d in seeded["summary"]["differences"] if d["candidate"]["model"] == "reliocc"
+             and d["reference"]["model"] == "baseline"]
     assert claim and all(d["seeds"]["n"] == 3 for d in claim)
+    assert seeded["summary"]["intervals"]["seeds"] == {"baseline": [0, 1, 2], "reliocc": [0, 1, 2], "reliocc_cal": [0, 1, 2]}
 
 
 def test_seed_readme_shows_spread_beside_intervals(seeded: dict) -> None:
     readme = seeded["readme"]
     table2 = readme.split("## Online uncertainty learning (paper Table 2)")[1].split("\n## ")[0]
     assert "(sd " in table2 and "Range over the training seeds" in table2 and " (3) |" in table2
-    assert "3 training seeds" in readme and "t-interval" in readme
+    assert "3 training seeds" in readme and "variation between seeds" in readme
     assert "Training seed 0, the first of 3." in readme.split("## Training curves")[1]
 
 
@@ -177,7 +183,7 @@ def test_flat_file_of_a_seeded_model_stands_for_the_first_seed_unless_seeded_fil
     assert math.isfinite(inputs.runs[("baseline", "clean")].value("iou"))
 
 
-def test_command_line_reads_states_bootstrap_params_and_train_seeds(tmp_path: Path) -> None:
+def test_command_line_reads_states_interval_params_and_train_seeds(tmp_path: Path) -> None:
     from typer.testing import CliRunner
 
     from pipeline.cli import app
@@ -188,11 +194,15 @@ def test_command_line_reads_states_bootstrap_params_and_train_seeds(tmp_path: Pa
     params = Path(__file__).resolve().parents[2] / "configs" / "tiny.yaml"
     args = ["report", "--params", str(params), "--metrics", str(tmp_path / "metrics"), "--states", str(tmp_path / "states"),
             "--train-logs", str(tmp_path / "train"), "--samples", str(tmp_path / "samples"), "--out", str(tmp_path / "out"),
-            "--set", "report.bootstrap.replicates=50", "--set", "report.figure_dpi=30", "--set", "report.map_samples=0"]
+            "--set", "report.intervals.level=0.9", "--set", "report.figure_dpi=30", "--set", "report.map_samples=0",
+            "--set", "report.non_inferiority.iou.margin=0.02"]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["bootstrap"]["replicates"] == 50 and summary["metrics"]["baseline"]["clean"]["iou"]["low"] is not None
+    assert summary["intervals"]["level"] == 0.9 and summary["metrics"]["baseline"]["clean"]["iou"]["low"] is not None
+    assert summary["non_inferiority"]["margins"] == {"iou": {"margin": 0.02, "scale": "absolute"},
+                                                     "miou": {"margin": 0.05, "scale": "relative"}}
+    assert summary["families"]["alpha"] == pytest.approx(0.1)
     seeds = tmp_path / "seeds.yaml"
     for text, expected in (("train: {epochs: 1}\n", (0,)), ("train: {seeds: [2, 0]}\n", (0, 2))):
         seeds.write_text(text)
