@@ -125,13 +125,6 @@ class Difference:
         return out
 
 
-def combine_verdicts(verdicts: list[str]) -> str:
-    """BETTER or WORSE only when every rule says so; otherwise NOT_RESOLVED."""
-    if verdicts and all(v == verdicts[0] for v in verdicts) and verdicts[0] in (BETTER, WORSE):
-        return verdicts[0]
-    return NOT_RESOLVED
-
-
 def subtract(a, b):
     return a - b
 

@@ -2,7 +2,7 @@
 
 One small flat file per evaluated head and condition, so that DVC's table has one row per (condition,
 head) and one column per number: the paper's six columns in percent (2 decimals) and, beside each,
-its bootstrap interval as text (``"65.10 .. 66.90"``; empty without states). Everything else (per-class
+its interval as text (``"65.10 .. 66.90"``; empty without states). Everything else (per-class
 IoUs, curves, differences, the reading) stays in ``summary.json``, a plain output.
 """
 

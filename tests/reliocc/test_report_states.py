@@ -211,3 +211,28 @@ def test_command_line_reads_states_interval_params_and_train_seeds(tmp_path: Pat
         seeds.write_text(f"train: {{seeds: {bad}}}\n")
         with pytest.raises(ParamsError, match="train.seeds"):
             training_seeds(seeds, None)
+
+
+def test_extra_seeds_of_the_claims_models_are_read_from_the_params_and_checked(tmp_path: Path) -> None:
+    from pipeline.params import ParamsError, load_params
+    from pipeline.params.evaluation import EvaluateParams
+    from pipeline.report import seed_design
+    from reliocc.engine.settings import TrainSettings
+
+    params = Path(__file__).resolve().parents[2] / "params.yaml"
+    text = params.read_text().replace("train:\n", "train:\n  extra_seeds: {models: [baseline, reliocc], seeds: [2, 1]}\n", 1)
+    path = tmp_path / "params.yaml"
+    path.write_text(text)
+    assert seed_design(path, None) == ((0,), (1, 2), ("baseline", "reliocc"))
+    train = load_params(path, [], train=TrainSettings, evaluate=EvaluateParams).train
+    assert train.seeds_of("reliocc") == (0, 1, 2) and train.seeds_of("hau") == (0,)
+    for bad, where in (("seeds: [0, 1]", "already in train.seeds"), ("seeds: [1, 1]", "train.extra_seeds.seeds"),
+                       ("models: [baselin, reliocc]", "baselin")):
+        key = bad.split(":")[0]
+        old = "seeds: [2, 1]" if key == "seeds" else "models: [baseline, reliocc]"
+        path.write_text(text.replace(old, bad.split(": ", 1)[0] + ": " + bad.split(": ", 1)[1], 1))
+        with pytest.raises(ParamsError, match=where):
+            seed_design(path, None)
+    path.write_text(text.replace("models: [baseline, reliocc]", "models: [baselin, reliocc]"))
+    with pytest.raises(ParamsError, match="evaluate.models"):
+        load_params(path, [], evaluate=EvaluateParams)

@@ -3,8 +3,8 @@
 One panel per metric (semantic view: mIoU, PRR_sem, ECE_sem; geometric view: IoU, PRR_geo, ECE_geo):
 per corrupted condition, a bar per model at metric(corrupted) - metric(clean) in percentage points
 (weak and strong side by side under their corruption), so a 1 pp change reads at a glance, with the
-paired 95 % bootstrap interval of that difference as an error bar (the same resampled scans under both
-conditions; ``reliocc.report.intervals``; no bar without states). A dashed
+paired 95 % street-jackknife t interval of that difference as an error bar (the same street left out under
+both conditions; ``reliocc.report.intervals``; no bar without states). A dashed
 line in the model's colour marks the prior's value relative to that model's clean value
 (prior - clean, pp): a bar reaching it means the model fell to the prior. A line outside the bars'
 range is not drawn across the panel; an arrow at the panel's edge gives its value instead.
