@@ -348,7 +348,9 @@ stages:
         - reliocc/outputs.py
         - reliocc/schema.py
         - reliocc/seeds.py
-        - corruptions
+        - corruptions/__init__.py
+        - corruptions/errors.py
+        - corruptions/naming.py
         - pipeline/__init__.py
         - pipeline/calibrate.py
         - pipeline/cli.py
@@ -442,7 +444,9 @@ stages:
         - reliocc/outputs.py
         - reliocc/schema.py
         - reliocc/seeds.py
-        - corruptions
+        - corruptions/__init__.py
+        - corruptions/errors.py
+        - corruptions/naming.py
         - pipeline/__init__.py
         - pipeline/cli.py
         - pipeline/display.py
@@ -530,7 +534,9 @@ stages:
       - reliocc/outputs.py
       - reliocc/schema.py
       - reliocc/seeds.py
-      - corruptions
+      - corruptions/__init__.py
+      - corruptions/errors.py
+      - corruptions/naming.py
       - pipeline/__init__.py
       - pipeline/cli.py
       - pipeline/display.py
@@ -598,18 +604,12 @@ stages:
       - reliocc/methods/base.py
       - reliocc/methods/references.py
       - reliocc/metrics/__init__.py
-      - reliocc/metrics/accumulators.py
-      - reliocc/metrics/binning.py
       - reliocc/metrics/bootstrap.py
       - reliocc/metrics/definitions.py
       - reliocc/metrics/formulas.py
-      - reliocc/metrics/functional.py
-      - reliocc/metrics/results.py
       - reliocc/metrics/scan_states.py
       - reliocc/metrics/specs.py
-      - reliocc/metrics/statistics.py
-      - reliocc/metrics/validation.py
-      - reliocc/metrics/voxel_views.py
+      - reliocc/metrics/student_t.py
       - reliocc/outputs.py
       - reliocc/report
       - reliocc/schema.py

@@ -110,20 +110,69 @@ def parents(name: str) -> list[str]:
     return [".".join(parts[:i]) for i in range(1, len(parts))]
 
 
+def _module_level(body: list[ast.stmt]) -> list[ast.stmt]:
+    """The statements that run when a module is imported: its body, less functions, classes' methods
+    and ``if TYPE_CHECKING:`` blocks (the branches of other ``if``/``try`` statements included)."""
+    out: list[ast.stmt] = []
+    for node in body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            out.extend(_module_level(node.orelse))
+        elif isinstance(node, (ast.If, ast.For, ast.While, ast.With)):
+            out.extend(_module_level(node.body) + _module_level(getattr(node, "orelse", [])))
+        elif isinstance(node, ast.Try):
+            out.extend(_module_level(node.body) + _module_level(node.orelse) + _module_level(node.finalbody)
+                       + [s for handler in node.handlers for s in _module_level(handler.body)])
+        else:
+            out.append(node)
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def import_time_imports(name: str, root: Path = ROOT, packages: tuple[str, ...] = PACKAGES) -> frozenset[str]:
+    """Project modules that importing ``name`` runs at once (its module-level import statements): what a
+    package's ``__init__`` executes when it runs only as the parent of a submodule being imported."""
+    path = module_path(name, root, packages)
+    if path is None:
+        return frozenset()
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in _module_level(ast.parse(path.read_text(), str(path)).body):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            source = (".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + ([node.module] if node.module else []))
+                      if node.level else node.module or "")
+            for alias in node.names:
+                sub = f"{source}.{alias.name}"
+                found.add(sub if module_path(sub, root, packages) is not None else source)
+    found.discard(name)
+    return frozenset(m for m in found if module_path(m, root, packages) is not None)
+
+
 def reached_modules(entries: Iterable[str], root: Path = ROOT, packages: tuple[str, ...] = PACKAGES, *,
                     built: bool = True) -> set[str]:
-    """Every project module that importing ``entries`` can execute (imports and parent packages); without
-    ``built``, leaving out the modules reached only through imports by a built name."""
-    seen: set[str] = set()
-    todo = list(entries)
+    """Every project module that importing ``entries`` can execute (without ``built``, leaving out the
+    modules reached only through imports by a built name).
+
+    A module imported by name is reached whole (every import in it, those inside functions too); a
+    package that only runs as the parent of a submodule runs its module-level code alone, so the
+    lazy imports of a package ``__init__`` (``__getattr__``) count only for code that imports the
+    package itself (``import corruptions``, ``from corruptions import sample``).
+    """
+    whole: set[str] = set()
+    parent_only: set[str] = set()
+    todo = [(name, True) for name in entries]
     while todo:
-        name = todo.pop()
-        if name in seen or module_path(name, root, packages) is None:
+        name, full = todo.pop()
+        if module_path(name, root, packages) is None or name in whole or (not full and name in parent_only):
             continue
-        seen.add(name)
-        todo.extend(direct_imports(name, root, packages, built=built))
-        todo.extend(parents(name))
-    return seen
+        (whole if full else parent_only).add(name)
+        imported = direct_imports(name, root, packages, built=built) if full else import_time_imports(name, root, packages)
+        todo.extend((m, True) for m in imported)
+        todo.extend((p, False) for p in parents(name))
+    return whole | parent_only
 
 
 def reached_files(entries: Iterable[str], root: Path = ROOT, packages: tuple[str, ...] = PACKAGES, *,
