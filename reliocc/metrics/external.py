@@ -228,6 +228,8 @@ def evaluate_prediction_files(
             scores = archive[item.key]
             sigma = archive[UNCERTAINTY_KEY] if item.has_uncertainty else None
         values = torch.from_numpy(scores).unsqueeze(0).to(device)
+        if item.key == "probs":
+            check_probability_file(item.path, values)
         uncertainty = None if sigma is None else torch.from_numpy(sigma).unsqueeze(0).to(device)
         try:
             if item.key == "logits":
@@ -239,3 +241,22 @@ def evaluate_prediction_files(
         if progress is not None:
             progress(item)
     return metrics
+
+
+def check_probability_file(path: Path, probs: torch.Tensor) -> None:
+    """A ``probs`` array must sum to 1 over its classes at every voxel of the file (the tolerance of the
+    metrics); the one-line error counts the voxels of the whole file and names the key for logits.
+
+    Args:
+        probs: (1, C, X, Y, Z) the file's array.
+    """
+    from reliocc.metrics.definitions import PROBABILITY_SUM_TOLERANCE
+
+    sums = probs.float().sum(dim=1)
+    off = ~((sums - 1).abs() <= PROBABILITY_SUM_TOLERANCE)  # NaN counts as off
+    count = int(off.sum())
+    if count:
+        raise MetricInputError(
+            f"{path}: 'probs' sums to 1 over the classes at {sums.numel() - count} of {sums.numel()} voxels (off by "
+            f"more than {PROBABILITY_SUM_TOLERANCE:g} at {count}, e.g. {float(sums[off][0]):.4g}); if the array holds "
+            "scores before the softmax, store it under the key 'logits'")

@@ -158,9 +158,12 @@ def test_bad_values_name_the_file(tmp_path: Path) -> None:
     tree = _tree(tmp_path, rng)
     preds = _predictions(tmp_path, rng, tree["labels"])
     path = preds["dir"] / "sequences" / "09" / "predictions" / "000000.npz"
-    np.savez(path, probs=np.full((20, 8, 8, 4), 0.5, np.float32))  # sums to 10
+    np.savez(path, probs=np.full((20, 8, 8, 4), 0.5, np.float32))  # sums to 10: logits stored as probs, say
     result = _run(str(preds["dir"]), "--data", str(tree["data"]), "--out", str(tmp_path / "m.json"))
-    assert result.exit_code == 1 and "000000.npz" in result.output and "do not sum to 1" in result.output
+    assert result.exit_code == 1 and "000000.npz" in result.output
+    assert "at 0 of 256 voxels" in result.output and "off by more than 0.001 at 256" in result.output  # the file's count
+    assert "under the key 'logits'" in result.output and result.output.count("\n") == 1
+    assert not (tmp_path / "m.json").exists()
 
 
 def test_a_bare_semantickitti_tree_uses_params_splits(tmp_path: Path) -> None:
