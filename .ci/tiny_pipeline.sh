@@ -23,6 +23,15 @@ start=$(date +%s)
 newcomer make repro PARAMS=configs/tiny.yaml | tee "$scratch/noop.log"
 echo "tiny pipeline: no-op make repro took $(( $(date +%s) - start )) s"
 if grep -q "Running stage" "$scratch/noop.log"; then echo "no-op repro re-ran a stage" >&2; exit 1; fi
+# SemanticKITTI-C of the tiny world (issue: SemanticKITTI-C): written with two processes, rebuilt from its
+# records alone, byte for byte, and verified.
+newcomer .venv/bin/reliocc corrupt tree data/dataset "$scratch/skc" --condition clean --condition fog-strong \
+  --condition frame_drop-strong --jobs 2 --params params.yaml
+newcomer .venv/bin/reliocc corrupt replay "$scratch/skc/fog-strong/records.json" --root data/dataset --out "$scratch/skc-replay"
+diff -r "$scratch/skc/fog-strong" "$scratch/skc-replay" > /dev/null || { echo "replay differs from the tree" >&2; exit 1; }
+for condition in clean fog-strong frame_drop-strong; do
+  newcomer .venv/bin/reliocc corrupt verify "$scratch/skc/$condition" --root data/dataset
+done
 # Minimal deps (issue: architecture round 2): an edit reaches exactly the stages that run its code.
 stages_after() {  # the stages `dvc repro --dry` would run after the edit "$@" (then undone)
   "$@"

@@ -6,6 +6,14 @@ recorded backend and depth source and writes the same bytes; ``verify_tree`` che
 image of a tree is there, has its recorded sha256, equals what the records regenerate, and that a
 corrupted condition's images are not simply the clean ones (a failed swap that would score as
 "robust").
+
+The opencv backend gives the same bytes on every instruction set (``tests/corruptions/test_isa.py``),
+so its trees are compared byte for byte. The kornia backend does not (torch picks its vector code
+per CPU: ``ATEN_CPU_CAPABILITY=default`` moves some values by one grey level), so a kornia tree is
+compared pixel by pixel within ``corruptions.torch_ops.PARITY_TOLERANCE`` (2 grey levels) against
+what the records regenerate, and verify says so. A stereo depth source (a real tree without rendered
+depth) runs OpenCV's SGBM, whose bytes are the same across runs on one machine; across machines the
+same tolerance rule applies only to kornia.
 """
 
 from __future__ import annotations
@@ -20,12 +28,13 @@ import numpy as np
 
 import corruptions
 from corruptions.errors import CorruptionError
+from corruptions.torch_ops import PARITY_TOLERANCE
 from reliocc.conditions.tree import RECORDS_FILE, SEQUENCE_FILES, TREE_FORMAT, Condition, file_sha256, write_trees
 from reliocc.data import semantickitti as sk
 from reliocc.errors import DataFormatError
 from reliocc.stereo.settings import StereoSettings
 
-__all__ = ["TreeRecords", "VerifyError", "read_tree_records", "replay_tree", "verify_tree"]
+__all__ = ["TreeRecords", "Verified", "VerifyError", "read_tree_records", "replay_tree", "verify_tree"]
 
 
 class VerifyError(DataFormatError):
@@ -163,18 +172,31 @@ def _check_not_clean(folder: Path, root: Path, stored: TreeRecords) -> None:
                       "holds clean frames (a failed copy or link would score as robust)")
 
 
-def verify_tree(folder: Path, root: Path, *, jobs: int = 1) -> TreeRecords:
-    """Check a corrupted tree: layout, every image against its recorded sha256 and against the bytes its
-    records regenerate from ``root``, and that a corrupted condition's images are not the clean ones.
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Verified:
+    """What ``verify_tree`` checked: the records, how images were compared, how many differ within the tolerance."""
+
+    records: TreeRecords
+    exact: bool
+    within_tolerance: int = 0
+
+
+def verify_tree(folder: Path, root: Path, *, jobs: int = 1) -> Verified:
+    """Check a corrupted tree: layout, that a corrupted condition's images are not the clean ones, every
+    image against its recorded sha256 and against what its records regenerate from ``root`` (byte for
+    byte; a kornia tree within ``PARITY_TOLERANCE`` grey levels, the module docstring says why).
 
     Raises:
         VerifyError: the first problem, naming the file.
     """
     folder = Path(folder)
     stored = read_tree_records(folder)
+    exact = stored.backend != "kornia"
     _check_layout(folder, root, stored)
     _check_not_clean(folder, root, stored)
-    _check_hashes(folder, stored)
+    if exact:
+        _check_hashes(folder, stored)
+    differ = 0
     with tempfile.TemporaryDirectory(prefix="reliocc-verify-") as scratch:
         again = Path(scratch) / "tree"
         replay_tree(stored.path, root, again, jobs=jobs, check=False)
@@ -182,6 +204,15 @@ def verify_tree(folder: Path, root: Path, *, jobs: int = 1) -> TreeRecords:
             for camera, record in cameras.items():
                 for frame in record.frames:
                     rel = Path("sequences") / sequence / camera / f"{sk.frame_name(frame)}.png"
-                    if file_sha256(again / rel) != file_sha256(folder / rel):
+                    if not (folder / rel).is_file():
+                        raise VerifyError(f"{folder / rel}: missing (its record lists frame {frame})")
+                    if file_sha256(again / rel) == file_sha256(folder / rel):
+                        continue
+                    if exact:
                         raise VerifyError(f"{folder / rel}: differs from the bytes its records regenerate from {root}")
-    return stored
+                    gap = np.abs(sk.read_image(again / rel).astype(np.int16) - sk.read_image(folder / rel).astype(np.int16))
+                    if int(gap.max()) > PARITY_TOLERANCE:
+                        raise VerifyError(f"{folder / rel}: differs from what its records regenerate by {int(gap.max())} "
+                                          f"grey levels (kornia tolerance {PARITY_TOLERANCE})")
+                    differ += 1
+    return Verified(records=stored, exact=exact, within_tolerance=differ)

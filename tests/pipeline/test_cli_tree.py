@@ -204,3 +204,22 @@ def test_apply_takes_the_backend_option(tmp_path: Path) -> None:
         outs[backend] = sk.read_image(tmp_path / f"{backend}.png").astype(int)
     assert np.abs(outs["opencv"] - outs["kornia"]).max() <= 2
     assert "backend" in error_line(run(str(image), str(tmp_path / "b.png"), "-c", "sunlight-strong", "--backend", "cuda"))
+
+
+def test_a_kornia_tree_is_verified_within_the_parity_tolerance(tmp_path: Path) -> None:
+    """kornia is not byte-exact across instruction sets: its trees are compared within 2 grey levels."""
+    pytest.importorskip("kornia")
+    root = tmp_path / "kitti"
+    write_tree(root, frames=3)
+    out = tmp_path / "c"
+    made = run("tree", str(root), str(out), "--condition", "fog-strong", "--sequences", "08", "--backend", "kornia")
+    assert made.exit_code == 0, made.output
+    image_path = out / "fog-strong" / "sequences" / "08" / "image_2" / "000001.png"
+    image = sk.read_image(image_path)
+    image[0, 0] = np.clip(image[0, 0].astype(int) + 1, 0, 255).astype(np.uint8)  # what another CPU might give
+    sk.write_image(image_path, image)
+    ok = run_plain("verify", str(out / "fog-strong"), "--root", str(root))
+    assert ok.exit_code == 0 and "within 2 grey levels" in ok.output and "1 image(s) differ" in ok.output, ok.output
+    image[0, 0] = np.clip(image[0, 0].astype(int) + 40, 0, 255).astype(np.uint8)
+    sk.write_image(image_path, image)
+    assert "grey levels (kornia tolerance 2)" in error_line(run_plain("verify", str(out / "fog-strong"), "--root", str(root)))
