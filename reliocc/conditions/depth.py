@@ -6,7 +6,9 @@ Fog and rain need each pixel's distance along its ray. A camera's depth comes fr
   depth files of camera 2 themselves (``FFFFFF.png`` uint16 mm, or ``.npy`` float metres);
 - ``rendered``: the sequence's own ``depth_2/`` / ``depth_3/`` (the synthetic world writes them);
 - ``stereo``: OpenCV SGBM of the clean rectified pair (``image_2`` + ``image_3``, P2/P3 of
-  ``calib.txt``, the ``stereo`` settings of the params), the right camera matched mirrored; pixels
+  ``calib.txt``, the ``stereo`` settings of the params with ``num_disparities`` raised where the image is
+  wider and they would not reach ``min_depth_m``: ``reliocc.stereo.settings.reaching``), the right
+  camera matched mirrored; pixels
   without a match take the farther of their nearest matched neighbours in the row, and rows
   without any match are sky (:func:`fill_holes`);
 - ``flat_road``: the corruptions' documented depth-free model (a flat road, the horizon and

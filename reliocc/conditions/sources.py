@@ -21,7 +21,7 @@ from reliocc.conditions.depth import DepthSource
 from reliocc.data import semantickitti as sk
 from reliocc.data.manifest import resolve_tree, splits_for
 from reliocc.errors import DataFormatError
-from reliocc.stereo.settings import StereoSettings
+from reliocc.stereo.settings import StereoSettings, reaching
 
 __all__ = ["FrameSource", "discover", "sequence_sources", "IMAGE_SUFFIXES", "DEPTH_SUFFIXES"]
 
@@ -89,7 +89,9 @@ def _stereo_source(folder: Path, camera: str, images: dict[int, Path], calib: sk
     except DataFormatError:
         return None
     partner = {f: other / path.name for f, path in images.items()}
-    return DepthSource(kind="stereo", partner=partner, right=camera != sk.CAMERAS[0], baseline_m=baseline, settings=stereo)
+    focal = (calib.K2 if camera == sk.CAMERAS[0] else calib.K3)[0, 0]
+    return DepthSource(kind="stereo", partner=partner, right=camera != sk.CAMERAS[0], baseline_m=baseline,
+                       settings=reaching(stereo, focal, baseline))
 
 
 def _sequence_depth(folder: Path, camera: str, images: dict[int, Path], *, depth: Path | None, needs_depth: bool,

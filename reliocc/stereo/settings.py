@@ -8,6 +8,7 @@ cannot reach ``min_depth_m`` (or ``max_depth_m``) at the frame's f * B.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -149,6 +150,19 @@ def check_depth_range(settings: StereoSettings, focal_px: float, baseline_m: flo
             f"min_disparity {settings.min_disparity} caps the depth at {far:.2f} m at f*B = {fb:.1f} px m, below "
             f"max_depth_m {settings.max_depth_m:g} m; set min_disparity <= {int(fb / settings.max_depth_m)} "
             f"or max_depth_m <= {far:.2f}")
+
+
+def reaching(settings: StereoSettings, focal_px: float, baseline_m: float) -> StereoSettings:
+    """``settings`` with ``num_disparities`` raised (to a multiple of 16) until the search range reaches
+    ``min_depth_m`` at f * B: the same matcher for another image width (KITTI's 1241 px doubles f).
+    Unchanged when it already reaches; a ``min_disparity`` that caps ``max_depth_m`` still raises."""
+    fb = float(focal_px) * float(baseline_m)
+    near, _ = depth_reach_m(settings, focal_px, baseline_m)
+    if near > settings.min_depth_m:
+        needed = 16 * math.ceil((fb / settings.min_depth_m - settings.min_disparity + 1) / 16)
+        settings = dataclasses.replace(settings, num_disparities=needed)
+    check_depth_range(settings, focal_px, baseline_m)
+    return settings
 
 
 def _in_range(key: str, value: int, low: int, high: int, unit: str) -> None:
