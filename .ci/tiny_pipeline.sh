@@ -47,8 +47,14 @@ calibrator=$(stages_after sh -c 'echo "# an edit" >> reliocc/calibration/temps.p
 echo "tiny pipeline: after an edit to reliocc/calibration/temps.py: $(echo $calibrator | tr '\n' ' ')"
 if echo "$calibrator" | grep -q -e '^train@' -e '^condition@' -e '^data$' -e '^stereo$' -e '^reference@'; then
   echo "an edit to a calibrator re-runs training, a condition, the data or the stereo stage" >&2; exit 1; fi
-snow=$(newcomer make dvc DVC_ARGS="exp run --dry -S '+evaluate.conditions.snow-strong={corruption: snow, severity: strong}'" \
-       | sed -n "s/^Running stage '\(.*\)':$/\1/p" | sort)
+add_snow() {  # a condition the tiny profile does not evaluate, added to evaluate.conditions
+  .venv/bin/python -c "import yaml; p = yaml.safe_load(open('params.yaml')); \
+p['evaluate']['conditions']['snow-strong'] = {'corruption': 'snow', 'severity': 'strong'}; \
+yaml.safe_dump(p, open('params.yaml', 'w'), sort_keys=False)"
+}
+cp params.yaml "$scratch/params.tiny.yaml"
+snow=$(add_snow; newcomer make dvc DVC_ARGS="repro --dry" | sed -n "s/^Running stage '\(.*\)':$/\1/p" | sort)
+cp "$scratch/params.tiny.yaml" params.yaml
 echo "tiny pipeline: adding snow-strong runs: $(echo $snow | tr '\n' ' ')"
 if echo "$snow" | grep -q -e '^train@' -e '^calibrate@' -e '^reference@'; then echo "adding a condition re-trains or re-calibrates" >&2; exit 1; fi
 echo "$snow" | grep -q '^condition@snow-strong$' || { echo "adding snow-strong does not run condition@snow-strong" >&2; exit 1; }
