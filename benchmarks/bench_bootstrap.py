@@ -66,7 +66,8 @@ def scan_tallies(index: int, grid: tuple[int, int, int]) -> dict[str, np.ndarray
     labels[torch.rand(1, *grid, generator=g) < 0.1] = 255
     sigma = torch.rand(1, *grid, generator=g).add_(0.01)
     out = Tallies.zeros(NUM_CLASSES, ECE_BINS, FINE_PRR_BINS)
-    tally_batch(probs, labels, sigma, out, tolerance=1e-3)
+    distance = torch.linspace(0.0, 50.0, labels[0].numel()).reshape(grid)  # every voxel with its range
+    tally_batch(probs, labels, sigma, out, tolerance=1e-3, voxel_range=distance)
     return results.as_arrays(out.tensors())
 
 
@@ -96,10 +97,10 @@ def main(args: argparse.Namespace) -> None:
     scans = [f"{s}/{i:06d}" for i, s in enumerate(streets)]
     states = S.ScanStates.from_tallies(tallies, scans, streets, prr_bins=args.prr_bins)
     plain = S.ScanStates(
-        states.scans, states.streets, confusion=states.confusion, ignored=states.ignored,
-        ece_tally=states.ece_tally, ece_confidence=states.ece_confidence, prr_tally=states.prr_tally,
+        states.scans, states.streets, **{k: getattr(states, k) for k in S.TALLY_KEYS if k != "prr_sigma_tally"},
         prr_sigma_tally=np.zeros_like(states.prr_sigma_tally), with_uncertainty=np.zeros(args.scans, bool),
     )
+    with_sigma, without_sigma = len(B.metric_names(states)), len(B.metric_names(plain))
     setup = time.perf_counter() - start
     R = args.replicates
     counts = B.bootstrap_counts(scans, streets, R, seed=0)
@@ -110,10 +111,10 @@ def main(args: argparse.Namespace) -> None:
         sized[name] = (folder / f"{name}.npz").stat().st_size
     rows = [
         (f"bootstrap_counts (R={R})", median_ms(lambda: B.bootstrap_counts(scans, streets, R, seed=0), args.repeats)),
-        (f"replicate_metrics, 14 metrics (with sigma)", median_ms(lambda: B.replicate_metrics(states, counts), args.repeats)),
-        (f"replicate_metrics, 11 metrics (no sigma)", median_ms(lambda: B.replicate_metrics(plain, counts), args.repeats)),
+        (f"replicate_metrics, {with_sigma} metrics (with sigma)", median_ms(lambda: B.replicate_metrics(states, counts), args.repeats)),
+        (f"replicate_metrics, {without_sigma} metrics (no sigma)", median_ms(lambda: B.replicate_metrics(plain, counts), args.repeats)),
         (f"replicate_metrics, iou + miou only", median_ms(lambda: B.replicate_metrics(states, counts, names=["iou", "miou"]), args.repeats)),
-        (f"intervals, 14 metrics", median_ms(lambda: B.intervals(states, counts), args.repeats)),
+        (f"intervals, {with_sigma} metrics", median_ms(lambda: B.intervals(states, counts), args.repeats)),
         (f"paired_difference, prr_sem", median_ms(lambda: B.paired_difference(states, states, counts, "prr_sem"), args.repeats)),
         (f"write_states (with sigma)", median_ms(lambda: S.write_states(folder / "with sigma.npz", states), args.repeats)),
         (f"read_states (with sigma)", median_ms(lambda: S.read_states(folder / "with sigma.npz"), args.repeats)),
@@ -129,7 +130,7 @@ def main(args: argparse.Namespace) -> None:
     print(f"{'peak numpy memory of replicate_metrics':<{width}}{peak:>10.1f} MiB")
     for name, size in sized.items():
         print(f"{'states file, ' + name:<{width}}{size / 1024:>10.1f} KiB ({size / 1024 / args.scans:.1f} KiB per scan)")
-    raw = sum(getattr(states, k).nbytes for k in ("confusion", "ece_tally", "ece_confidence", "prr_tally", "prr_sigma_tally"))
+    raw = sum(getattr(states, k).nbytes for k in S.TALLY_KEYS)
     print(f"{'in memory (int64 arrays), with sigma':<{width}}{raw / 1024:>10.1f} KiB")
     for path in folder.iterdir():
         path.unlink()

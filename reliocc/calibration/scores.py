@@ -10,6 +10,7 @@ import torch.nn.functional as F
 from reliocc.metrics import formulas
 from reliocc.metrics.definitions import PROBABILITY_SUM_TOLERANCE
 from reliocc.metrics.results import as_arrays
+from reliocc.metrics.specs import SPECS
 from reliocc.metrics.statistics import Tallies, tally_batch
 from reliocc.models.outputs import VoxelOutputs
 
@@ -38,15 +39,16 @@ def calibration_scores(
     """NLL (nats), top-1 ECE and accuracy of softmax(z) (``calibrator`` None) or of a calibrator,
     over all voxels of ``outputs``, plus the fraction of voxels whose argmax the calibrator changed.
 
-    Runs in chunks of ``chunk`` voxels (bounded memory). ECE and accuracy come from the metrics'
-    own tallies (``reliocc.metrics.statistics.tally_batch``) and formulas (``formulas.ece`` of the
-    ``sem`` view, the confusion's diagonal), so they are the numbers ``OccupancyMetrics`` reports
-    for these voxels; probabilities are taken in float64.
+    Runs in chunks of ``chunk`` voxels (bounded memory). NLL, ECE and accuracy come from the
+    metrics' own tallies (``reliocc.metrics.statistics.tally_batch``) and formulas (``nll_sem`` and
+    ``ece_sem`` of ``formulas``, the confusion's diagonal), so they are the numbers
+    ``OccupancyMetrics`` reports for these voxels (NLL with p(label) clipped at
+    ``definitions.PROBABILITY_FLOOR``); probabilities are taken in float64.
     """
     n = len(outputs)
     num_classes = int(outputs.logits.shape[1])
     tallies: Tallies | None = None
-    nll_sum = changed = 0.0
+    changed = 0.0
     for lo in range(0, n, chunk):
         logits = outputs.logits[lo : lo + chunk]
         labels = outputs.labels[lo : lo + chunk]
@@ -56,7 +58,6 @@ def calibration_scores(
             probs = calibrator(logits, features=outputs.features[lo : lo + chunk], depth=outputs.depth[lo : lo + chunk])
         probs = probs.double()
         labels = labels.to(probs.device)
-        nll_sum += float(-probs.gather(1, labels[:, None].long()).clamp_min(1e-300).log().sum())
         changed += float((probs.argmax(dim=-1) != logits.argmax(dim=-1).to(probs.device)).sum())
         if tallies is None:
             tallies = Tallies.zeros(num_classes, bins, 2, device=probs.device)
@@ -65,7 +66,7 @@ def calibration_scores(
                     tolerance=PROBABILITY_SUM_TOLERANCE)
     assert tallies is not None, "calibration_scores: no voxels"
     states = formulas.SumStates.single(as_arrays(tallies.tensors()))
-    ece = formulas.ece(states.view("ece_tally", "sem"), formulas.confidence_sums(states.view("ece_confidence", "sem")))
+    values = formulas.evaluate(states, [SPECS["nll_sem"], SPECS["ece_sem"]])
     confusion = states.raw("confusion")[0]
-    return {"nll": nll_sum / n, "ece": float(ece[0]), "accuracy": float(np.trace(confusion) / n),
-            "argmax_changed": changed / n}
+    return {"nll": float(values["nll_sem"][0]), "ece": float(values["ece_sem"][0]),
+            "accuracy": float(np.trace(confusion) / n), "argmax_changed": changed / n}

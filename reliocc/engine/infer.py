@@ -21,7 +21,7 @@ from reliocc.atomic import atomic_file
 from reliocc.classes import IGNORE
 from reliocc.errors import ConfigError
 from reliocc.metrics.accumulators import OccupancyMetrics
-from reliocc.metrics.scan_states import ScanStates, coarsen_prr
+from reliocc.metrics.scan_states import ScanStates, coarsen_fine_bins
 from reliocc.seeds import torch_generator
 from reliocc.models.outputs import VoxelOutputs
 
@@ -168,9 +168,7 @@ class _ScanStateKeeper:
 
     def add(self, name: str, scan: OccupancyMetrics) -> None:
         state = {k: v.numpy() for k, v in scan.state_dict().items() if isinstance(v, torch.Tensor)}
-        for key in ("prr_tally", "prr_sigma_tally"):
-            state[key] = coarsen_prr(state[key], self.prr_bins)
-        self.tallies.setdefault(name, []).append(state)
+        self.tallies.setdefault(name, []).append(coarsen_fine_bins(state, self.prr_bins))
 
     def states(self) -> dict[str, ScanStates]:
         return {name: ScanStates.from_tallies(t, self.scans, self.streets) for name, t in self.tallies.items()}
@@ -226,7 +224,8 @@ def run_evaluation(
     per_scan = _ScanStateKeeper(state_prr_bins, street_frames) if state_prr_bins > 0 else None
     generator = torch_generator(seed, "evaluate", "mc_dropout", device=device) if mc_samples > 1 else None
     calibrated = {name: c for name, c in heads.items() if c is not None}
-    depth = centre_depth(model, device) if calibrated else None
+    depth = centre_depth(model, device)
+    voxel_range = depth.view(model.grid.shape)  # the metrics' ECE by range: voxel centre from the velodyne origin
     # What the calibrators read besides the logits (a module without the flags gets everything).
     needs_features = any(getattr(c, "needs_features", True) for c in calibrated.values())
     needs_depth = any(getattr(c, "needs_depth", True) for c in calibrated.values())
@@ -271,11 +270,12 @@ def run_evaluation(
                     head_probs[keep] = whole.reshape(len(keep), *labels.shape[1:], -1).movedim(-1, 1)
             head_sigma = sigma if (with_sigma and calibrator is None) else None
             if per_scan is None:
-                metrics[name].update(head_probs, labels, head_sigma)
+                metrics[name].update(head_probs, labels, head_sigma, voxel_range=voxel_range)
             else:  # one accumulator per scan; the head's totals are their exact sum
                 for i in range(b):
                     scan = OccupancyMetrics(model.num_classes, **dict(metric_kwargs or {}))
-                    scan.update(head_probs[i:i + 1], labels[i:i + 1], None if head_sigma is None else head_sigma[i:i + 1])
+                    scan.update(head_probs[i:i + 1], labels[i:i + 1], None if head_sigma is None else head_sigma[i:i + 1],
+                                voxel_range=voxel_range)
                     metrics[name].merge(scan)
                     per_scan.add(name, scan)
             if keep:

@@ -1,4 +1,4 @@
-"""``OccupancyMetrics``: the streaming accumulator of IoU, mIoU, ECE and PRR over a split.
+"""``OccupancyMetrics``: the streaming accumulator of every occupancy metric over a split.
 
 Only sum-only tallies are kept (``reliocc.metrics.statistics.Tallies``), so the memory does not
 grow with voxels or scans, accumulators of disjoint data ``merge`` by addition, and
@@ -155,7 +155,12 @@ class OccupancyMetrics:
 
     # ---------------------------------------------------------------------------------- update
     def update(
-        self, probs: torch.Tensor, labels: torch.Tensor, uncertainty: torch.Tensor | None = None
+        self,
+        probs: torch.Tensor,
+        labels: torch.Tensor,
+        uncertainty: torch.Tensor | None = None,
+        *,
+        voxel_range: torch.Tensor | None = None,
     ) -> None:
         """Add one batch.
 
@@ -164,10 +169,13 @@ class OccupancyMetrics:
             labels: (B, X, Y, Z) integer ids 0..C-1, 255 = ignore, on probs' device.
             uncertainty: optional (B, X, Y, Z) or (B, 1, X, Y, Z) per-voxel sigma > 0; PRR is then
                 also computed ranked by it (confidence 1 / (1 + sigma)). Give it in every update or in none.
+            voxel_range: optional distance in metres of each voxel from the sensor, (X, Y, Z) shared
+                by the batch or (B, X, Y, Z), on probs' device: it gives ``ece_by_range_*``, which
+                are undefined while any valid voxel came without it.
 
         Raises:
             MetricInputError: NaN/inf, negative or unnormalised probabilities, labels outside
-                0..C-1 and 255, bad uncertainty, shape or device mismatches. Nothing is added then.
+                0..C-1 and 255, bad uncertainty or range, shape or device mismatches. Nothing is added then.
         """
         tallies = self._tallies
         given = uncertainty is not None
@@ -178,13 +186,19 @@ class OccupancyMetrics:
             )
         if isinstance(probs, torch.Tensor) and tallies.device != probs.device:
             self._tallies = tallies = tallies.to(probs.device)
-        tally_batch(probs, labels, uncertainty, tallies, tolerance=self.tolerance, chunk_voxels=self.chunk_voxels)
+        tally_batch(probs, labels, uncertainty, tallies, tolerance=self.tolerance, chunk_voxels=self.chunk_voxels,
+                    voxel_range=voxel_range)
 
     def update_logits(
-        self, logits: torch.Tensor, labels: torch.Tensor, uncertainty: torch.Tensor | None = None
+        self,
+        logits: torch.Tensor,
+        labels: torch.Tensor,
+        uncertainty: torch.Tensor | None = None,
+        *,
+        voxel_range: torch.Tensor | None = None,
     ) -> None:
         """``update`` after a softmax over dim 1 of (B, C, X, Y, Z) logits (NaN/inf logits rejected)."""
-        self.update(validation.probabilities_from_logits(logits, dim=1), labels, uncertainty)
+        self.update(validation.probabilities_from_logits(logits, dim=1), labels, uncertainty, voxel_range=voxel_range)
 
     # --------------------------------------------------------------------------------- compute
     def compute(self) -> dict[str, Any]:

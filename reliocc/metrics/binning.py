@@ -64,3 +64,4 @@ def sigma_fine_index(sigma: torch.Tensor, num_bins: int) -> torch.Tensor:
     h = torch.log2(sigma).sub_(hi).mul_(-0.5 / (hi - lo)).clamp_(0.0, 0.5)
     h.add_(torch.add(sigma, 1.0).reciprocal_(), alpha=0.5)
     return h.mul_(num_bins).clamp_(0, num_bins - 1).to(torch.int32)
+

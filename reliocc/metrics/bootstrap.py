@@ -9,6 +9,8 @@ replacement, then scans with replacement within each drawn street, from the name
 ratios apply the same count rows to two sets of states of the same scans.
 
 Shapes: S scans, C classes, M ECE bins, K PRR bins, R replicates, 3 views (``definitions.VIEWS``).
+Every metric of ``specs.METRIC_SPECS`` is resampled (IoU, mIoU, ECE, PRR, NLL, Brier, adaptive and
+class-wise ECE, AUROC, FPR95, AURC, E-AURC, ECE by range).
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ METRICS = tuple(spec.key for spec in METRIC_SPECS if spec.needs is None)
 """Metric names of every set of states (``specs.METRIC_SPECS`` order)."""
 SIGMA_METRICS = tuple(spec.key for spec in METRIC_SPECS if spec.needs == "uncertainty")
 """Computed only when every scan was given an uncertainty (as ``summarise`` reports them)."""
+RANGE_METRICS = tuple(spec.key for spec in METRIC_SPECS if spec.needs == "range")
+"""Computed only when every voxel was given its range (``ScanStates.has_range``)."""
 
 LEVEL = 0.95
 CHUNK_REPLICATES = 128
@@ -37,8 +41,8 @@ CHUNK_REPLICATES = 128
 
 def is_higher_better(metric: str) -> bool:
     """Direction of a metric name of ``METRICS`` / ``SIGMA_METRICS`` (``specs.METRIC_SPECS``)."""
-    if metric not in METRICS + SIGMA_METRICS:
-        raise ConfigError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS + SIGMA_METRICS)}")
+    if metric not in METRICS + SIGMA_METRICS + RANGE_METRICS:
+        raise ConfigError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS + SIGMA_METRICS + RANGE_METRICS)}")
     return SPECS[metric].higher_is_better
 
 
@@ -103,8 +107,9 @@ def _weighted(counts: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 def metric_names(states: ScanStates) -> tuple[str, ...]:
-    """Metric names ``states`` supports: ``METRICS``, plus ``SIGMA_METRICS`` with an uncertainty."""
-    return METRICS + (SIGMA_METRICS if states.has_uncertainty else ())
+    """Metric names ``states`` supports: ``METRICS``, plus ``SIGMA_METRICS`` with an uncertainty and
+    ``RANGE_METRICS`` with every voxel's range."""
+    return METRICS + (SIGMA_METRICS if states.has_uncertainty else ()) + (RANGE_METRICS if states.has_range else ())
 
 
 def _check_names(states: ScanStates, names: Collection[str] | None) -> tuple[str, ...]:

@@ -5,7 +5,7 @@ Changing any of them changes reported numbers: bump ``DEFINITIONS_VERSION`` with
 
 from __future__ import annotations
 
-DEFINITIONS_VERSION = "reliocc-metrics-1"
+DEFINITIONS_VERSION = "reliocc-metrics-2"
 """Written into every result so that numbers computed under other definitions are never mixed."""
 
 PROBABILITY_SUM_TOLERANCE = 1e-3
@@ -30,6 +30,31 @@ sum (c 2^26 - floor(c 2^26)) 2^26, i.e. c in units of 2^-52. Every float32 confi
 exact multiple of 2^-52 (and confidences are >= 1/C here), so the sums are exact, and being integer
 sums they are identical whatever the order, batch size, chunking, worker or device. Each word
 grows by < 2^26 per voxel: a bin holds 2^37 (1.4e11) voxels before int64 could overflow."""
+
+LIKELIHOOD_BITS = 24
+"""Per-voxel NLL and Brier scores are rounded to multiples of 2^-24 (6e-8) and summed as int64, so the
+sums are exact and identical whatever the order, batch, chunking, process or device; the rounding
+moves a mean by less than 3e-8. A per-voxel NLL is at most -log(PROBABILITY_FLOOR) = 34.5 nats
+(< 2^29.2 units), so a sum holds 1.6e10 voxels before int64 could overflow."""
+
+PROBABILITY_FLOOR = 1e-15
+"""NLL clips p(label) at this value (scikit-learn's former ``log_loss`` eps), so a probability of
+exactly 0 (a float32 softmax underflow) costs 34.5 nats instead of infinity."""
+
+CLASSWISE_BITS = 23
+"""Class-wise ECE bins and sums every class probability rounded to a multiple of 2^-23 (the float32
+spacing just below 1: it changes a probability by at most 6e-8, and a bin's confidence sum by less
+than 6e-8 per voxel), held exactly as int64."""
+
+RANGE_EDGES_M = (20.0, 35.0)
+"""ECE by range: voxels at distance d < 20 m, 20 <= d < 35 m and d >= 35 m (voxel centre from the
+velodyne origin, the range DeptS uses); a fourth slot holds voxels given without a range."""
+
+RANGE_SLOTS = 4
+"""Range slots of the ECE tallies: the three ranges and one for voxels given without a range."""
+
+RANGE_NAMES = ("0_20", "20_35", "35_inf")
+"""Key parts of the range bins: ``ece_by_range_0_20_sem``, ..."""
 
 CURVE_POINTS = 101
 """Rejected fractions 0, 0.01, ..., 1 at which the rejection curves are reported."""

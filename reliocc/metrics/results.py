@@ -1,7 +1,8 @@
 """The report-ready result of ``OccupancyMetrics.compute()``: fractions, labelled, JSON-friendly.
 
-Every metric is a fraction in [0, 1] (PRR in [-1, 1]); tables multiply by 100. NaN marks an
-undefined metric and ``undefined`` says why (``reliocc.atomic.write_json`` writes NaN as null).
+Every metric is a fraction in [0, 1] (PRR in [-1, 1]) that tables multiply by 100, except the NLL
+(nats) and the Brier score (in [0, 2]): ``specs.MetricSpec.unit``. NaN marks an undefined metric and
+``undefined`` says why (``reliocc.atomic.write_json`` writes NaN as null).
 """
 
 from __future__ import annotations
@@ -18,7 +19,10 @@ from reliocc.metrics.binning import ece_bin_edges
 from reliocc.metrics.definitions import (
     DEFINITIONS_VERSION,
     FINE_BIN_OCTAVES,
+    PROBABILITY_FLOOR,
     PROBABILITY_SUM_TOLERANCE,
+    RANGE_EDGES_M,
+    RANGE_NAMES,
     REPORTED_VIEWS,
     sigma_confidence_description,
 )
@@ -103,12 +107,12 @@ def summarise(
     relis: dict[str, Any] = {"description": DESCRIPTIONS["relis_comparable"]}
     relis_specs = {s.tally_view: s for s in RELIS_SPECS}
     for view in REPORTED_VIEWS:
-        ece_tally = states.view("ece_tally", view)[0]
-        ece_conf = formulas.confidence_sums(states.view("ece_confidence", view))[0]
+        ece_tally, ece_conf = (x[0] for x in states.ece_inputs(view))
         prr_tally = states.view("prr_tally", view)[0]
         put(SPECS[f"ece_{view}"])
         put(SPECS[f"prr_{view}"])
         put(relis_specs[view], relis, f"prr_{view}", f"relis_comparable.prr_{view}")
+        put(relis_specs[view])
         result["reliability"][view] = F.reliability_diagram(ece_tally, ece_conf, edges)
         result["rejection"][view] = F.rejection_curves(prr_tally, curve_points)
         total = int(prr_tally.sum())
@@ -120,6 +124,13 @@ def summarise(
             put(SPECS[f"prr_{view}_sigma"])
             result["rejection"][view + "_sigma"] = F.rejection_curves(states.view("prr_sigma_tally", view)[0], curve_points)
 
+    done = set(result)
+    for spec in METRIC_SPECS:  # every other metric of the table, in its order
+        if spec.key not in done and (spec.needs != "uncertainty" or with_sigma):
+            put(spec)
+    ranged = tensors["ece_tally"][0].sum((1, 2))  # valid voxels per range slot (geo view: all valid voxels)
+    result["range_voxels"] = {name: int(ranged[i]) for i, name in enumerate((*RANGE_NAMES, "unranged"))}
+
     result["undefined"] = undefined
     result["settings"] = {
         "num_classes": num_classes,
@@ -129,9 +140,12 @@ def summarise(
         "prr_binning": f"uniform in g(c) = c/2 + min(-log2(1 - c), {FINE_BIN_OCTAVES:g})/{2 * FINE_BIN_OCTAVES:g}; "
         "voxels in one bin (ties included) are rejected in random order",
         "probability_sum_tolerance": tolerance,
+        "probability_floor": PROBABILITY_FLOOR,
+        "range_bins_m": [0.0, *RANGE_EDGES_M, None],
         "uncertainty_confidence": sigma_confidence_description() if with_sigma else None,
     }
-    result["descriptions"] = dict(DESCRIPTIONS)
+    result["descriptions"] = {**DESCRIPTIONS, **{s.key: s.description for s in METRIC_SPECS if s.key not in DESCRIPTIONS
+                                                   and s.needs != "uncertainty"}}
     return result
 
 

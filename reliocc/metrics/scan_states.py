@@ -16,14 +16,29 @@ import numpy as np
 
 from reliocc.atomic import atomic_file
 from reliocc.errors import ConfigError, DataFormatError, MetricInputError
-from reliocc.metrics.definitions import DEFINITIONS_VERSION, VIEWS
+from reliocc.metrics.definitions import DEFINITIONS_VERSION, RANGE_SLOTS, VIEWS
 
-FORMAT_VERSION = "reliocc-scan-states-1"
-"""Written into every states file; ``read_states`` refuses any other."""
+FORMAT_VERSION = "reliocc-scan-states-2"
+"""Written into every states file; ``read_states`` refuses any other (version 1 files lack the NLL,
+Brier, class-wise and range tallies: evaluate again)."""
 
-TALLY_KEYS = ("confusion", "ignored", "ece_tally", "ece_confidence", "prr_tally", "prr_sigma_tally")
+TALLY_KEYS = (
+    "confusion", "ignored", "ece_tally", "ece_confidence", "prr_tally", "prr_sigma_tally",
+    "nll_sum", "brier_sum", "classwise_tally", "classwise_confidence",
+)
+FINE_BIN_KEYS = ("prr_tally", "prr_sigma_tally")
+"""The tallies over the fine confidence bins, coarsened together."""
 _FILE_KEYS = ("format_version", "definitions_version", "scans", "streets", *TALLY_KEYS, "with_uncertainty")
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # fixed entry timestamps: identical states give identical bytes
+
+
+def coarsen_fine_bins(state: Mapping[str, np.ndarray], bins: int) -> dict[str, np.ndarray]:
+    """A copy of a tallies dict (``results.as_arrays(Tallies.tensors())`` or ``ScanStates`` arrays) with
+    every fine-bin tally (``FINE_BIN_KEYS``) coarsened to ``bins`` (``coarsen_prr``)."""
+    out = dict(state)
+    for key in FINE_BIN_KEYS:
+        out[key] = coarsen_prr(np.asarray(state[key]), bins)
+    return out
 
 
 def coarsen_prr(tally: np.ndarray, bins: int) -> np.ndarray:
@@ -65,10 +80,12 @@ class ScanStates:
         streets: S street (sequence) ids, the street of each scan.
         confusion: (S, C, C) int64 [gt, prediction] counts.
         ignored: (S,) int64 voxels labelled ignore.
-        ece_tally: (S, 3, M, 2) int64 [view, ECE bin, wrong/right].
-        ece_confidence: (S, 3, M, 2) int64 confidence sums as the two fixed-point words of ``Tallies``.
+        ece_tally: (S, 3, 4, M, 2) int64 [view, range slot, ECE bin, wrong/right].
+        ece_confidence: (S, 3, 4, M, 2) int64 confidence sums as the two fixed-point words of ``Tallies``.
         prr_tally: (S, 3, K, 2) int64 [view, PRR bin, wrong/right], increasing confidence.
         prr_sigma_tally: (S, 3, K, 2) int64 the same ranked by the learned uncertainty (zeros if none).
+        nll_sum, brier_sum: (S, 3) int64 per-view score sums (units 2^-24).
+        classwise_tally: (S, 2, C, M, 2) int64; classwise_confidence: (S, 2, C, M) int64.
         with_uncertainty: (S,) bool, all True or all False.
     Arrays are read-only copies.
     """
@@ -81,6 +98,10 @@ class ScanStates:
     ece_confidence: np.ndarray
     prr_tally: np.ndarray
     prr_sigma_tally: np.ndarray
+    nll_sum: np.ndarray
+    brier_sum: np.ndarray
+    classwise_tally: np.ndarray
+    classwise_confidence: np.ndarray
     with_uncertainty: np.ndarray
 
     def __post_init__(self) -> None:
@@ -95,16 +116,20 @@ class ScanStates:
         if not isinstance(self.confusion, np.ndarray) or self.confusion.ndim != 3:
             raise MetricInputError("ScanStates.confusion must be an (S, C, C) int64 array")
         classes = self.confusion.shape[1]
-        ece = self.ece_tally.shape[2] if getattr(self.ece_tally, "ndim", 0) == 4 else None
+        ece = self.ece_tally.shape[3] if getattr(self.ece_tally, "ndim", 0) == 5 else None
         prr = self.prr_tally.shape[2] if getattr(self.prr_tally, "ndim", 0) == 4 else None
-        views = len(VIEWS)
+        views, slots = len(VIEWS), RANGE_SLOTS
         for name, dtype, shape in (
             ("confusion", np.int64, (count, classes, classes)),
             ("ignored", np.int64, (count,)),
-            ("ece_tally", np.int64, (count, views, ece, 2)),
-            ("ece_confidence", np.int64, (count, views, ece, 2)),
+            ("ece_tally", np.int64, (count, views, slots, ece, 2)),
+            ("ece_confidence", np.int64, (count, views, slots, ece, 2)),
             ("prr_tally", np.int64, (count, views, prr, 2)),
             ("prr_sigma_tally", np.int64, (count, views, prr, 2)),
+            ("nll_sum", np.int64, (count, views)),
+            ("brier_sum", np.int64, (count, views)),
+            ("classwise_tally", np.int64, (count, 2, classes, ece, 2)),
+            ("classwise_confidence", np.int64, (count, 2, classes, ece)),
             ("with_uncertainty", np.bool_, (count,)),
         ):
             object.__setattr__(self, name, _frozen(getattr(self, name), name, dtype, shape))
@@ -125,7 +150,7 @@ class ScanStates:
 
     @property
     def ece_bins(self) -> int:
-        return self.ece_tally.shape[2]
+        return self.ece_tally.shape[3]
 
     @property
     def prr_bins(self) -> int:
@@ -134,6 +159,11 @@ class ScanStates:
     @property
     def has_uncertainty(self) -> bool:
         return bool(self.with_uncertainty.all())
+
+    @property
+    def has_range(self) -> bool:
+        """Whether every valid voxel of every scan came with its range (``ece_by_range_*`` defined)."""
+        return not bool(self.ece_tally[:, 0, RANGE_SLOTS - 1].any())
 
     @classmethod
     def from_tallies(
@@ -168,8 +198,7 @@ class ScanStates:
         except ValueError as error:
             raise MetricInputError(f"per-scan tallies differ in shape: {error}") from None
         if prr_bins is not None:
-            for key in ("prr_tally", "prr_sigma_tally"):
-                arrays[key] = coarsen_prr(arrays[key], prr_bins)
+            arrays = coarsen_fine_bins(arrays, prr_bins)
         return cls(tuple(scans), tuple(streets), with_uncertainty=np.array(flags, dtype=bool), **arrays)
 
     def summed(self, weights: np.ndarray | None = None) -> dict[str, np.ndarray]:

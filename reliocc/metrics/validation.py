@@ -62,6 +62,34 @@ def check_shapes(
     return uncertainty
 
 
+def check_range(
+    voxel_range: torch.Tensor | None, batch: int, grid: tuple[int, ...], device: torch.device
+) -> torch.Tensor | None:
+    """Validate the per-voxel distance (metres); return it as (1, X, Y, Z) or (B, X, Y, Z).
+
+    Args:
+        voxel_range: None, (X, Y, Z) shared by every scan of the batch, or (B, X, Y, Z); floating,
+            finite and >= 0, on the probabilities' device.
+    """
+    if voxel_range is None:
+        return None
+    if not isinstance(voxel_range, torch.Tensor) or not voxel_range.is_floating_point():
+        raise MetricInputError(f"voxel_range must be a floating-point torch tensor or None; got "
+                               f"{getattr(voxel_range, 'dtype', type(voxel_range).__name__)}")
+    shape = tuple(voxel_range.shape)
+    if shape == tuple(grid):
+        voxel_range = voxel_range.unsqueeze(0)
+    elif shape != (batch, *grid):
+        raise MetricInputError(f"voxel_range shape {shape} does not match the grid: expected {tuple(grid)} or {(batch, *grid)}")
+    if voxel_range.device != device:
+        raise MetricInputError(f"voxel_range is on {voxel_range.device} but probs on {device}")
+    ok = torch.isfinite(voxel_range) & (voxel_range >= 0)
+    if not bool(ok.all()):
+        bad = voxel_range[~ok]
+        raise MetricInputError(f"voxel_range: {bad.numel()} values that are not finite and >= 0 (e.g. {bad[:3].tolist()})")
+    return voxel_range
+
+
 def _where(flat_index: int, batch: int, grid: tuple[int, ...]) -> str:
     voxel = tuple(int(i) for i in torch.unravel_index(torch.tensor(flat_index), grid))
     return f"batch {batch}, voxel {voxel}"

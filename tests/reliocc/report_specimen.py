@@ -208,7 +208,8 @@ def specimen_scan_tally(rng: np.random.Generator, skill: float, *, sigma: bool =
     y = torch.from_numpy(labels.astype(np.uint8)).reshape(1, *grid)
     s = torch.from_numpy((1.0 - probs.max(1) + 0.05 * rng.random(voxels)).astype(np.float32)).reshape(1, *grid)
     out = Tallies.zeros(classes, STATE_ECE_BINS, fine_bins)
-    tally_batch(p, y, s if sigma else None, out, tolerance=1e-3)
+    distance = torch.linspace(0.0, 50.0, voxels).reshape(grid)  # the evaluation gives every voxel its range
+    tally_batch(p, y, s if sigma else None, out, tolerance=1e-3, voxel_range=distance)
     return results.as_arrays(out.tensors())
 
 

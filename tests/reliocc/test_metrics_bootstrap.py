@@ -200,9 +200,7 @@ def _same(a: float, b: float) -> bool:
 
 def test_ones_reproduce_summarise_on_the_summed_tallies(states: S.ScanStates) -> None:
     tallies, scans, streets = _random_scans(0, 12)
-    pooled = {k: sum(t[k] for t in tallies) for k in tallies[0]}
-    pooled["prr_tally"] = S.coarsen_prr(pooled["prr_tally"], 100)
-    pooled["prr_sigma_tally"] = S.coarsen_prr(pooled["prr_sigma_tally"], 100)
+    pooled = S.coarsen_fine_bins({k: sum(t[k] for t in tallies) for k in tallies[0]}, 100)
     expected = _summarise(pooled, states)
     got = B.point_metrics(states)
     assert set(got) == set(B.METRICS + B.SIGMA_METRICS) and set(got) <= set(expected)
@@ -307,8 +305,7 @@ def test_coarsen_of_evenly_spread_voxels_moves_prr_by_at_most_one_over_bins() ->
 
 # ---------------------------------------------------------------------------- (f) bad inputs
 def test_bad_states_are_one_line_errors(states: S.ScanStates) -> None:
-    fields = {k: getattr(states, k) for k in ("confusion", "ignored", "ece_tally", "ece_confidence", "prr_tally",
-                                              "prr_sigma_tally", "with_uncertainty")}
+    fields = {k: getattr(states, k) for k in (*S.TALLY_KEYS, "with_uncertainty")}
     cases = [
         ({"confusion": fields["confusion"].astype(np.float64)}, "int64"),
         ({"ece_tally": fields["ece_tally"][:, :2]}, "ece_tally must have shape"),
