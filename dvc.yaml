@@ -185,6 +185,7 @@ stages:
       - reliocc/metrics/__init__.py
       - reliocc/metrics/accumulators.py
       - reliocc/metrics/binning.py
+      - reliocc/metrics/classwise.py
       - reliocc/metrics/definitions.py
       - reliocc/metrics/formulas.py
       - reliocc/metrics/functional.py
@@ -263,6 +264,7 @@ stages:
         - reliocc/metrics/__init__.py
         - reliocc/metrics/accumulators.py
         - reliocc/metrics/binning.py
+        - reliocc/metrics/classwise.py
         - reliocc/metrics/definitions.py
         - reliocc/metrics/formulas.py
         - reliocc/metrics/functional.py
@@ -335,6 +337,7 @@ stages:
         - reliocc/metrics/__init__.py
         - reliocc/metrics/accumulators.py
         - reliocc/metrics/binning.py
+        - reliocc/metrics/classwise.py
         - reliocc/metrics/definitions.py
         - reliocc/metrics/formulas.py
         - reliocc/metrics/functional.py
@@ -431,6 +434,7 @@ stages:
         - reliocc/metrics/__init__.py
         - reliocc/metrics/accumulators.py
         - reliocc/metrics/binning.py
+        - reliocc/metrics/classwise.py
         - reliocc/metrics/definitions.py
         - reliocc/metrics/formulas.py
         - reliocc/metrics/functional.py
@@ -518,6 +522,7 @@ stages:
       - reliocc/metrics/__init__.py
       - reliocc/metrics/accumulators.py
       - reliocc/metrics/binning.py
+      - reliocc/metrics/classwise.py
       - reliocc/metrics/definitions.py
       - reliocc/metrics/external.py
       - reliocc/metrics/formulas.py
