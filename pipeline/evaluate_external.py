@@ -60,7 +60,7 @@ def external_command(
         check_output(target, inputs=[layout.dataset, frames], folder=False)
     torch.set_num_threads(e.threads)
     dataset, fingerprint = open_split(layout.dataset, "val", **p.data.sample_args(), image_root=frames, stereo_root=frames)
-    grid = dataset.model_grid.shape
+    grid = dataset.model_grid
     settings = e.evaluation_settings(0, states=True, samples=False)
     start = time.perf_counter()
     predictions = layout.external_predictions(model, condition)
@@ -70,18 +70,18 @@ def external_command(
         sequences = splits_for(root, manifest, "val")
         with atomic_dir(predictions) as tmp:
             run_command(command_line(entry.command, dataset=frames.resolve(), predictions=tmp.resolve(), condition=condition,
-                                     sequences=sequences, grid=grid), cwd=Path.cwd())
+                                     sequences=sequences, grid=grid.shape), cwd=Path.cwd())
         labelled: dict[str, list[int]] = {}
         for sequence, frame in dataset.items:
             labelled.setdefault(sequence, []).append(frame)
         result = evaluate_prediction_tree(predictions, labelled, dataset.labels, name=model, condition=condition,
-                                          grid_shape=grid, settings=settings, data_fingerprint=fingerprint)
+                                          grid=grid, settings=settings, data_fingerprint=fingerprint)
     else:
         with atomic_dir(predictions) as tmp:  # an in-process model writes no files: the folder says so
             write_json(tmp / "predictor.json", {"model": entry.model, "condition": condition})
         loader = DataLoader(dataset, batch_size=e.batch_size, shuffle=False, collate_fn=collate_samples,
                             num_workers=e.workers)
-        result = evaluate_predictor(entry.model, loader, name=model, condition=condition, grid_shape=grid,
+        result = evaluate_predictor(entry.model, loader, name=model, condition=condition, grid=grid,
                                     settings=settings, data_fingerprint=fingerprint, device=resolve_device(p.device))
     if result.states is not None:
         write_states(states_out, result.states)

@@ -31,6 +31,7 @@ import torch
 from torch import nn
 
 from reliocc.classes import NUM_CLASSES
+from reliocc.data.grid import VoxelGrid
 from reliocc.engine.infer import ScanStateKeeper, run_evaluation
 from reliocc.engine.settings import EXTERNAL_PLACEHOLDERS as PLACEHOLDERS
 from reliocc.engine.settings import EvaluationSettings
@@ -96,17 +97,20 @@ def evaluate_prediction_tree(
     *,
     name: str,
     condition: str,
-    grid_shape: tuple[int, int, int],
+    grid: VoxelGrid,
     settings: EvaluationSettings,
     data_fingerprint: str,
     device: str = "cpu",
 ) -> ExternalResult:
     """Score ``pred_dir``'s ``.label`` (+ ``.conf.npz``) files of ``frames`` ({sequence: labelled frames}) against
-    ``read_labels(sequence, frame)`` (training ids at ``grid_shape``, 255 ignored), scan by scan.
+    ``read_labels(sequence, frame)`` (training ids on ``grid``, 255 ignored), scan by scan; ECE by range reads
+    the distance of each voxel centre from the velodyne origin, as for the built-in models.
 
     Raises:
         DataFormatError, MetricInputError: a missing, mis-sized or invalid file (one line naming it).
     """
+    grid_shape = tuple(grid.shape)
+    voxel_range = torch.from_numpy(grid.centre_range()).to(device)
     files = plan_label_predictions(pred_dir, frames, grid_shape=grid_shape)
     total = OccupancyMetrics(NUM_CLASSES, settings.ece_bins, settings.prr_bins)
     keeper = ScanStateKeeper(settings.state_prr_bins, settings.street_frames) if settings.state_prr_bins > 0 else None
@@ -118,7 +122,7 @@ def evaluate_prediction_tree(
         probs = torch.from_numpy(prediction_probabilities(prediction)).unsqueeze(0).to(device)
         sigma = None if prediction.uncertainty is None else torch.from_numpy(prediction.uncertainty).unsqueeze(0).to(device)
         scan = OccupancyMetrics(NUM_CLASSES, settings.ece_bins, settings.prr_bins)
-        scan.update(probs, torch.from_numpy(labels).unsqueeze(0).to(device), sigma)
+        scan.update(probs, torch.from_numpy(labels).unsqueeze(0).to(device), sigma, voxel_range=voxel_range)
         total.merge(scan)
         if keeper is not None:
             keeper.add(name, scan)
@@ -153,9 +157,9 @@ def load_predictor(spec: str) -> Any:
 class _PredictorNet(nn.Module):
     """An external predictor seen as a network by ``run_evaluation``: logits = log(probs), sigma as given."""
 
-    def __init__(self, predictor: Any, spec: str, grid_shape: tuple[int, int, int]) -> None:
+    def __init__(self, predictor: Any, spec: str, grid: VoxelGrid) -> None:
         super().__init__()
-        self.predictor, self.spec, self.grid_shape = predictor, spec, tuple(grid_shape)
+        self.predictor, self.spec, self.grid, self.grid_shape = predictor, spec, grid, tuple(grid.shape)
         self.num_classes = NUM_CLASSES
         self.uncertainty = spec  # not None: PRR is also ranked by the predictor's sigma when it gives one
 
@@ -173,14 +177,14 @@ class _PredictorNet(nn.Module):
         return OccOutput(logits=logits, features=logits.new_zeros((b, 1, *self.grid_shape)), sigma=sigma)
 
 
-def evaluate_predictor(spec: str, loader: Any, *, name: str, condition: str, grid_shape: tuple[int, int, int],
+def evaluate_predictor(spec: str, loader: Any, *, name: str, condition: str, grid: VoxelGrid,
                        settings: EvaluationSettings, data_fingerprint: str, device: str = "cpu") -> ExternalResult:
     """Run an in-process predictor (``load_predictor(spec)``) over ``loader``'s batches and score it like a network
     (its probabilities pass through softmax(log p), equal to p within float32 rounding)."""
-    net = _PredictorNet(load_predictor(spec), spec, grid_shape)
+    net = _PredictorNet(load_predictor(spec), spec, grid)
     result = run_evaluation(net, loader, device, metric_kwargs={"ece_bins": settings.ece_bins, "prr_bins": settings.prr_bins},
                             uncertainty=True, state_prr_bins=settings.state_prr_bins, street_frames=settings.street_frames)
     (head, metrics), = result.metrics.items()
     run = {"num_samples": result.num_samples, "source": "python", "predictor": spec,
-           "data_fingerprint": data_fingerprint, "grid": list(grid_shape)}
+           "data_fingerprint": data_fingerprint, "grid": list(grid.shape)}
     return ExternalResult(document=_document(name, condition, metrics, run), states=result.states.get(head))

@@ -13,6 +13,7 @@ import pytest
 import torch
 
 from reliocc.classes import IGNORE, NUM_CLASSES
+from reliocc.data.grid import VoxelGrid
 from reliocc.engine.external import (
     ExternalModelError,
     command_line,
@@ -28,6 +29,7 @@ from reliocc.metrics.bootstrap import point_metrics
 from reliocc.metrics.label_predictions import prediction_probabilities, read_label_prediction, plan_label_predictions, write_label_prediction
 
 GRID = (8, 8, 4)
+VGRID = VoxelGrid(shape=GRID, voxel_size=6.4, origin=(0.0, -25.6, -2.0))
 SETTINGS = EvaluationSettings(batch_size=2, workers=0, ece_bins=15, prr_bins=10000, save_samples=0, seed=0,
                               state_prr_bins=1000, street_frames=0)
 FRAMES = {"08": [0, 5, 10], "09": [0]}
@@ -65,15 +67,17 @@ def test_predictions_are_scored_as_their_probabilities_with_states(tmp_path: Pat
     for sequence, frames in FRAMES.items():
         for frame in frames:
             write_label_prediction(tmp_path, sequence, frame, probs_of(sequence, frame), dtype=np.float32)
-    result = evaluate_prediction_tree(tmp_path, FRAMES, labels_of, name="foreign", condition="clean", grid_shape=GRID,
+    result = evaluate_prediction_tree(tmp_path, FRAMES, labels_of, name="foreign", condition="clean", grid=VGRID,
                                       settings=SETTINGS, data_fingerprint="sha256:x")
     reference = OccupancyMetrics(NUM_CLASSES, 15, 10000)
     for item in plan_label_predictions(tmp_path, FRAMES, grid_shape=GRID):
         probs = torch.from_numpy(prediction_probabilities(read_label_prediction(item, GRID))).unsqueeze(0)
-        reference.update(probs, torch.from_numpy(labels_of(item.sequence, item.frame)).unsqueeze(0))
+        reference.update(probs, torch.from_numpy(labels_of(item.sequence, item.frame)).unsqueeze(0),
+                         voxel_range=torch.from_numpy(VGRID.centre_range()))
     document = result.document
     assert json.dumps(document["metrics"], sort_keys=True) == json.dumps(reference.compute(), sort_keys=True)  # NaN alike
     assert document["run"]["external"] is True and document["run"]["num_samples"] == 4
+    assert document["metrics"]["ece_by_range_0_20_sem"] == document["metrics"]["ece_by_range_0_20_sem"]  # not NaN: ranges given
     assert document["model"] == "foreign" and document["run"]["data_fingerprint"] == "sha256:x"
     assert result.states is not None and result.states.num_scans == 4
     assert point_metrics(result.states)["iou"] == document["metrics"]["iou"]
@@ -83,7 +87,7 @@ def test_predictions_are_scored_as_their_probabilities_with_states(tmp_path: Pat
 def test_a_missing_prediction_file_is_named(tmp_path: Path) -> None:
     write_label_prediction(tmp_path, "08", 0, probs_of("08", 0))
     with pytest.raises(DataFormatError, match="000005"):
-        evaluate_prediction_tree(tmp_path, {"08": [0, 5]}, labels_of, name="x", condition="clean", grid_shape=GRID,
+        evaluate_prediction_tree(tmp_path, {"08": [0, 5]}, labels_of, name="x", condition="clean", grid=VGRID,
                                  settings=SETTINGS, data_fingerprint="sha256:x")
 
 
@@ -108,7 +112,7 @@ def test_an_in_process_predictor_is_scored_like_a_network() -> None:
     scans = [("08", f) for f in FRAMES["08"]]
     loader = [_Batch(labels=torch.from_numpy(np.stack([labels_of(s, f) for s, f in scans])).long(),
                      sequence=[s for s, _ in scans], frame=torch.tensor([f for _, f in scans]))]
-    result = evaluate_predictor(f"{__name__}:constant_factory", loader, name="inproc", condition="clean", grid_shape=GRID,
+    result = evaluate_predictor(f"{__name__}:constant_factory", loader, name="inproc", condition="clean", grid=VGRID,
                                 settings=SETTINGS, data_fingerprint="sha256:y")
     reference = OccupancyMetrics(NUM_CLASSES, 15, 10000)
     reference.update(probs_of("08", 0).unsqueeze(0).expand(3, -1, -1, -1, -1), loader[0].labels)
