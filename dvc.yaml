@@ -575,7 +575,7 @@ stages:
       --panel-width 400 --frames 2 --model-zoom 2
       && reliocc report --params params.yaml --metrics reports/metrics --train-logs reports/train
       --calibration-logs reports/calibration --stereo reports/stereo --samples artifacts/samples
-      --states artifacts/states --data data/dataset --preview artifacts/corruption_preview.png
+      --states artifacts/states --external reports/external --data data/dataset --preview artifacts/corruption_preview.png
       --notes docs/reading.md --out reports
     deps:
       - docs/reading.md

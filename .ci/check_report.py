@@ -22,5 +22,13 @@ for seed in seeds:
             path = pathlib.Path("reports/metrics") / condition / f"seed{seed}" / f"{model}.json"
             assert path.is_file(), f"missing {path}"
             assert (pathlib.Path("artifacts/states") / condition / f"seed{seed}" / f"{model}.npz").is_file(), f"no states for {path}"
+external = [e["name"] for e in params["evaluate"].get("external", [])]
+if external:
+    section = readme.split("## External models beside ours", 1)[-1].split("\n## ", 1)[0]
+    for name in external:
+        assert f"(`{name}`)" in section, f"the report's external section lacks {name}"
+        for condition in params["evaluate"]["conditions"]:
+            assert name in summary["metrics"] and condition in summary["metrics"][name], f"summary lacks {name} / {condition}"
 files = list(pathlib.Path("reports/metrics").rglob("*.json"))
-print(f"tiny pipeline: report ok, {len(files)} metrics files, {len(models)} models x {len(seeds)} seed(s) in the tables")
+print(f"tiny pipeline: report ok, {len(files)} metrics files, {len(models)} models x {len(seeds)} seed(s) "
+      f"and {len(external)} external model(s) in the tables")

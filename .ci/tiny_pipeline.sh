@@ -53,7 +53,10 @@ p['evaluate']['conditions']['snow-strong'] = {'corruption': 'snow', 'severity': 
 yaml.safe_dump(p, open('params.yaml', 'w'), sort_keys=False)"
 }
 cp params.yaml "$scratch/params.tiny.yaml"
-snow=$(add_snow; newcomer make dvc DVC_ARGS="repro --dry" | sed -n "s/^Running stage '\(.*\)':$/\1/p" | sort)
+# `dvc status`, not `repro --dry`: a dry run stops at the first stage whose dependency an
+# upstream stage has not written yet (treeverse/dvc#9021), here evaluate@snow-strong.
+snow=$(add_snow; newcomer .venv/bin/dvc status --json \
+  | .venv/bin/python -c "import json, sys; print('\n'.join(sorted(json.load(sys.stdin))))")
 cp "$scratch/params.tiny.yaml" params.yaml
 echo "tiny pipeline: adding snow-strong runs: $(echo $snow | tr '\n' ' ')"
 if echo "$snow" | grep -q -e '^train@' -e '^calibrate@' -e '^reference@'; then echo "adding a condition re-trains or re-calibrates" >&2; exit 1; fi

@@ -47,6 +47,7 @@ CalibrationLogsDir = Annotated[Path, typer.Option("--calibration-logs", help="Fi
 StereoDiagnostics = Annotated[Path, typer.Option("--stereo", help="Stereo diagnostics: DIR/<condition>.json.")]
 SamplesDir = Annotated[Path, typer.Option("--samples", help="Saved val samples: SAMPLES/<condition>/seed<k>/<model>.npz.")]
 StatesDir = Annotated[Path, typer.Option("--states", help="Per-scan metric tallies: DIR/<condition>/seed<k>/<model>.npz.")]
+ExternalDir = Annotated[Path, typer.Option("--external", help="External models: DIR/<condition>/<name>.json and .npz.")]
 PreviewPng = Annotated[Path | None, typer.Option("--preview", help="Corruption preview PNG to copy into the report.")]
 DataDirOption = Annotated[Path | None, typer.Option("--data", help="Dataset folder (or its manifest.json), for its hash.")]
 NotesFile = Annotated[Path | None, typer.Option("--notes", help="Markdown with a human-written reading, included verbatim.")]
@@ -65,6 +66,7 @@ def report(
     stereo: StereoDiagnostics = Path("reports/stereo"),
     samples: SamplesDir = Path("artifacts/samples"),
     states: StatesDir = Path("artifacts/states"),
+    external: ExternalDir = Path("reports/external"),
     preview: PreviewPng = None,
     data: DataDirOption = None,
     notes: NotesFile = None,
@@ -95,10 +97,11 @@ def report(
         online_models=tuple(cfg.evaluate.models),
         offline_methods=tuple(cfg.evaluate.calibrators),
         references=tuple(cfg.evaluate.references),
+        external_models=tuple(e.name for e in cfg.evaluate.external),
         conditions=tuple(cfg.evaluate.conditions),
     )
     sources = ReportSources(metrics=metrics, train=train_logs, samples=samples, preview=preview, data=data, notes=notes,
-                            timings=timings, calibration=calibration_logs, stereo=stereo, states=states)
+                            timings=timings, calibration=calibration_logs, stereo=stereo, states=states, external=external)
     result = build_report(sources, settings, out, repo=Path.cwd(), params_hash=params_hash(cfg), params_path=str(params))
     typer.echo(f"report: {result.num_runs} metrics files -> {result.readme}, {result.summary}, {len(result.figures)} figures")
     if result.missing:

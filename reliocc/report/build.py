@@ -55,11 +55,13 @@ class ReportSettings:
     online_models: tuple[str, ...] = ()  # trained networks, run under every condition (each has a training log)
     offline_methods: tuple[str, ...] = ()  # calibrators on the frozen network, run under every condition
     references: tuple[str, ...] = ()  # trivial predictors, run on clean only
+    external_models: tuple[str, ...] = ()  # evaluate.external: other codebases' models, run under every condition
     conditions: tuple[str, ...] = ()
 
     @property
     def roles(self) -> Roles:
-        return Roles(online=self.online_models, offline=self.offline_methods, references=self.references)
+        return Roles(online=self.online_models, offline=self.offline_methods, references=self.references,
+                     external=self.external_models)
 
     @property
     def plan(self) -> SeedPlan:
@@ -81,6 +83,7 @@ class ReportSources:
     calibration: Path | None = None  # the offline calibrators' fitting curves (reports/calibration/<method>.csv)
     stereo: Path | None = None  # stereo diagnostics per condition (reports/stereo/<condition>.json)
     states: Path | None = None  # every val scan's tallies (artifacts/states/<condition>/seed<k>/<model>.npz)
+    external: Path | None = None  # external models' metrics and states (reports/external/<condition>/<name>.json, .npz)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -125,6 +128,13 @@ def find_missing(inputs: ReportInputs, sources: ReportSources, settings: ReportS
                     missing.append(_expected_file(sources.states, condition, model, seed, ".npz"))
         if model in settings.online_models and model not in inputs.train_logs:
             missing.append(f"`{sources.train / seed_folder(first) / (model + '.csv')}`")
+    for model in settings.external_models:
+        root = sources.external or Path("reports/external")
+        for condition in settings.conditions:
+            if (model, condition) not in inputs.seed_runs:
+                missing.append(_expected_file(root, condition, model, None, ".json"))
+            elif not inputs.state_paths.get((model, condition)):
+                missing.append(_expected_file(root, condition, model, None, ".npz"))
     for model in MAP_MODELS:
         if model in settings.online_models and (model, settings.map_condition) not in inputs.sample_paths:
             missing.append(_expected_file(sources.samples, settings.map_condition, model, first, ".npz"))
@@ -227,7 +237,8 @@ def build_report(
     """Read every input, then write ``out/figures/``, ``out/summary.json`` and ``out/README.md``."""
     train_dirs = [d for d in (sources.train, sources.calibration) if d is not None]
     inputs = gather_inputs(sources.metrics, train_dirs, sources.samples, settings.roles, sources.stereo, sources.states,
-                           seeds=settings.seeds, conditions=settings.conditions, plan=settings.plan)
+                           seeds=settings.seeds, conditions=settings.conditions, plan=settings.plan,
+                           external_dir=sources.external)
     fingerprint = dataset_fingerprint(sources.data)
     unverified = check_one_run(inputs, fingerprint)
     _check_preview(sources.preview)

@@ -70,10 +70,15 @@ class Roles:
     online: tuple[str, ...] = ()
     offline: tuple[str, ...] = ()
     references: tuple[str, ...] = ()
+    external: tuple[str, ...] = ()  # models of other codebases (``evaluate.external``): their files have no seed
+
+    def unseeded(self, model: str) -> bool:
+        """A reference or an external model: one file per condition, no training seed."""
+        return model in self.references or model in self.external
 
     def order(self, models: set[str] | list[str] | tuple[str, ...]) -> list[str]:
-        """``models`` in role order (online, offline, references, each as listed), unknown ones last, sorted."""
-        known = (*self.online, *self.offline, *self.references)
+        """``models`` in role order (online, offline, external, references, each as listed), unknown ones last."""
+        known = (*self.online, *self.offline, *self.external, *self.references)
         present = set(models)
         return [m for m in known if m in present] + sorted(present - set(known))
 BASELINE = "baseline"
@@ -223,9 +228,13 @@ METHOD_TABLES = (ONLINE_TABLE, OFFLINE_TABLE, ABLATION_ONLINE_TABLE, ABLATION_OF
 SEMANTIC_CLASSES = CLASS_NAMES[1:]
 
 
-def display_name(model: str) -> str:
-    """Human name of a model or method (its key when the catalog does not know it)."""
-    return DISPLAY_NAMES.get(model, model)
+EXTERNAL_MARK = " (external)"
+"""Said after the name of a model of another codebase wherever it is shown."""
+
+
+def display_name(model: str, *, external: bool = False) -> str:
+    """Human name of a model or method (its key when the catalog does not know it), marked when external."""
+    return DISPLAY_NAMES.get(model, model) + (EXTERNAL_MARK if external else "")
 
 
 def model_colour(model: str) -> str:

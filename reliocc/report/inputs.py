@@ -271,29 +271,32 @@ def _by_run(root: Path | None, suffix: str, roles: Roles, seeds: tuple[int, ...]
     """(model, condition) -> seed -> path of the tree under ``root`` (``seeds.assign_seeds``); with ``conditions``
     (and roles), only the runs the params ask for: a file of another profile or an older run is not read."""
     found: dict[tuple[str, str], dict[int | None, Path]] = {}
-    wanted = set(roles.online) | set(roles.offline) | set(roles.references)
+    wanted = set(roles.online) | set(roles.offline) | set(roles.references) | set(roles.external)
     if root is not None and root.is_dir():
         for model, condition, seed, path in condition_files(root, suffix):
             base = (variant_of(condition) or (condition, None))[0]
             if conditions and wanted and (model not in wanted or base not in conditions):
                 continue
             found.setdefault((model, condition), {})[seed] = path
-    return {run: assign_seeds(paths, seeds, run[0] in roles.references) for run, paths in sorted(found.items())}
+    return {run: assign_seeds(paths, seeds, roles.unseeded(run[0])) for run, paths in sorted(found.items())}
 
 
 def gather_inputs(metrics_dir: Path | None, train_dirs: list[Path] | tuple[Path, ...] = (), samples_dir: Path | None = None,
                   roles: Roles | None = None, stereo_dir: Path | None = None, states_dir: Path | None = None,
                   seeds: tuple[int, ...] = (0,), conditions: tuple[str, ...] = (),
-                  plan: SeedPlan | None = None) -> ReportInputs:
+                  plan: SeedPlan | None = None, external_dir: Path | None = None) -> ReportInputs:
     """Read the metrics files, training logs and stereo diagnostics found (in sorted order); index the samples
     and states files. ``seeds``: the expected training seeds (``train.seeds``), the first standing for a flat file.
     With ``conditions`` and ``roles`` (what the params ask for), only their files are read: the models of the
-    roles under those conditions, their logs, the conditions' stereo diagnostics (and ``train+calib``)."""
+    roles under those conditions, their logs, the conditions' stereo diagnostics (and ``train+calib``).
+    ``external_dir`` holds the external models' ``<condition>/<name>.json`` and ``.npz`` (their states)."""
     roles = roles or Roles()
     inputs = ReportInputs(roles=roles, seeds=tuple(sorted(seeds)) or (0,),
                           plan=plan or SeedPlan(seeds=tuple(sorted(seeds)) or (0,)))
     selective = bool(conditions) and bool(roles.online or roles.offline or roles.references)
-    for run, paths in _by_run(metrics_dir, ".json", roles, inputs.seeds, conditions).items():
+    found = _by_run(metrics_dir, ".json", roles, inputs.seeds, conditions)
+    external = _by_run(external_dir, ".json", roles, inputs.seeds, conditions)
+    for run, paths in {**found, **{r: p for r, p in external.items() if r[0] in roles.external}}.items():
         records = {seed: read_run(path) for seed, path in paths.items()}
         inputs.seed_runs[run] = records
         (inputs.variants if variant_of(run[1]) else inputs.runs)[run] = mean_record(records, SCALAR_METRICS)
@@ -314,6 +317,8 @@ def gather_inputs(metrics_dir: Path | None, train_dirs: list[Path] | tuple[Path,
     for run, paths in _by_run(samples_dir, ".npz", roles, inputs.seeds, conditions).items():
         inputs.sample_paths[run] = first_seed(paths)
     inputs.state_paths = _by_run(states_dir, ".npz", roles, inputs.seeds, conditions)
+    inputs.state_paths.update({r: p for r, p in _by_run(external_dir, ".npz", roles, inputs.seeds, conditions).items()
+                               if r[0] in roles.external})
     return inputs
 
 

@@ -14,6 +14,7 @@ from reliocc.report.catalog import (
     PAPER_COLUMNS,
     PROPOSED,
     PRR_NOT_COMPARABLE,
+    TableSpec,
     condition_order,
     display_name,
 )
@@ -107,6 +108,25 @@ def _method_sections(content: ReadmeContent) -> list[str]:
                   "\n\n</details>") if seeds else None
         sections.append(_section(spec.title, spec.caption, note, body, spread))
     return sections
+
+
+def _external_section(content: ReadmeContent) -> str | None:
+    """The models of other codebases (``evaluate.external``) beside the baseline and ReliOcc, one table per
+    condition in the paper's six columns; None when the params name none."""
+    external = content.inputs.roles.external
+    if not external:
+        return None
+    spec = TableSpec(key="external", title="", caption="", rows=(BASELINE, PROPOSED, *external), metrics=PAPER_COLUMNS)
+    parts = []
+    for condition in condition_order({c for m, c in content.inputs.runs if m in external}):
+        table = method_table(spec, content.inputs, condition=condition, stats=content.stats)
+        if table is not None:
+            parts += [f"### `{condition}`", table.render()]
+    intro = (f"{', '.join(f'`{m}`' for m in external)}: predictions of another codebase (`evaluate.external`, "
+             "`reports/external/<condition>/<name>.json`), scored by the same metrics code on the same val frames "
+             "and voxels as ours. Their intervals hold no training-seed variation (one prediction per condition).")
+    return _section("External models beside ours", intro,
+                    *(parts or ["_No external model's metrics file was found._"]))
 
 
 def _stereo_part(content: ReadmeContent) -> list[str]:
@@ -340,6 +360,7 @@ def render_readme(content: ReadmeContent) -> str:
         _families_section(content),
         robustness_section(content.verdicts, robustness_block(content.verdicts)),
         *_method_sections(content),
+        _external_section(content),
         _section("Second semantic view", "mIoU over the classes present in the val ground truth; PRR and ECE over "
                  "ground-truth-occupied voxels only; PRR_\u03c3: voxels ranked by the model's learned sigma instead "
                  "of its confidence (models with a sigma head only); clean val split.", second.render() if second else None),
@@ -349,4 +370,4 @@ def render_readme(content: ReadmeContent) -> str:
         _definitions(content),
         _provenance_section(content.provenance),
     ]
-    return "\n\n".join(parts).rstrip() + "\n"
+    return "\n\n".join(p for p in parts if p).rstrip() + "\n"

@@ -63,8 +63,8 @@ def robustness_tables(inputs: ReportInputs, metric: str, stats: Stats | None = N
     values = {c: metric_cells(stats, models, models, metric, c) for c in conditions}
     rates = {c: _column(stats, [stats.rate(m, c, metric) for m in models], metric, models) for c in corrupted}
     mrr = _column(stats, [stats.mean_rate(m, _corrupted(inputs, m), metric) for m in models], metric, models)
-    value_rows = [[model_cell(m), *(values[c][m] for c in conditions), mrr[i]] for i, m in enumerate(models)]
-    rate_rows = [[model_cell(m), *(rates[c][i] for c in corrupted), mrr[i]] for i, m in enumerate(models)]
+    value_rows = [[model_cell(m, inputs.roles), *(values[c][m] for c in conditions), mrr[i]] for i, m in enumerate(models)]
+    rate_rows = [[model_cell(m, inputs.roles), *(rates[c][i] for c in corrupted), mrr[i]] for i, m in enumerate(models)]
     value_table = MarkdownTable(
         header=["Method", *(f"{c} (%)" for c in conditions), f"mRR (%) {spec.arrow}"],
         rows=value_rows,
@@ -86,7 +86,7 @@ def mrr_table(inputs: ReportInputs, metrics: Sequence[str], stats: Stats | None 
         return None
     columns = {k: _column(stats, [stats.mean_rate(m, _corrupted(inputs, m), k) for m in models], k, models)
                for k in metrics}
-    body = [[model_cell(m), *(columns[k][i] for k in metrics)] for i, m in enumerate(models)]
+    body = [[model_cell(m, inputs.roles), *(columns[k][i] for k in metrics)] for i, m in enumerate(models)]
     header = ["Method", *(f"mRR {METRICS[k].label} (%) {METRICS[k].arrow}" for k in metrics)]
     return MarkdownTable(header=header, rows=body, align=["l", *("r" for _ in metrics)])
 

@@ -20,6 +20,7 @@ from reliocc.report.catalog import (
     PROPOSED,
     SECOND_VIEW_COLUMNS,
     SEMANTIC_CLASSES,
+    Roles,
     TableSpec,
     display_name,
     prr_comparable,
@@ -52,10 +53,12 @@ class MarkdownTable:
         return "\n".join(lines)
 
 
-def model_cell(model: str, reference: bool = False) -> str:
-    """``+ HAU (`hau`)``; trivial reference predictors in italics."""
-    name = display_name(model)
-    return f"*{name}* (`{model}`)" if reference else f"{name} (`{model}`)"
+def model_cell(model: str, roles: Roles | None = None) -> str:
+    """``+ HAU (`hau`)``; trivial reference predictors (``roles.references``) in italics, the models of other
+    codebases (``roles.external``) marked ``(external)``."""
+    roles = roles or Roles()
+    name = display_name(model, external=model in roles.external)
+    return f"*{name}* (`{model}`)" if model in roles.references else f"{name} (`{model}`)"
 
 
 def _stats(inputs: ReportInputs, stats: Stats | None) -> Stats:
@@ -98,7 +101,7 @@ def method_table(spec: TableSpec, inputs: ReportInputs, condition: str = CLEAN, 
     body = []
     for model in rows + refs:
         marks = [CHECK if f else "" for f in flags.get(model, (False,) * len(spec.flags))]
-        body.append([model_cell(model, model in refs), *marks, *(cells[k][model] for k in columns)])
+        body.append([model_cell(model, inputs.roles), *marks, *(cells[k][model] for k in columns)])
     return MarkdownTable(header=header, rows=body, align=align)
 
 
@@ -117,7 +120,7 @@ def seed_range_table(spec: TableSpec, inputs: ReportInputs, condition: str = CLE
             spread = stats.value((model, condition), key).spread
             cells.append(f"{format_percent(spread.low)} \u2013 {format_percent(spread.high)} ({spread.count})"
                          if spread is not None else format_percent(math.nan))
-        body.append([model_cell(model), *cells])
+        body.append([model_cell(model, inputs.roles), *cells])
     return MarkdownTable(header=["Method", *(METRICS[k].header for k in columns)], rows=body,
                          align=["l", *("r" for _ in columns)])
 
@@ -144,7 +147,7 @@ def second_view_table(inputs: ReportInputs, condition: str = CLEAN, stats: Stats
         return None
     compared = [m for m in models if m not in inputs.roles.references]
     cells = {k: metric_cells(stats, compared, models, k, condition) for k in columns}
-    body = [[model_cell(m, m in inputs.roles.references), *(cells[k][m] for k in columns)] for m in models]
+    body = [[model_cell(m, inputs.roles), *(cells[k][m] for k in columns)] for m in models]
     return MarkdownTable(
         header=["Method", *(METRICS[k].header for k in columns)], rows=body, align=["l", *("r" for _ in columns)]
     )

@@ -236,3 +236,30 @@ def test_extra_seeds_of_the_claims_models_are_read_from_the_params_and_checked(t
     path.write_text(text.replace("models: [baseline, reliocc]", "models: [baselin, reliocc]"))
     with pytest.raises(ParamsError, match="evaluate.models"):
         load_params(path, [], evaluate=EvaluateParams)
+
+
+def test_external_models_are_read_without_seed_marked_and_shown_beside_ours(tmp_path: Path) -> None:
+    import dataclasses
+    import shutil
+
+    write_tree(tmp_path, seeds=[0, 1])
+    for condition in CONDITIONS:  # another codebase's prediction: baseline seed 0's files, under its own name
+        folder = tmp_path / "external" / condition
+        folder.mkdir(parents=True)
+        doc = json.loads((tmp_path / "metrics" / condition / "seed0" / "baseline.json").read_text())
+        (folder / "foreign.json").write_text(json.dumps({**doc, "model": "foreign"}))
+        if condition == "clean":
+            shutil.copy(tmp_path / "states" / condition / "seed0" / "baseline.npz", folder / "foreign.npz")
+    sources = ReportSources(metrics=tmp_path / "metrics", train=tmp_path / "train", samples=tmp_path / "samples",
+                            states=tmp_path / "states", external=tmp_path / "external")
+    result = build_report(sources, dataclasses.replace(settings((0, 1)), external_models=("foreign",)), tmp_path / "out",
+                          repo=tmp_path, params_hash="h", params_path="p.yaml")
+    readme = result.readme.read_text()
+    section = readme.split("## External models beside ours", 1)[1].split("\n## ", 1)[0]
+    assert "### `clean`" in section and "### `fog-strong`" in section
+    assert section.count("foreign (external) (`foreign`)") == 2 and section.count("(`baseline`)") == 2
+    summary = json.loads(result.summary.read_text())
+    clean, baseline = summary["metrics"]["foreign"]["clean"]["iou"], summary["metrics"]["baseline"]["clean"]["iou"]
+    assert clean["low"] is not None and clean["low"] < clean["value"] < clean["high"]
+    assert baseline["value"] != clean["value"]  # baseline is the mean of two seeds, foreign one seed's file
+    assert any("external/fog-strong/foreign.npz" in m for m in result.missing)
