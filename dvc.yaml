@@ -232,6 +232,92 @@ stages:
       - reports/train/seed${item.seed}/${item.model}.csv:
           cache: false
 
+  # The extra training seeds of a few online models (train.extra_seeds: the claim's baseline and ReliOcc get
+  # more seeds than the other methods; stage train_extra@<model>-<seed>), trained like train@.
+  train_extra:
+    matrix:
+      model: ${train.extra_seeds.models}
+      seed: ${train.extra_seeds.seeds}
+    cmd: >-
+      reliocc train --params params.yaml --model ${item.model} --seed ${item.seed} --data data/dataset
+      --stereo data/stereo --val-images data/conditions/clean --val-stereo data/conditions/clean
+      --out models/seed${item.seed}/${item.model}.pt --log reports/train/seed${item.seed}/${item.model}.csv
+    deps:
+      - data/dataset/manifest.json
+      - data/stereo
+      - data/conditions/clean
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/classes.py
+      - reliocc/data/__init__.py
+      - reliocc/data/camera.py
+      - reliocc/data/dataset.py
+      - reliocc/data/downsample.py
+      - reliocc/data/grid.py
+      - reliocc/data/manifest.py
+      - reliocc/data/semantickitti.py
+      - reliocc/data/synthetic/__init__.py
+      - reliocc/data/synthetic/config.py
+      - reliocc/engine/__init__.py
+      - reliocc/engine/infer.py
+      - reliocc/engine/logs.py
+      - reliocc/engine/settings.py
+      - reliocc/engine/train.py
+      - reliocc/engine/training.py
+      - reliocc/errors.py
+      - reliocc/layout.py
+      - reliocc/losses
+      - reliocc/methods
+      - reliocc/metrics/__init__.py
+      - reliocc/metrics/accumulators.py
+      - reliocc/metrics/binning.py
+      - reliocc/metrics/classwise.py
+      - reliocc/metrics/definitions.py
+      - reliocc/metrics/formulas.py
+      - reliocc/metrics/functional.py
+      - reliocc/metrics/results.py
+      - reliocc/metrics/scan_states.py
+      - reliocc/metrics/specs.py
+      - reliocc/metrics/statistics.py
+      - reliocc/metrics/validation.py
+      - reliocc/metrics/voxel_views.py
+      - reliocc/models
+      - reliocc/outputs.py
+      - reliocc/schema.py
+      - reliocc/seeds.py
+      - pipeline/__init__.py
+      - pipeline/cli.py
+      - pipeline/groups.py
+      - pipeline/options.py
+      - pipeline/params/__init__.py
+      - pipeline/params/base.py
+      - pipeline/params/data.py
+      - pipeline/params/loading.py
+      - pipeline/params/models.py
+      - pipeline/train.py
+    params:  # train.* but the seed list (adding a seed must not re-train the others)
+      - device
+      - data.window
+      - data.image_size
+      - data.grid_downsample
+      - models.architecture
+      - models.online.${item.model}
+      - train.epochs
+      - train.lr
+      - train.final_lr_ratio
+      - train.weight_decay
+      - train.batch_size
+      - train.grad_clip
+      - train.workers
+      - train.threads
+      - train.cache_samples
+      - train.occupancy_loss
+      - train.val_every
+    outs:
+      - models/seed${item.seed}/${item.model}.pt
+      - reports/train/seed${item.seed}/${item.model}.csv:
+          cache: false
+
   # The trivial predictors (all empty; the per-voxel training prior): fitted, not trained.
   reference:
     foreach: ${evaluate.references}
@@ -472,6 +558,7 @@ stages:
         - models.architecture
         - models.online
         - train.seeds
+        - train.extra_seeds
         - evaluate
       outs:
         - reports/metrics/${key}:
@@ -480,6 +567,113 @@ stages:
         - artifacts/samples/${key}:
             persist: true
         - artifacts/states/${key}:
+            persist: true
+
+  # The attribution variants of a condition (report.attribution): its corrupted images with the clean stereo
+  # depth, then the clean images with its stereo depth, for report.attribution.models and every training seed of
+  # theirs (reports/metrics/<K>@clean-stereo/..., <K>@clean-images/...): what part of a drop each input causes.
+  attribution:
+    foreach: ${report.attribution.conditions}
+    do:
+      cmd: >-
+        reliocc evaluate condition --params params.yaml --condition ${item} --variant clean-stereo
+        && reliocc evaluate condition --params params.yaml --condition ${item} --variant clean-images
+      deps:
+        - data/dataset/manifest.json
+        - data/conditions/${item}
+        - data/conditions/clean
+        - models
+        - reliocc/__init__.py
+        - reliocc/atomic.py
+        - reliocc/calibration/__init__.py
+        - reliocc/calibration/config.py
+        - reliocc/calibration/depts.py
+        - reliocc/calibration/diris.py
+        - reliocc/calibration/files.py
+        - reliocc/calibration/metac.py
+        - reliocc/calibration/protocol.py
+        - reliocc/calibration/registry.py
+        - reliocc/calibration/scores.py
+        - reliocc/calibration/temps.py
+        - reliocc/calibration/uncertainty_aware.py
+        - reliocc/classes.py
+        - reliocc/data/__init__.py
+        - reliocc/data/camera.py
+        - reliocc/data/dataset.py
+        - reliocc/data/downsample.py
+        - reliocc/data/grid.py
+        - reliocc/data/manifest.py
+        - reliocc/data/semantickitti.py
+        - reliocc/data/synthetic/__init__.py
+        - reliocc/data/synthetic/config.py
+        - reliocc/engine/__init__.py
+        - reliocc/engine/condition.py
+        - reliocc/engine/evaluation.py
+        - reliocc/engine/infer.py
+        - reliocc/engine/settings.py
+        - reliocc/engine/train.py
+        - reliocc/errors.py
+        - reliocc/imports.py
+        - reliocc/layout.py
+        - reliocc/losses/__init__.py
+        - reliocc/losses/occupancy.py
+        - reliocc/losses/uncertainty.py
+        - reliocc/losses/weights.py
+        - reliocc/methods
+        - reliocc/metrics/__init__.py
+        - reliocc/metrics/accumulators.py
+        - reliocc/metrics/binning.py
+        - reliocc/metrics/classwise.py
+        - reliocc/metrics/definitions.py
+        - reliocc/metrics/formulas.py
+        - reliocc/metrics/functional.py
+        - reliocc/metrics/results.py
+        - reliocc/metrics/scan_states.py
+        - reliocc/metrics/specs.py
+        - reliocc/metrics/statistics.py
+        - reliocc/metrics/validation.py
+        - reliocc/metrics/voxel_views.py
+        - reliocc/models
+        - reliocc/outputs.py
+        - reliocc/schema.py
+        - reliocc/seeds.py
+        - corruptions/__init__.py
+        - corruptions/errors.py
+        - corruptions/naming.py
+        - pipeline/__init__.py
+        - pipeline/cli.py
+        - pipeline/display.py
+        - pipeline/evaluate.py
+        - pipeline/evaluate_condition.py
+        - pipeline/groups.py
+        - pipeline/options.py
+        - pipeline/params/__init__.py
+        - pipeline/params/base.py
+        - pipeline/params/data.py
+        - pipeline/params/evaluation.py
+        - pipeline/params/loading.py
+        - pipeline/params/models.py
+      params:
+        - device
+        - data.window
+        - data.image_size
+        - data.grid_downsample
+        - models.architecture
+        - models.online
+        - train.seeds
+        - train.extra_seeds
+        - evaluate
+        - report.attribution
+      outs:
+        - reports/metrics/${item}@clean-stereo:
+            cache: false
+            persist: true
+        - reports/metrics/${item}@clean-images:
+            cache: false
+            persist: true
+        - artifacts/states/${item}@clean-stereo:
+            persist: true
+        - artifacts/states/${item}@clean-images:
             persist: true
 
   # Every external model of evaluate.external under every condition (stage external@model<i>-<condition>): its
@@ -603,6 +797,7 @@ stages:
       - reliocc/engine/__init__.py
       - reliocc/engine/settings.py
       - reliocc/errors.py
+      - reliocc/layout.py
       - reliocc/losses/__init__.py
       - reliocc/losses/weights.py
       - reliocc/methods/__init__.py
@@ -645,6 +840,7 @@ stages:
       - corruptions
       - data.image_size
       - train.seeds
+      - train.extra_seeds
     outs:
       - artifacts/corruption_preview.png
       - reports/README.md:

@@ -22,6 +22,12 @@ for seed in seeds:
             path = pathlib.Path("reports/metrics") / condition / f"seed{seed}" / f"{model}.json"
             assert path.is_file(), f"missing {path}"
             assert (pathlib.Path("artifacts/states") / condition / f"seed{seed}" / f"{model}.npz").is_file(), f"no states for {path}"
+attribution = params["report"]["attribution"]
+for model in attribution["models"]:
+    for condition in attribution["conditions"]:
+        for variant in ("clean-stereo", "clean-images"):
+            name = f"{condition}@{variant}"
+            assert name in summary["variants"].get(model, {}), f"summary.json lacks the attribution run {model} / {name}"
 external = [e["name"] for e in params["evaluate"].get("external", [])]
 if external:
     section = readme.split("## External models beside ours", 1)[-1].split("\n## ", 1)[0]

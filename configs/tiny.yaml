@@ -223,6 +223,7 @@ models:
 
 train:
   seeds: [0]                # training seeds: every online model is trained, calibrated and evaluated once per seed (a DVC matrix axis; configs/seeds.yaml: 5)
+  extra_seeds: {models: [], seeds: []}  # more training seeds for some online models (stage train-extra@<model>-<seed>): none in tiny (CI's seed check adds train.seeds instead)
   epochs: 1                 # one pass over the tiny train split (6 scans, 3 steps)
   lr: 0.004                 # AdamW peak learning rate (paper: 2e-4 for ResNet-50 nets over 20-40 epochs; ours is tiny and short)
   final_lr_ratio: 0.05      # cosine decay from lr to lr * this over all steps
@@ -297,6 +298,6 @@ report:
   non_inferiority:            # accuracy margins of the claim ("accuracy held"), on the paper's scale (its Table 2: ReliOcc vs baseline)
     iou: {margin: 0.007, scale: absolute}   # -0.7 pp: the paper's own VoxFormer row loses 0.68 pp IoU (SGN gains 0.33)
     miou: {margin: 0.05, scale: relative}   # -5 % of the baseline's mIoU: 0.66 pp of VoxFormer's 13.17 %; the paper's rows move +0.26 / +0.13 pp
-  attribution:                # drops attributed by ablation: <condition>@clean-stereo and <condition>@clean-images evaluations
-    models: [baseline, reliocc]  # evaluated on both variants of every condition of this severity
-    severity: strong
+  attribution:                # drops attributed by ablation: <condition>@clean-stereo and <condition>@clean-images evaluations (stage attribution@<condition>)
+    models: [baseline, reliocc]  # evaluated on both variants of each condition, every training seed of theirs
+    conditions: [fog-strong]  # tiny: one, to exercise the stage

@@ -3,7 +3,7 @@
     reliocc evaluate condition --condition fog-strong [--recompute]
 
 For every training seed S of ``train.seeds``: writes the metrics of every online model of
-``evaluate.models``, every calibrator of ``evaluate.calibrators`` (on the frozen
+``evaluate.models`` (and of the models of ``train.extra_seeds`` for its seeds), every calibrator of ``evaluate.calibrators`` (on the frozen
 ``evaluate.calibration_base``, one forward pass for all) and, under ``clean``, every reference of
 ``evaluate.references`` (no seed), with their samples and per-scan states (``evaluate.states``, for
 the report's bootstrap intervals), where ``reliocc.layout`` puts them
@@ -11,6 +11,12 @@ the report's bootstrap intervals), where ``reliocc.layout`` puts them
 (``data/conditions/<K>``) are decoded once for all. A result whose fingerprint (checkpoint, inputs,
 settings, the code evaluation reaches) matches its existing file is kept as it is (``--recompute``
 evaluates everything again): when one model changes, the others are not evaluated again.
+
+    reliocc evaluate condition --condition fog-strong --variant clean-stereo
+
+An attribution variant (the ``attribution@<K>`` stage): the models of ``report.attribution.models``, every
+training seed of theirs, on K's corrupted images with the clean stereo depth (``clean-stereo``) or on the
+clean images with K's stereo depth (``clean-images``), written as condition ``<K>@<variant>``.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from pipeline.display import print_metrics_table
 from pipeline.options import ParamsPath, SetOverrides, load, record_timing, reports_errors, resolve_device
 from pipeline.params import ParamsError
 from pipeline.params.data import DataParams
-from pipeline.params.evaluation import EvaluateParams
+from pipeline.params.evaluation import EvaluateParams, ReportParams
 from pipeline.params.models import NetworkParams
 from reliocc.engine.settings import TrainSettings
 
@@ -39,31 +45,50 @@ def condition_command(
     params: ParamsPath = Path("params.yaml"),
     sets: SetOverrides = None,
     recompute: Annotated[bool, typer.Option("--recompute", help="Evaluate every model, even those whose result is current.")] = False,
+    variant: Annotated[str | None, typer.Option(
+        "--variant", help="Attribution variant: clean-stereo (the condition's images, the clean stereo depth) or "
+                          "clean-images (the clean images, its stereo depth); report.attribution.models only.")] = None,
 ) -> None:
-    """Evaluate every model, calibrator and (clean) reference of the params under one condition."""
+    """Evaluate every model, calibrator and (clean) reference of the params under one condition (or the attribution
+    models under one of its variants)."""
     import torch
 
     from corruptions.naming import CLEAN
     from reliocc.data.dataset import open_split
     from reliocc.engine.condition import Network, evaluate_condition, tree_digest
     from reliocc.engine.train import CachedSamples
-    from reliocc.layout import Layout
+    from reliocc.layout import ATTRIBUTION_VARIANTS, CLEAN_IMAGES, CLEAN_STEREO, Layout, variant_name
 
-    p = load(params, sets, device=str, data=DataParams, models=NetworkParams, train=TrainSettings, evaluate=EvaluateParams)
+    p = load(params, sets, device=str, data=DataParams, models=NetworkParams, train=TrainSettings, evaluate=EvaluateParams,
+             report=ReportParams)
     e, layout = p.evaluate, Layout()
     if condition not in e.conditions:
         raise ParamsError(f"--condition {condition!r} is not in evaluate.conditions ({', '.join(e.conditions)})")
+    models, name = e.models, condition
+    if variant is not None:
+        if variant not in ATTRIBUTION_VARIANTS:
+            raise ParamsError(f"--variant {variant!r}: expected one of {', '.join(ATTRIBUTION_VARIANTS)}")
+        if condition not in p.report.attribution.conditions:
+            raise ParamsError(f"--condition {condition!r} is not in report.attribution.conditions "
+                              f"({', '.join(p.report.attribution.conditions) or 'none'})")
+        models, name = p.report.attribution.models, variant_name(condition, variant)
     torch.set_num_threads(e.threads)
-    frames = layout.condition(condition)
-    dataset, fingerprint = open_split(layout.dataset, "val", **p.data.sample_args(), image_root=frames, stereo_root=frames)
+    images = layout.condition(CLEAN if variant == CLEAN_IMAGES else condition)
+    stereo = layout.condition(CLEAN if variant == CLEAN_STEREO else condition)
+    dataset, fingerprint = open_split(layout.dataset, "val", **p.data.sample_args(), image_root=images, stereo_root=stereo)
     cached = CachedSamples(dataset)
-    shared = {"condition": condition, "fingerprint": fingerprint, "inputs_digest": tree_digest(frames),
+    digest = tree_digest(images) if images == stereo else f"images {tree_digest(images)} stereo {tree_digest(stereo)}"
+    shared = {"condition": name, "fingerprint": fingerprint, "inputs_digest": digest,
               "device": resolve_device(p.device), "reuse": not recompute}
     references = e.references if condition == CLEAN else []
+    seeds = sorted({s for m in models for s in p.train.seeds_of(m)})
+    online = {seed: [m for m in models if seed in p.train.seeds_of(m)] for seed in seeds}
+    offline = {seed: e.calibrators if seed in p.train.seeds and variant is None else [] for seed in seeds}
     wanted = [(layout.checkpoint(r, None), layout.checkpoint_stage(r, None)) for r in references]
-    for seed in p.train.seeds:
-        wanted += [(layout.checkpoint(m, seed), layout.checkpoint_stage(m, seed)) for m in e.models]
-        wanted += [(layout.calibrator(c, seed), layout.calibrator_stage(seed)) for c in e.calibrators]
+    for seed in seeds:
+        extra = seed not in p.train.seeds
+        wanted += [(layout.checkpoint(m, seed), layout.checkpoint_stage(m, seed, extra)) for m in online[seed]]
+        wanted += [(layout.calibrator(c, seed), layout.calibrator_stage(seed)) for c in offline[seed]]
     for path, stage in wanted:
         if not path.is_file():
             raise ParamsError(f"{path}: no such checkpoint; run `dvc repro {stage}` first")
@@ -71,24 +96,26 @@ def condition_command(
     status: dict[str, str] = {}
     documents: dict[str, dict] = {}
     runs = [(seed, [Network(name=m, checkpoint=layout.checkpoint(m, seed), architecture=p.models.architecture,
-                            method=p.models.method(m)) for m in e.models],
-             {c: layout.calibrator(c, seed) for c in e.calibrators}) for seed in p.train.seeds]
+                            method=p.models.method(m)) for m in online[seed]],
+             {c: layout.calibrator(c, seed) for c in offline[seed]}) for seed in seeds]
     if references:
         runs.append((None, [Network(name=r, checkpoint=layout.checkpoint(r, None), method=p.models.method(r))
                             for r in references], {}))
+    samples = variant is None  # the figures draw plain conditions only
     for seed, networks, calibrators in runs:
         result = evaluate_condition(
             cached, networks=networks, calibration_base=e.calibration_base if calibrators else None, calibrators=calibrators,
-            settings=e.evaluation_settings(p.train.seeds[0] if seed is None else seed, states=True),
-            out_dir=layout.results("metrics", condition, seed), samples_dir=layout.results("samples", condition, seed),
-            states_dir=layout.results("states", condition, seed), **shared,
+            settings=e.evaluation_settings(p.train.seeds[0] if seed is None else seed, states=True, samples=samples),
+            out_dir=layout.results("metrics", name, seed),
+            samples_dir=layout.results("samples", name, seed) if samples else None,
+            states_dir=layout.results("states", name, seed), **shared,
         )
-        prefix = "" if seed is None else f"{layout.results('metrics', condition, seed).name}/"
+        prefix = "" if seed is None else f"{layout.results('metrics', name, seed).name}/"
         status.update({prefix + head: s for head, s in result.status.items()})
         documents.update({prefix + head: d["metrics"] for head, d in result.documents.items()})
     wall = time.perf_counter() - start
-    record_timing("evaluate", condition, wall, evaluated=len(documents), reused=len(status) - len(documents))
+    record_timing("evaluate", name, wall, evaluated=len(documents), reused=len(status) - len(documents))
     if documents:
-        print_metrics_table(documents, f"condition: {condition}")
-    typer.echo(f"{condition}: {len(documents)} evaluated, {len(status) - len(documents)} re-used (inputs unchanged) "
-               f"on {len(dataset)} scans in {wall:.1f} s -> {layout.results('metrics', condition)}")
+        print_metrics_table(documents, f"condition: {name}")
+    typer.echo(f"{name}: {len(documents)} evaluated, {len(status) - len(documents)} re-used (inputs unchanged) "
+               f"on {len(dataset)} scans in {wall:.1f} s -> {layout.results('metrics', name)}")

@@ -164,7 +164,7 @@ def model_command(
     if checkpoint is None:
         checkpoint = layout.checkpoint(base, net_seed)
         if not checkpoint.is_file():
-            raise ParamsError(f"{checkpoint}: missing; run `dvc repro {layout.checkpoint_stage(base, net_seed)}` "
+            raise ParamsError(f"{checkpoint}: missing; run `dvc repro {layout.checkpoint_stage(base, net_seed, seed not in p.train.seeds)}` "
                               f"(or `reliocc train --model {base} --seed {seed}`)")
     if kind == "offline" and model not in calibrators:
         calibrators[model] = layout.calibrator(model, seed)

@@ -91,7 +91,7 @@ def report(
         extra_seeds=extra,
         extra_seed_models=extra_models,
         attribution_models=tuple(cfg.report.attribution.models),
-        attribution_conditions=tuple(cfg.report.attribution_conditions(list(cfg.evaluate.conditions))),
+        attribution_conditions=tuple(cfg.report.attribution.conditions),
         map_samples=cfg.report.map_samples,
         map_condition=cfg.report.map_condition,
         online_models=tuple(cfg.evaluate.models),

@@ -4,6 +4,7 @@
     data/stereo/                          stereo depth of the train and calib frames          stage stereo
     data/conditions/<K>/                  a condition's val frames and their stereo depth     stage condition@K
     models/seed<S>/<model>.pt             an online network of training seed S                stage train@<model>-<S>
+                                          (a seed of train.extra_seeds: train_extra@<model>-<S>)
     models/reference/<name>.pt            a reference predictor (no seed)                     stage reference@<name>
     models/seed<S>/offline/<name>.pt      an offline calibrator on seed S's base network      stage calibrate@<S>
     reports/train/seed<S>/<model>.csv     a network's training log
@@ -24,10 +25,30 @@ from pathlib import Path
 
 from reliocc.seeds import seed_folder
 
-__all__ = ["Layout", "OFFLINE_FOLDER", "REFERENCE_FOLDER"]
+__all__ = ["ATTRIBUTION_VARIANTS", "CLEAN_IMAGES", "CLEAN_STEREO", "Layout", "OFFLINE_FOLDER", "REFERENCE_FOLDER",
+           "variant_name", "variant_of"]
 
 REFERENCE_FOLDER = "reference"
 OFFLINE_FOLDER = "offline"
+
+CLEAN_STEREO = "clean-stereo"
+"""Attribution variant: the condition's corrupted images with the clean stereo depth."""
+CLEAN_IMAGES = "clean-images"
+"""Attribution variant: the clean images with the condition's (corrupted) stereo depth."""
+ATTRIBUTION_VARIANTS = (CLEAN_STEREO, CLEAN_IMAGES)
+VARIANT_SEPARATOR = "@"
+
+
+def variant_name(condition: str, variant: str) -> str:
+    """``fog-strong`` + ``clean-stereo`` -> ``fog-strong@clean-stereo`` (a folder of the metrics and states trees)."""
+    return f"{condition}{VARIANT_SEPARATOR}{variant}"
+
+
+def variant_of(name: str) -> tuple[str, str] | None:
+    """``fog-strong@clean-stereo`` -> (``fog-strong``, ``clean-stereo``); None for a plain condition or an unknown
+    variant."""
+    condition, sep, variant = str(name).partition(VARIANT_SEPARATOR)
+    return (condition, variant) if sep and variant in ATTRIBUTION_VARIANTS else None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -87,9 +108,12 @@ class Layout:
         return self.external / condition / f"{name}{suffix}"
 
     @staticmethod
-    def checkpoint_stage(model: str, seed: int | None) -> str:
-        """The DVC stage that writes a checkpoint: ``train@<model>-<S>`` or ``reference@<model>``."""
-        return f"reference@{model}" if seed is None else f"train@{model}-{seed}"
+    def checkpoint_stage(model: str, seed: int | None, extra: bool = False) -> str:
+        """The DVC stage that writes a checkpoint: ``train@<model>-<S>``, ``train_extra@<model>-<S>`` for a seed of
+        ``train.extra_seeds`` (``extra``) or ``reference@<model>``."""
+        if seed is None:
+            return f"reference@{model}"
+        return f"{'train_extra' if extra else 'train'}@{model}-{seed}"
 
     @staticmethod
     def calibrator_stage(seed: int) -> str:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from reliocc.imports import ROOT
-from reliocc.layout import Layout
+from reliocc.layout import ATTRIBUTION_VARIANTS, Layout, variant_name
 
 
 def stage_outs() -> dict[str, list[str]]:
@@ -24,7 +24,7 @@ L = Layout()
 
 def expected(stage: str) -> list[Path] | None:
     kind, _, item = stage.partition("@")
-    if kind == "train":
+    if kind in ("train", "train_extra"):
         model, _, seed = item.rpartition("-")
         return [L.checkpoint(model, int(seed)), L.train_log(model, int(seed))]
     if kind == "reference":
@@ -33,6 +33,9 @@ def expected(stage: str) -> list[Path] | None:
         return [L.offline(int(item)), L.calibration_log_folder(int(item))]
     if kind == "evaluate":
         return [L.results("metrics", item), L.results("samples", item), L.results("states", item)]
+    if kind == "attribution":
+        names = [variant_name(item, v) for v in ATTRIBUTION_VARIANTS]
+        return [*(L.results("metrics", n) for n in names), *(L.results("states", n) for n in names)]
     if kind == "condition":
         return [L.condition(item), Path("reports/stereo") / f"{item}.json"]
     if kind == "data":
@@ -52,6 +55,7 @@ def test_stage_outputs_are_the_layouts(stage: str) -> None:
 
 def test_the_layout_names_the_stage_of_each_artifact() -> None:
     assert L.checkpoint("baseline", 0) == Path("models/seed0/baseline.pt") and L.checkpoint_stage("baseline", 0) in OUTS
+    assert L.checkpoint_stage("reliocc", 2, extra=True) in OUTS  # params.yaml: train.extra_seeds
     assert L.checkpoint("prior", None) == Path("models/reference/prior.pt") and L.checkpoint_stage("prior", None) in OUTS
     assert L.calibrator("temps", 0) == Path("models/seed0/offline/temps.pt") and L.calibrator_stage(0) in OUTS
     assert L.result("states", "fog-strong", "reliocc", 0) == Path("artifacts/states/fog-strong/seed0/reliocc.npz")

@@ -237,16 +237,25 @@ class MarginParams(StrictModel):
 
 
 class AttributionParams(StrictModel):
-    """``report.attribution``: the models evaluated on the attribution variants of every condition of ``severity``
-    (``<condition>@clean-stereo``, ``<condition>@clean-images``); the report expects and reads them."""
+    """``report.attribution``: the models evaluated on the attribution variants (``<condition>@clean-stereo``,
+    ``<condition>@clean-images``: stage ``attribution@<condition>``) of each of ``conditions``; the report expects
+    and reads them."""
 
     models: list[str]
-    severity: str
+    conditions: list[str]
 
     @field_validator("models")
     @classmethod
     def _models(cls, names: list[str], info: ValidationInfo) -> list[str]:
         evaluated = list(((info.context or {}).get("tree", {}).get("evaluate") or {}).get("models") or [])
+        return _check_names(names, evaluated) if evaluated else names
+
+    @field_validator("conditions")
+    @classmethod
+    def _conditions(cls, names: list[str], info: ValidationInfo) -> list[str]:
+        if CLEAN in names:
+            raise ValueError(f"{CLEAN!r} has no attribution variants (nothing in it is corrupted)")
+        evaluated = list(((info.context or {}).get("tree", {}).get("evaluate") or {}).get("conditions") or {})
         return _check_names(names, evaluated) if evaluated else names
 
 
@@ -268,10 +277,6 @@ class ReportParams(StrictModel):
             if name not in MARGIN_METRICS:
                 raise _unknown(name, MARGIN_METRICS)
         return margins
-
-    def attribution_conditions(self, conditions: list[str]) -> list[str]:
-        """The conditions of ``conditions`` (``evaluate.conditions``) of ``attribution.severity``."""
-        return [c for c in conditions if c != CLEAN and parse_condition(c)[1] == self.attribution.severity]
 
     @field_validator("map_condition")
     @classmethod

@@ -22,7 +22,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from reliocc.report.catalog import CLEAN, CLEAN_IMAGES, CLEAN_STEREO, METRICS, PAPER_COLUMNS, condition_order, variant_name
+from reliocc.layout import CLEAN_IMAGES, CLEAN_STEREO, variant_name
+from reliocc.report.catalog import CLEAN, METRICS, PAPER_COLUMNS, condition_order
 from reliocc.report.estimates import WORSE, Difference, subtract
 from reliocc.report.verdicts import Judge
 

@@ -30,7 +30,7 @@ from reliocc.report.seeds import SeedPlan
 from reliocc.seeds import seed_folder
 from reliocc.report.summary import build_summary, standard_comparisons
 from reliocc.report.verdicts import BootstrapJudge
-from reliocc.report.catalog import ATTRIBUTION_VARIANTS, variant_name
+from reliocc.layout import ATTRIBUTION_VARIANTS, variant_name
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 HEADLINE_DIR = "headline"

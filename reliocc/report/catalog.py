@@ -94,26 +94,6 @@ PRR_NOT_COMPARABLE: dict[str, str] = {
 """Methods whose PRR is shown but never bolded, ranked best or compared with the others' (why)."""
 PRR_COLUMNS = ("prr_sem", "prr_geo", "prr_sem_occupied", "prr_sem_sigma", "prr_geo_sigma")
 
-CLEAN_STEREO = "clean-stereo"
-"""Attribution variant: the condition's corrupted images with the clean stereo depth."""
-CLEAN_IMAGES = "clean-images"
-"""Attribution variant: the clean images with the condition's (corrupted) stereo depth."""
-ATTRIBUTION_VARIANTS = (CLEAN_STEREO, CLEAN_IMAGES)
-VARIANT_SEPARATOR = "@"
-
-
-def variant_name(condition: str, variant: str) -> str:
-    """``fog-strong`` + ``clean-stereo`` -> ``fog-strong@clean-stereo`` (a folder of the metrics and states trees)."""
-    return f"{condition}{VARIANT_SEPARATOR}{variant}"
-
-
-def variant_of(name: str) -> tuple[str, str] | None:
-    """``fog-strong@clean-stereo`` -> (``fog-strong``, ``clean-stereo``); None for a plain condition or an unknown
-    variant."""
-    condition, sep, variant = str(name).partition(VARIANT_SEPARATOR)
-    return (condition, variant) if sep and variant in ATTRIBUTION_VARIANTS else None
-
-
 def prr_comparable(model: str, metric: str) -> bool:
     """False for a PRR column of a method of :data:`PRR_NOT_COMPARABLE`."""
     return not (metric in PRR_COLUMNS and model in PRR_NOT_COMPARABLE)

@@ -30,7 +30,8 @@ import numpy as np
 
 from corruptions.registry import CLEAN
 from reliocc.errors import DataFormatError
-from reliocc.report.catalog import SCALAR_METRICS, Roles, is_condition, variant_of
+from reliocc.layout import variant_of
+from reliocc.report.catalog import SCALAR_METRICS, Roles, is_condition
 from reliocc.report.seeds import SeedPlan, assign_seeds, condition_files, first_seed, log_files, mean_record, seed_of
 
 TRAIN_BOOKKEEPING_COLUMNS = ("epoch", "lr", "wall_time_s")

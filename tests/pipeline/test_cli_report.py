@@ -60,14 +60,16 @@ def test_report_params_validation() -> None:
     good = dict(figure_dpi=110, map_samples=2, map_condition="fog-strong", intervals={"level": 0.95},
                 families={"secondary": ["claim", "robustness"]},
                 non_inferiority={"iou": {"margin": 0.007, "scale": "absolute"}, "miou": {"margin": 0.05, "scale": "relative"}},
-                attribution={"models": ["baseline", "reliocc"], "severity": "strong"})
+                attribution={"models": ["baseline", "reliocc"], "conditions": ["fog-strong"]})
     assert ReportParams(**good).map_condition == "fog-strong"
-    assert ReportParams(**good).attribution_conditions(["clean", "fog-weak", "fog-strong"]) == ["fog-strong"]
+    assert ReportParams(**good).attribution.conditions == ["fog-strong"]
     for key, value in [("map_condition", "foggy"), ("figure_dpi", 0), ("map_samples", -1),
                        ("intervals", {"level": 1.0}), ("families", {"secondary": ["robust"]}),
                        ("non_inferiority", {"prr_sem": {"margin": 0.01, "scale": "absolute"}}),
                        ("non_inferiority", {"iou": {"margin": 0.01, "scale": "percent"}}),
-                       ("non_inferiority", {"iou": {"margin": 0.0, "scale": "absolute"}})]:
+                       ("non_inferiority", {"iou": {"margin": 0.0, "scale": "absolute"}}),
+                       ("attribution", {"models": ["baseline"], "conditions": ["clean"]}),
+                       ("attribution", {"models": ["baseline"], "severity": "strong"})]:
         with pytest.raises(ValidationError, match=key):
             ReportParams(**{**good, key: value})
     with pytest.raises(ValidationError, match="extra"):

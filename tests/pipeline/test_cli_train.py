@@ -233,3 +233,53 @@ def test_torchrun_two_ranks(tiny_data: Path, trained: Path, tmp_path: Path) -> N
     assert (tmp_path / "models/seed0/reliocc.pt").is_file()
     assert read_checkpoint(tmp_path / "models/seed0/reliocc.pt")["extra"]["world_size"] == 2
     assert done.stdout.count("reliocc: ") == 1  # rank 0 alone reports and writes
+
+
+@pytest.mark.slow
+def test_extra_seeds_and_attribution_variants_are_evaluated_where_the_layout_says(
+        tiny_data: Path, trained: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from reliocc.report.inputs import gather_inputs
+    from reliocc.report.catalog import Roles
+
+    project = tmp_path / "project"
+    (project / "data").mkdir(parents=True)
+    (project / "data" / "dataset").symlink_to(tiny_data)
+    (project / "models" / "seed1").mkdir(parents=True)
+    for folder in ("seed0", "reference"):
+        (project / "models" / folder).symlink_to(trained / "models" / folder)
+    (project / "models" / "seed1" / "baseline.pt").symlink_to(trained / "models/seed0/baseline.pt")  # stands for seed 1
+    for condition in ("clean", "fog-strong"):
+        made = invoke("corrupt", "dataset", "--params", TINY, "--condition", condition, "--data", tiny_data,
+                      "--out", project / "data" / "conditions" / condition)
+        assert made.exit_code == 0, made.output
+    monkeypatch.chdir(project)
+    common = ["--params", TINY, "--set", "evaluate.models=[baseline, mcd]", "--set", "evaluate.calibrators=[]",
+              "--set", "report.attribution.models=[baseline]"]
+    extra = invoke("evaluate", "condition", "--condition", "fog-strong", *common,
+                   "--set", "train.extra_seeds={models: [baseline], seeds: [1]}")
+    assert extra.exit_code == 0, extra.output
+    metrics = project / "reports" / "metrics"
+    assert sorted(str(p.relative_to(metrics)) for p in metrics.rglob("*.json")) == [
+        "fog-strong/seed0/baseline.json", "fog-strong/seed0/mcd.json", "fog-strong/seed1/baseline.json"]
+    missing = invoke("evaluate", "condition", "--condition", "fog-strong", *common,
+                     "--set", "train.extra_seeds={models: [mcd], seeds: [1]}")
+    assert missing.exit_code == 1 and "seed1/mcd.pt" in missing.output and "train_extra@mcd-1" in missing.output
+    for variant in ("clean-stereo", "clean-images"):
+        result = invoke("evaluate", "condition", "--condition", "fog-strong", "--variant", variant, *common)
+        assert result.exit_code == 0, result.output
+        assert f"fog-strong@{variant}: 1 evaluated" in result.output
+    written = sorted(str(p.relative_to(project)) for p in project.rglob("*@*/**/*") if p.is_file())
+    assert written == ["artifacts/states/fog-strong@clean-images/seed0/baseline.npz",
+                       "artifacts/states/fog-strong@clean-stereo/seed0/baseline.npz",
+                       "reports/metrics/fog-strong@clean-images/seed0/baseline.json",
+                       "reports/metrics/fog-strong@clean-stereo/seed0/baseline.json"]  # no samples, only the models asked
+    runs = {v: json.loads((metrics / f"fog-strong@{v}" / "seed0" / "baseline.json").read_text())
+            for v in ("clean-stereo", "clean-images")}
+    assert {r["condition"] for r in runs.values()} == {"fog-strong@clean-stereo", "fog-strong@clean-images"}
+    assert runs["clean-stereo"]["run"]["fingerprint"] != runs["clean-images"]["run"]["fingerprint"]
+    inputs = gather_inputs(metrics, roles=Roles(online=("baseline", "mcd")), conditions=("fog-strong",))
+    assert set(inputs.variants) == {("baseline", "fog-strong@clean-stereo"), ("baseline", "fog-strong@clean-images")}
+    for bad, says in ((["--variant", "dry"], "--variant 'dry'"),
+                      (["--variant", "clean-stereo", "--set", "report.attribution.conditions=[]"], "report.attribution")):
+        result = invoke("evaluate", "condition", "--condition", "fog-strong", *common, *bad)
+        assert result.exit_code == 1 and says in result.output and result.output.count("\n") == 1, result.output

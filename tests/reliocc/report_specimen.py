@@ -93,7 +93,7 @@ depth) loses this share of it, ``<c>@clean-images`` (clean images, corrupted dep
 
 
 def _strength(condition: str) -> float:
-    from reliocc.report.catalog import CLEAN_STEREO, variant_of
+    from reliocc.layout import CLEAN_STEREO, variant_of
 
     variant = variant_of(condition)
     if variant is not None:
