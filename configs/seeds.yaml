@@ -3,6 +3,7 @@
 # calibrator, every condition evaluated, the report giving the mean and spread over seeds beside the bootstrap intervals.
 train:
   seeds: [0, 1, 2, 3, 4]
+  extra_seeds: {models: [], seeds: []}  # every model has the five seeds above
 evaluate:
   models: [baseline, reliocc]
   calibrators: [temps, reliocc_cal]

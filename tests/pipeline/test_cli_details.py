@@ -31,6 +31,15 @@ def test_malformed_params_yaml_names_line_and_column(tmp_path: Path) -> None:
         load_params(TINY, ["data.window=[4"], data=DataParams)
 
 
+def test_a_key_written_twice_is_refused_naming_its_line(tmp_path: Path) -> None:
+    text = TINY.read_text().replace("train:\n", "train:\n  epochs: 3\n", 1)  # tiny.yaml sets train.epochs below
+    bad = tmp_path / "params.yaml"
+    bad.write_text(text)
+    line = text.splitlines().index("  epochs: 1                 # one pass over the tiny train split (6 scans, 3 steps)") + 1
+    with pytest.raises(ParamsError, match=rf"^{bad}:{line}:\d+: not valid YAML: duplicate key 'epochs'"):
+        load_params(bad, data=DataParams)
+
+
 def test_sequence_ids_given_with_set_stay_strings() -> None:
     assert load_params(TINY, ["data.splits.train=00"], data=DataParams).data.splits.train == ["00"]
     assert load_params(TINY, ["data.splits.val=[08, 09]"], data=DataParams).data.splits.val == ["08", "09"]

@@ -19,11 +19,11 @@ def test_seeds_profile_changes_only_its_keys(tmp_path: Path) -> None:
     apply_overlay(REPO / "configs" / "seeds.yaml", target)
     before, after = (REPO / "params.yaml").read_text().splitlines(), target.read_text().splitlines()
     changed = [(a, b) for a, b in zip(before, after) if a != b]
-    assert len(before) == len(after) and len(changed) == 3  # seeds, models, calibrators: on their own lines
+    assert len(before) == len(after) and len(changed) == 4  # seeds, extra seeds, models, calibrators: on their own lines
     assert all(b.split("#")[1:] == a.split("#")[1:] for a, b in changed)  # their comments kept
     p = load_all(target)
     assert p.train.seeds == (0, 1, 2, 3, 4) and p.evaluate.models == ["baseline", "reliocc"]
-    assert p.evaluate.calibrators == ["temps", "reliocc_cal"]
+    assert p.evaluate.calibrators == ["temps", "reliocc_cal"] and p.train.seeds_of("reliocc") == (0, 1, 2, 3, 4)
 
 
 def test_unknown_key_is_one_line_and_nothing_is_written(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
