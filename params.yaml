@@ -201,7 +201,7 @@ models:
     diris:
       odir_lambda: 0.01         # off-diagonal W^2 penalty, / C(C-1): tiny next to the NLL (~0.1-1 nats) on 1e5-1e6 voxels, keeps rare-class rows near the identity
       odir_mu: 0.01             # bias b^2 penalty, / C: same reason
-    metac:
+    metac:                      # MetaC; also used by metac_keep (the same fit; rejected voxels keep the network's argmax)
       miscoverage: 0.05         # fraction of correctly classified voxels sent to the uniform (Meta-Cal's alpha)
       threshold_samples: 10000  # correct voxels that set the entropy threshold (Meta-Cal caps at 500 on CIFAR; the default calib split has 3e5 voxels)
       init_temperature: 1.0     # T before fitting
@@ -257,7 +257,7 @@ evaluate:
   # The frozen network the offline calibrators are fitted on (one of the models above).
   calibration_base: baseline
   # Offline calibrators fitted on the calib split on top of that frozen network (calibrate@ stages).
-  calibrators: [temps, diris, metac, depts, reliocc_cal, reliocc_cal_noaffine, reliocc_cal_scale, reliocc_cal_abs, reliocc_cal_rel]
+  calibrators: [temps, diris, metac, metac_keep, depts, reliocc_cal, reliocc_cal_noaffine, reliocc_cal_scale, reliocc_cal_abs, reliocc_cal_rel]
   # Condition name -> its corruption and severity, a level of the corruptions section. Each condition is its own
   # stage (condition@<name>, evaluate@<name>) depending on that level (corruptions.<corruption>.<severity>) and on
   # that corruption's module alone (corruptions/<corruption>.py): changing one level or one corruption's code

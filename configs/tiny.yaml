@@ -260,7 +260,7 @@ evaluate:
   # The frozen network the offline calibrators are fitted on (one of the models above).
   calibration_base: baseline
   # Offline calibrators fitted on the calib split on top of that frozen network (calibrate@ stages).
-  calibrators: [temps, metac, reliocc_cal]
+  calibrators: [temps, metac, metac_keep, reliocc_cal]
   # Condition name -> its corruption and severity, a level of the corruptions section. Each condition is its own
   # stage (condition@<name>, evaluate@<name>) depending on that level (corruptions.<corruption>.<severity>) and on
   # that corruption's module alone (corruptions/<corruption>.py): changing one level or one corruption's code

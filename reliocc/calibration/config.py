@@ -21,6 +21,7 @@ METHOD_SECTIONS: dict[str, str] = {
     "temps": "temps",
     "diris": "diris",
     "metac": "metac",
+    "metac_keep": "metac",
     "depts": "depts",
     "reliocc_cal": "reliocc_cal",
     "reliocc_cal_scale": "reliocc_cal",
@@ -30,7 +31,8 @@ METHOD_SECTIONS: dict[str, str] = {
 }
 """Every offline method, in the paper's table order (the ReliOcc ablations last) -> its section of
 ``models.offline``: the ablations share ``reliocc_cal``'s values and differ from it only in the loss
-terms their name switches off. ``reliocc.calibration.registry`` maps each name to its class."""
+terms their name switches off; ``metac_keep`` shares ``metac``'s (the same fit, the argmax kept at the
+rejected voxels). ``reliocc.calibration.registry`` maps each name to its class."""
 
 
 def _require(condition: bool, method: str, message: str) -> None:

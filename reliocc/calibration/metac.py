@@ -1,4 +1,5 @@
-"""Meta-calibration (MetaC, Ma & Blaschko 2021), miscoverage variant, for voxels.
+"""Meta-calibration (MetaC, Ma & Blaschko 2021), miscoverage variant, for voxels, and its
+argmax-keeping variant ``metac_keep``.
 
 1. Entropy threshold eta (nats): hold out n1 = min(#correct // 10, threshold_samples) (at least 1)
    correctly classified calib voxels, drawn with the generator; eta is the (1 - miscoverage)
@@ -10,6 +11,16 @@
 Rejected voxels therefore get confidence 1/C, and their argmax is class 0 (``EMPTY``, the first
 of equal maxima), as the paper does (it reports MetaC's accuracy drop), so ``preserves_argmax``
 is False. The entropy is that of the uncalibrated softmax.
+
+``metac_keep`` (``MetaCKeepArgmax``) is the same fit (the same threshold and temperature: it draws
+the stream of ``metac``) with one change at the rejected voxels: their distribution is the uniform
+one with its tie broken towards the network's argmax k*,
+
+    p_c = (1 - KEEP_MARGIN) / C + KEEP_MARGIN [c = k*],     KEEP_MARGIN = 2^-10,
+
+so the prediction is the network's (``preserves_argmax`` is True) and the top-1 confidence is
+1/C + KEEP_MARGIN (1 - 1/C) = 0.0509 for C = 20, the uniform's 1/C raised just enough that k*
+stays the strict maximum in float32 and float16. The accepted voxels get softmax(z / T), as MetaC.
 """
 
 from __future__ import annotations
@@ -26,6 +37,11 @@ from reliocc.calibration.scores import predictive_entropy
 from reliocc.calibration.temps import temperature_scale
 from reliocc.errors import ConfigError
 from reliocc.models.outputs import VoxelOutputs
+
+
+KEEP_MARGIN = 2.0 ** -10
+"""``metac_keep``: the probability a rejected voxel's argmax gets above the others (exact in float16 and
+float32, ~30 float16 steps at 1/20: the argmax survives any cast; the confidence moves by < 1e-3)."""
 
 
 def entropy_threshold(entropy: torch.Tensor, miscoverage: float) -> float:
@@ -96,3 +112,42 @@ class MetaCalibration(Calibrator):
 
     def fit_info(self) -> dict[str, float]:
         return {"temperature": float(self.temperature.detach())}
+
+
+def keep_argmax_uniform(logits: torch.Tensor, num_classes: int) -> torch.Tensor:
+    """(N, C) logits -> (N, C) the uniform distribution with its tie broken towards each row's argmax:
+    (1 - KEEP_MARGIN) / C everywhere, KEEP_MARGIN more at argmax(z) (first of equal maxima, as ``argmax``)."""
+    probs = torch.full(logits.shape, (1.0 - KEEP_MARGIN) / num_classes, dtype=torch.float32, device=logits.device)
+    return probs.scatter_add_(1, logits.argmax(dim=-1, keepdim=True),
+                              torch.full((logits.shape[0], 1), KEEP_MARGIN, dtype=torch.float32, device=logits.device))
+
+
+class MetaCKeepArgmax(MetaCalibration):
+    """MetaC that keeps the network's argmax: entropy below the threshold -> temperature scaling; above ->
+    the uniform distribution with the tie broken towards argmax(z) (``keep_argmax_uniform``).
+
+    Fitted exactly as ``metac`` (same section of ``models.offline``, same random stream): the same
+    threshold and temperature, so the two differ only in what a rejected voxel predicts.
+    """
+
+    name = "metac_keep"
+    fit_stream = "metac"
+
+    @property
+    def preserves_argmax(self) -> bool:
+        return True
+
+    def log_probs(self, logits, *, features=None, depth=None):  # type: ignore[override]
+        scaled = F.log_softmax(temperature_scale(logits, self.temperature), dim=-1)
+        kept = keep_argmax_uniform(logits, self.num_classes).log().to(scaled.dtype)
+        return torch.where(self.accepted(logits)[:, None], scaled, kept)
+
+    def forward(self, logits, *, features=None, depth=None):  # type: ignore[override]
+        """Calibrated probabilities; a rejected voxel gets ``keep_argmax_uniform`` of its logits."""
+        self._check_inputs(logits, features, depth)
+        probs = F.softmax(temperature_scale(logits, self.temperature), dim=-1)
+        rejected = (~self.accepted(logits)).nonzero().squeeze(1)
+        if rejected.numel():
+            probs.index_copy_(0, rejected, keep_argmax_uniform(logits.index_select(0, rejected), self.num_classes)
+                              .to(probs.dtype))
+        return probs

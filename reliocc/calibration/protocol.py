@@ -45,6 +45,9 @@ class Calibrator(nn.Module):
     needs_features: ClassVar[bool] = False
     needs_depth: ClassVar[bool] = False
     needs_head: ClassVar[bool] = False
+    fit_stream: ClassVar[str] = ""
+    """The named random stream its fit draws from, ``("calibrate", fit_stream)``; "" = its own ``name``
+    (``metac_keep`` draws ``metac``'s, so both get the same threshold and temperature)."""
 
     def __init__(self, *, num_classes: int, feature_dim: int, config: Any) -> None:
         super().__init__()

@@ -7,7 +7,7 @@ from typing import Any
 
 from reliocc.calibration.depts import DepthAwareScaling
 from reliocc.calibration.diris import DirichletScaling
-from reliocc.calibration.metac import MetaCalibration
+from reliocc.calibration.metac import MetaCalibration, MetaCKeepArgmax
 from reliocc.calibration.config import METHOD_SECTIONS
 from reliocc.calibration.protocol import Calibrator
 from reliocc.calibration.uncertainty_aware import (
@@ -27,6 +27,7 @@ CALIBRATORS: dict[str, type[Calibrator]] = {
         TemperatureScaling,
         DirichletScaling,
         MetaCalibration,
+        MetaCKeepArgmax,
         DepthAwareScaling,
         UncertaintyAwareCalibration,
         ScalingOnlyCalibration,

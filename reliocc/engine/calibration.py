@@ -107,7 +107,7 @@ def calibrate_to_files(
         report = fit_calibrator(
             calibrator, outputs, head=head, epochs=fit.steps, max_steps=fit.steps, lr=fit.lr,
             batch_size=fit.batch_size, weight_decay=fit.weight_decay, log_every=fit.log_every,
-            generator=torch_generator(fit.seed, "calibrate", name, device=device),
+            generator=torch_generator(fit.seed, "calibrate", calibrator.fit_stream or name, device=device),
         )
         after = calibration_scores(outputs, calibrator, bins=ece_bins)
         fitted = report.to_dict()

@@ -78,7 +78,7 @@ def effective_inverse_temperature(cal, outputs: VoxelOutputs) -> torch.Tensor:
     with torch.no_grad():
         if cal.name == "temps":
             return 1.0 / cal.temperature.expand(len(outputs))
-        if cal.name == "metac":
+        if cal.name in ("metac", "metac_keep"):
             return 1.0 / cal.temperature.expand(len(outputs))
         if cal.name == "depts":
             return 1.0 / cal.temperature(outputs.logits, outputs.depth)
@@ -91,7 +91,7 @@ def effective_inverse_temperature(cal, outputs: VoxelOutputs) -> torch.Tensor:
 @pytest.mark.parametrize("method", METHODS)
 def test_recovers_known_temperature(method: str, data) -> None:
     outputs, head, true_probs = data
-    scalar = method in ("temps", "metac", "depts")
+    scalar = method in ("temps", "metac", "metac_keep", "depts")
     # A scalar temperature is cheap to fit: give it the steps Adam needs to settle (its step shrinks
     # near the optimum), and hold it to 3 %.
     temperature_only = scalar or method == "reliocc_cal_noaffine"  # T alone moves ~lr per step: give it the steps
@@ -107,7 +107,7 @@ def test_recovers_known_temperature(method: str, data) -> None:
     assert float(inverse.mean()) == pytest.approx(1.0 / T_TRUE, rel=tolerance)
     if method == "depts":  # the same product alpha(d) T at every depth
         assert float(inverse.std() / inverse.mean()) < 0.05
-    accepted = cal.accepted(outputs.logits) if method == "metac" else torch.ones(len(outputs), dtype=torch.bool)
+    accepted = cal.accepted(outputs.logits) if method.startswith("metac") else torch.ones(len(outputs), dtype=torch.bool)
     fitted = nll(probs[accepted], outputs.labels[accepted])
     truth = nll(true_probs[accepted], outputs.labels[accepted])
     raw = nll(outputs.logits[accepted].softmax(-1), outputs.labels[accepted])
@@ -131,7 +131,7 @@ def test_unfitted_calibrator_is_the_softmax(method: str, data) -> None:
 
 # ---------------------------------------------------------------------- argmax
 EXPECTED_PRESERVES = {
-    "temps": True, "diris": False, "metac": False, "depts": True,
+    "temps": True, "diris": False, "metac": False, "metac_keep": True, "depts": True,
     "reliocc_cal": False, "reliocc_cal_scale": False, "reliocc_cal_abs": False, "reliocc_cal_rel": False,
     "reliocc_cal_noaffine": True,
 }
@@ -144,7 +144,7 @@ def test_preserves_argmax_flag(method: str) -> None:
         assert build_calibrator(method, config(method, affine=False), C, D).preserves_argmax is True
 
 
-@pytest.mark.parametrize(("method", "changes"), [("temps", {}), ("depts", {}), ("reliocc_cal", {"affine": False}),
+@pytest.mark.parametrize(("method", "changes"), [("temps", {}), ("metac_keep", {}), ("depts", {}), ("reliocc_cal", {"affine": False}),
                                                  ("reliocc_cal_scale", {"affine": False})])
 def test_argmax_unchanged_for_methods_that_claim_it(method: str, changes: dict, data) -> None:
     outputs, head, _ = data

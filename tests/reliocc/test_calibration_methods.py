@@ -15,7 +15,7 @@ from torch import nn
 from reliocc.calibration.config import MIN_DEPTH_SCALE, MIN_TEMPERATURE, OfflineConfigs
 from reliocc.calibration.diris import odir_penalty
 from reliocc.calibration.fitting import fit_calibrator
-from reliocc.calibration.metac import entropy_threshold
+from reliocc.calibration.metac import KEEP_MARGIN, entropy_threshold
 from reliocc.calibration.registry import CONFIG_SECTIONS, build_calibrator
 from reliocc.calibration.scores import calibration_scores, predictive_entropy
 from reliocc.losses.uncertainty import absolute_uncertainty_loss, mix_pairs, relative_uncertainty_loss
@@ -133,6 +133,48 @@ def test_metac_rejects_to_uniform_and_empty() -> None:
     torch.testing.assert_close(probs[accepted], expected)
     # Accepted voxels keep their prediction; rejected ones all become empty.
     assert torch.equal(probs[accepted].argmax(-1), outputs.logits[accepted].argmax(-1))
+
+
+def test_metac_keep_is_metac_with_the_argmax_kept() -> None:
+    """Same threshold and temperature as MetaC from the same stream; accepted voxels identical; rejected ones the
+    uniform distribution with the tie broken towards the network's argmax: confidence 1/C + margin (1 - 1/C)."""
+    outputs = _entropy_outputs()
+    fitted = {}
+    for name in ("metac", "metac_keep"):
+        cal = build_calibrator(name, config(name), C, D)
+        fit_calibrator(cal, outputs, epochs=1, lr=1e-2, batch_size=500, generator=torch.Generator().manual_seed(3))
+        fitted[name] = cal
+    metac, keep = fitted["metac"], fitted["metac_keep"]
+    assert keep.fit_stream == "metac" and CONFIG_SECTIONS["metac_keep"] == "metac"
+    assert float(keep.threshold) == float(metac.threshold) and float(keep.temperature.detach()) == float(metac.temperature.detach())
+    with torch.no_grad():
+        p_metac, p_keep = metac(outputs.logits), keep(outputs.logits)
+        log_p = keep.log_probs(outputs.logits)
+    rejected = ~keep.accepted(outputs.logits)
+    assert 0 < int(rejected.sum()) < len(outputs)
+    assert torch.equal(p_keep[~rejected], p_metac[~rejected])
+    top = outputs.logits.argmax(-1)
+    assert torch.equal(p_keep.argmax(-1), top)  # every voxel, rejected ones included
+    rows = p_keep[rejected].double()
+    others = rows.scatter(1, top[rejected][:, None], math.nan)
+    torch.testing.assert_close(rows.max(-1).values, torch.full((len(rows),), 1 / C + KEEP_MARGIN * (1 - 1 / C), dtype=torch.double))
+    torch.testing.assert_close(others.nan_to_num(-1).max(-1).values, torch.full((len(rows),), (1 - KEEP_MARGIN) / C, dtype=torch.double))
+    assert float(others.nan_to_num(1).min()) == float(others.nan_to_num(-1).max())  # the others: all equal
+    torch.testing.assert_close(rows.sum(-1), torch.ones(len(rows), dtype=torch.double))
+    torch.testing.assert_close(log_p.exp(), p_keep)
+    # The margin survives float16: the saved confidence and any half-precision copy keep the argmax.
+    assert torch.equal(p_keep[rejected].half().argmax(-1), top[rejected])
+
+
+def test_metac_keep_breaks_ties_of_the_logits_as_argmax_does() -> None:
+    """A rejected voxel whose logits tie keeps the first of the equal maxima, as ``argmax`` of the logits does."""
+    logits = torch.zeros(2, C)
+    logits[0, [3, 7]] = 1e-3  # nearly uniform: rejected; argmax 3 (first of the tie)
+    cal = build_calibrator("metac_keep", config("metac_keep"), C, D)
+    with torch.no_grad():
+        cal.threshold.fill_(0.1)
+        probs = cal(logits)
+    assert probs.argmax(-1).tolist() == [3, 0] == logits.argmax(-1).tolist()
 
 
 def test_metac_without_correct_voxels_is_an_error() -> None:
