@@ -327,6 +327,7 @@ stages:
         - reliocc/engine/settings.py
         - reliocc/engine/train.py
         - reliocc/errors.py
+        - reliocc/layout.py
         - reliocc/losses/__init__.py
         - reliocc/losses/occupancy.py
         - reliocc/losses/uncertainty.py
@@ -452,6 +453,7 @@ stages:
         - pipeline/options.py
         - pipeline/params/__init__.py
         - pipeline/params/base.py
+        - pipeline/params/calibration.py
         - pipeline/params/data.py
         - pipeline/params/evaluation.py
         - pipeline/params/loading.py
@@ -465,6 +467,7 @@ stages:
         - models.online
         - train.seeds
         - evaluate
+        - calibrate.resamples  # clean: the resampled calibrators' heads (read, not used, by the other conditions)
       outs:
         - reports/metrics/${key}:
             cache: false
@@ -592,6 +595,7 @@ stages:
       - reliocc/engine/__init__.py
       - reliocc/engine/settings.py
       - reliocc/errors.py
+      - reliocc/layout.py
       - reliocc/losses/__init__.py
       - reliocc/losses/weights.py
       - reliocc/methods/__init__.py

@@ -247,6 +247,8 @@ calibrate:                  # fitting of every offline calibrator (network froze
   workers: 0                # DataLoader workers for that pass (results do not depend on it)
   threads: 2                # torch CPU threads of the frozen network's pass over the calib split
   fit_threads: 1            # torch CPU threads while fitting: ~1e3-voxel batches run fastest on one, immune to oversubscribed cores
+  resamples: 3              # every calibrator also fitted on 3 bootstrap resamples of the calib streets (same frozen pass): the report's spread of its ECE/PRR
+  resample_street_frames: 0 # streets resampled: 0 = a sequence each (the synthetic world); > 0 = blocks of this many frames (one long real sequence)
 
 # ---------------------------------------------------------------- evaluation and report (issue: pipeline)
 evaluate:

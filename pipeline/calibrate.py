@@ -7,7 +7,9 @@
 
 The network (``evaluate.calibration_base``) runs once over the calib split (never val); every
 method asked for (default: ``evaluate.calibrators``) is fitted on that one pass and written atomically. Each line printed gives the
-calib-split NLL and top-1 ECE before and after, and how many voxels changed their argmax.
+calib-split NLL and top-1 ECE before and after, and how many voxels changed their argmax. With
+``calibrate.resamples`` = R > 0 every method is also fitted on R bootstrap resamples of the calib streets
+(the same pass), written beside its file as ``resamples/<name>@r<k>.pt`` (``reliocc.layout.resample_file``).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
 from pipeline.params.calibration import CalibrateParams, ModelsParams
 from reliocc.calibration.config import METHOD_SECTIONS
+from reliocc.layout import resample_file
 
 app = typer.Typer()
 
@@ -88,6 +91,7 @@ def calibrate(
     names = chosen_methods(method, fit_all, p.evaluate.calibrators)
     paths = file_paths(names, out, out_dir, "out", ".pt") or {n: Path("models/offline") / f"{n}.pt" for n in names}
     logs = file_paths(names, log, log_dir, "log", ".csv")
+    resampled = {k: {n: resample_file(paths[n].parent, n, k, ".pt") for n in names} for k in range(p.calibrate.resamples)}
     base = p.evaluate.calibration_base
     torch.set_num_threads(p.calibrate.threads)
     dataset, fingerprint = open_split(data, CALIB_SPLIT, **p.data.sample_args(), stereo_root=stereo)
@@ -95,7 +99,8 @@ def calibrate(
         checkpoint, dataset, base_name=base, architecture=p.models.architecture, method=p.models.online[base],
         fingerprint=fingerprint, methods=paths, configs=p.models.offline, fit=p.calibrate.fit,
         ece_bins=p.evaluate.metrics.ece_bins, scans_per_batch=p.calibrate.scans_per_batch, workers=p.calibrate.workers,
-        fit_threads=p.calibrate.fit_threads, device=resolve_device(p.device), logs=logs,
+        fit_threads=p.calibrate.fit_threads, device=resolve_device(p.device), logs=logs, resampled=resampled,
+        street_frames=p.calibrate.resample_street_frames,
     )
     before = result.before
     typer.echo(f"frozen {base} on {result.num_scans} {CALIB_SPLIT} scans: {result.num_voxels} valid voxels in "
@@ -107,3 +112,10 @@ def calibrate(
         typer.echo(f"{name}: {fitted.meta['fit']['steps']} steps in {fitted.fit_wall_time_s:.1f} s ({info}); NLL "
                    f"{before['nll']:.4f} -> {after['nll']:.4f}, ECE {_percent(before['ece'])} -> {_percent(after['ece'])}, "
                    f"argmax changed {_percent(after['argmax_changed'])} -> {paths[name]}")
+    for k, fitted in result.resamples.items():
+        wall = sum(f.fit_wall_time_s for f in fitted.values())
+        record_timing("calibrate", f"resample{k}", wall)
+        ece = ", ".join(f"{n} {_percent(f.meta['after']['ece'])}" for n, f in fitted.items())
+        first = next(iter(fitted.values()))
+        typer.echo(f"resample {k}: streets {' '.join(result.resample_streets[k])} ({first.meta['num_voxels']} voxels): "
+                   f"{len(fitted)} fits in {wall:.1f} s; ECE after {ece} -> {resampled[k][next(iter(fitted))].parent}")

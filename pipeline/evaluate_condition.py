@@ -7,7 +7,9 @@ For every training seed S of ``train.seeds``: writes the metrics of every online
 ``evaluate.calibration_base``, one forward pass for all) and, under ``clean``, every reference of
 ``evaluate.references`` (no seed), with their samples and per-scan states (``evaluate.states``, for
 the report's bootstrap intervals), where ``reliocc.layout`` puts them
-(``reports/metrics/<K>/seed<S>/<head>.json``, ...). The condition's frames and stereo depth
+(``reports/metrics/<K>/seed<S>/<head>.json``, ...); under ``clean`` also every calibrator's fits on the
+``calibrate.resamples`` bootstrap resamples of the calib streets (heads ``<name>@r<k>``, metrics only, in
+``.../seed<S>/resamples/``; files of other resamples there are removed). The condition's frames and stereo depth
 (``data/conditions/<K>``) are decoded once for all. A result whose fingerprint (checkpoint, inputs,
 settings, the code evaluation reaches) matches its existing file is kept as it is (``--recompute``
 evaluates everything again): when one model changes, the others are not evaluated again.
@@ -24,6 +26,7 @@ import typer
 from pipeline.display import print_metrics_table
 from pipeline.options import ParamsPath, SetOverrides, load, record_timing, reports_errors, resolve_device
 from pipeline.params import ParamsError
+from pipeline.params.calibration import CalibrateParams
 from pipeline.params.data import DataParams
 from pipeline.params.evaluation import EvaluateParams
 from pipeline.params.models import NetworkParams
@@ -45,11 +48,12 @@ def condition_command(
 
     from corruptions.naming import CLEAN
     from reliocc.data.dataset import open_split
-    from reliocc.engine.condition import Network, evaluate_condition, tree_digest
+    from reliocc.engine.condition import HeadFolders, Network, evaluate_condition, remove_other_heads, tree_digest
     from reliocc.engine.train import CachedSamples
-    from reliocc.layout import Layout
+    from reliocc.layout import Layout, parse_resample_head, resample_head
 
-    p = load(params, sets, device=str, data=DataParams, models=NetworkParams, train=TrainSettings, evaluate=EvaluateParams)
+    p = load(params, sets, device=str, data=DataParams, models=NetworkParams, train=TrainSettings, evaluate=EvaluateParams,
+             calibrate=CalibrateParams)
     e, layout = p.evaluate, Layout()
     if condition not in e.conditions:
         raise ParamsError(f"--condition {condition!r} is not in evaluate.conditions ({', '.join(e.conditions)})")
@@ -60,10 +64,16 @@ def condition_command(
     shared = {"condition": condition, "fingerprint": fingerprint, "inputs_digest": tree_digest(frames),
               "device": resolve_device(p.device), "reuse": not recompute}
     references = e.references if condition == CLEAN else []
+    resamples = range(p.calibrate.resamples if condition == CLEAN else 0)
+
+    def resampled(seed: int) -> dict[str, Path]:
+        return {resample_head(c, k): layout.resampled_calibrator(c, seed, k) for c in e.calibrators for k in resamples}
+
     wanted = [(layout.checkpoint(r, None), layout.checkpoint_stage(r, None)) for r in references]
     for seed in p.train.seeds:
         wanted += [(layout.checkpoint(m, seed), layout.checkpoint_stage(m, seed)) for m in e.models]
         wanted += [(layout.calibrator(c, seed), layout.calibrator_stage(seed)) for c in e.calibrators]
+        wanted += [(path, layout.calibrator_stage(seed)) for path in resampled(seed).values()]
     for path, stage in wanted:
         if not path.is_file():
             raise ParamsError(f"{path}: no such checkpoint; run `dvc repro {stage}` first")
@@ -77,18 +87,23 @@ def condition_command(
         runs.append((None, [Network(name=r, checkpoint=layout.checkpoint(r, None), method=p.models.method(r))
                             for r in references], {}))
     for seed, networks, calibrators in runs:
+        extra = resampled(seed) if seed is not None and calibrators else {}
+        folders = None if seed is None else HeadFolders(metrics=layout.resample_results("metrics", condition, seed))
         result = evaluate_condition(
             cached, networks=networks, calibration_base=e.calibration_base if calibrators else None, calibrators=calibrators,
             settings=e.evaluation_settings(p.train.seeds[0] if seed is None else seed, states=True),
             out_dir=layout.results("metrics", condition, seed), samples_dir=layout.results("samples", condition, seed),
-            states_dir=layout.results("states", condition, seed), **shared,
+            states_dir=layout.results("states", condition, seed), resampled=extra, resampled_folders=folders, **shared,
         )
+        if folders is not None:
+            remove_other_heads(folders, set(extra))
         prefix = "" if seed is None else f"{layout.results('metrics', condition, seed).name}/"
         status.update({prefix + head: s for head, s in result.status.items()})
         documents.update({prefix + head: d["metrics"] for head, d in result.documents.items()})
     wall = time.perf_counter() - start
     record_timing("evaluate", condition, wall, evaluated=len(documents), reused=len(status) - len(documents))
-    if documents:
-        print_metrics_table(documents, f"condition: {condition}")
+    shown = {head: d for head, d in documents.items() if parse_resample_head(head) is None}  # not the resamples' rows
+    if shown:
+        print_metrics_table(shown, f"condition: {condition}")
     typer.echo(f"{condition}: {len(documents)} evaluated, {len(status) - len(documents)} re-used (inputs unchanged) "
                f"on {len(dataset)} scans in {wall:.1f} s -> {layout.results('metrics', condition)}")

@@ -6,9 +6,12 @@
     models/seed<S>/<model>.pt             an online network of training seed S                stage train@<model>-<S>
     models/reference/<name>.pt            a reference predictor (no seed)                     stage reference@<name>
     models/seed<S>/offline/<name>.pt      an offline calibrator on seed S's base network      stage calibrate@<S>
+    models/seed<S>/offline/resamples/<name>@r<k>.pt   its fit on bootstrap resample k of the calib streets  stage calibrate@<S>
     reports/train/seed<S>/<model>.csv     a network's training log
     reports/calibration/seed<S>/<name>.csv  a calibrator's fitting curve
     reports/metrics/<K>/seed<S>/<head>.json   a head's metrics under K (references: no seed<S>/)  stage evaluate@K
+    reports/metrics/clean/seed<S>/resamples/<name>@r<k>.json   a resampled calibrator's (clean only, no samples
+                                          or states)                                           stage evaluate@clean
     artifacts/samples/<K>/..., artifacts/states/<K>/...   the same layout, .npz
     artifacts/predictions/<name>/<K>/     an external model's predictions under K         stage external@...
     reports/external/<K>/<name>.json      its metrics (and <name>.npz: its per-scan states)  stage external@...
@@ -24,10 +27,34 @@ from pathlib import Path
 
 from reliocc.seeds import seed_folder
 
-__all__ = ["Layout", "OFFLINE_FOLDER", "REFERENCE_FOLDER"]
+__all__ = ["Layout", "OFFLINE_FOLDER", "REFERENCE_FOLDER", "RESAMPLES_FOLDER", "parse_resample_head", "resample_file",
+           "resample_head"]
 
 REFERENCE_FOLDER = "reference"
 OFFLINE_FOLDER = "offline"
+RESAMPLES_FOLDER = "resamples"
+"""The folder, beside a seed's calibrators and their clean metrics, of their fits on bootstrap resamples."""
+_RESAMPLE_MARK = "@r"
+
+
+def resample_head(name: str, resample: int) -> str:
+    """``temps@r2``: calibrator ``name`` fitted on bootstrap resample ``resample`` of the calib streets."""
+    if isinstance(resample, bool) or not isinstance(resample, int) or resample < 0:
+        raise ValueError(f"a resample index is an integer >= 0, got {resample!r}")
+    return f"{name}{_RESAMPLE_MARK}{resample}"
+
+
+def parse_resample_head(head: str) -> tuple[str, int] | None:
+    """``temps@r2`` -> (``temps``, 2); None for any other name."""
+    name, mark, digits = head.rpartition(_RESAMPLE_MARK)
+    if not mark or not name or not digits.isdigit() or resample_head(name, int(digits)) != head:
+        return None
+    return name, int(digits)
+
+
+def resample_file(folder: Path, name: str, resample: int, suffix: str) -> Path:
+    """``<folder>/resamples/<name>@r<k><suffix>``: a resampled calibrator's file beside its single fit's folder."""
+    return Path(folder) / RESAMPLES_FOLDER / f"{resample_head(name, resample)}{suffix}"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -61,6 +88,14 @@ class Layout:
 
     def offline(self, seed: int) -> Path:
         return self.models / seed_folder(seed) / OFFLINE_FOLDER
+
+    def resampled_calibrator(self, name: str, seed: int, resample: int) -> Path:
+        """``models/seed<S>/offline/resamples/<name>@r<k>.pt``: the calibrator fitted on resample k (``calibrate@S``)."""
+        return resample_file(self.offline(seed), name, resample, ".pt")
+
+    def resample_results(self, kind: str, condition: str, seed: int) -> Path:
+        """``reports/metrics/<K>/seed<S>/resamples`` (``kind`` ``metrics``): the resampled calibrators' results."""
+        return self.results(kind, condition, seed) / RESAMPLES_FOLDER
 
     def train_log(self, model: str, seed: int) -> Path:
         return self.train_logs / seed_folder(seed) / f"{model}.csv"

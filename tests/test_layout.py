@@ -54,5 +54,8 @@ def test_the_layout_names_the_stage_of_each_artifact() -> None:
     assert L.checkpoint("baseline", 0) == Path("models/seed0/baseline.pt") and L.checkpoint_stage("baseline", 0) in OUTS
     assert L.checkpoint("prior", None) == Path("models/reference/prior.pt") and L.checkpoint_stage("prior", None) in OUTS
     assert L.calibrator("temps", 0) == Path("models/seed0/offline/temps.pt") and L.calibrator_stage(0) in OUTS
+    # The resampled fits live inside the calibrate@S output folder, their clean results inside evaluate@clean's.
+    assert L.resampled_calibrator("temps", 0, 2).is_relative_to(L.offline(0))
+    assert L.resample_results("metrics", "clean", 0).is_relative_to(L.results("metrics", "clean"))
     assert L.result("states", "fog-strong", "reliocc", 0) == Path("artifacts/states/fog-strong/seed0/reliocc.npz")
     assert L.result("metrics", "clean", "prior") == Path("reports/metrics/clean/prior.json")

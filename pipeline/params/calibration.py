@@ -20,3 +20,5 @@ class CalibrateParams(StrictModel):
     workers: int = Field(ge=0)          # DataLoader workers of that pass (results do not depend on it)
     threads: int = Field(ge=1)          # torch threads of that pass
     fit_threads: int = Field(ge=1)      # torch threads while fitting
+    resamples: int = Field(ge=0)        # bootstrap resamples of the calib streets each calibrator is also fitted on (0: none)
+    resample_street_frames: int = Field(ge=0)  # 0: a sequence is one street; > 0: blocks of this many frames are

@@ -11,6 +11,10 @@ calibrator) bytes, the condition's input files (``inputs_digest``), the data fin
 model's settings (test-time ones included), the evaluation settings, the source of the library code
 evaluation reaches (``code_digest``), and the torch version and device type. So when a DVC stage re-runs because one model changed, the
 others are not evaluated again, and a code change re-evaluates everything.
+
+``resampled`` calibrators (the fits on bootstrap resamples of the calib streets, heads ``<name>@r<k>``)
+are more heads on the calibration base, in the same forward pass, written to their own folders
+(``resampled_folders``: metrics, and states when given; never samples).
 """
 
 from __future__ import annotations
@@ -50,6 +54,20 @@ class Network:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class HeadFolders:
+    """Where one group of heads writes: ``metrics/<head>.json`` and, when given, ``samples/<head>.npz`` and
+    ``states/<head>.npz``."""
+
+    metrics: Path
+    samples: Path | None = None
+    states: Path | None = None
+
+    @property
+    def extra(self) -> list[Path]:
+        return [d for d in (self.samples, self.states) if d is not None]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class ConditionResult:
     """Per head: ``status`` "evaluated" or "re-used"; ``documents`` the metrics documents of those evaluated."""
 
@@ -83,10 +101,10 @@ def _fingerprint(**parts: Any) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def _stored(out_dir: Path, extra_dirs: list[Path], head: str) -> str | None:
+def _stored(folders: HeadFolders, head: str) -> str | None:
     """The fingerprint of ``head``'s existing result, when it is complete (document, samples, states)."""
-    path = out_dir / f"{head}.json"
-    if not path.is_file() or not all((folder / f"{head}.npz").is_file() for folder in extra_dirs):
+    path = folders.metrics / f"{head}.json"
+    if not path.is_file() or not all((folder / f"{head}.npz").is_file() for folder in folders.extra):
         return None
     try:
         return json.loads(path.read_text()).get("run", {}).get("fingerprint")
@@ -109,9 +127,11 @@ def evaluate_condition(
     samples_dir: Path | None,
     states_dir: Path | None = None,
     reuse: bool = True,
+    resampled: Mapping[str, Path] | None = None,
+    resampled_folders: HeadFolders | None = None,
 ) -> ConditionResult:
-    """Evaluate ``networks`` (and ``calibrators`` on ``calibration_base``) under ``condition``; pass
-    a ``CachedSamples`` to share the decoded frames (and stereo evidence) between calls.
+    """Evaluate ``networks`` (and ``calibrators`` and ``resampled`` calibrators on ``calibration_base``) under
+    ``condition``; pass a ``CachedSamples`` to share the decoded frames (and stereo evidence) between calls.
 
     Returns:
         {head: "evaluated" | "re-used"} for every head written, and the documents of those evaluated.
@@ -120,7 +140,10 @@ def evaluate_condition(
               "code": code_digest(), "torch": str(torch.__version__), "device": torch.device(device).type}
     if (states_dir is None) != (settings.state_prr_bins == 0):
         raise ConfigError("evaluate_condition: give states_dir exactly when settings.state_prr_bins > 0")
-    extra_dirs = [d for d in (samples_dir, states_dir) if d is not None]
+    main = HeadFolders(metrics=out_dir, samples=samples_dir, states=states_dir)
+    if resampled and resampled_folders is None:
+        raise ConfigError("evaluate_condition: give resampled_folders with resampled calibrators")
+    files = {**calibrators, **(resampled or {})}
     cached = dataset if isinstance(dataset, CachedSamples) else CachedSamples(dataset)  # decoded once for every model
     status: dict[str, str] = {}
     documents: dict[str, dict[str, Any]] = {}
@@ -129,9 +152,12 @@ def evaluate_condition(
         own = {"checkpoint": sha, "method": None if net.method.reference else net.method.to_dict(),
                "architecture": None if net.architecture is None else net.architecture.to_dict()}
         heads = {net.name: _fingerprint(**shared, **own)}
+        folders = {net.name: main}
         if net.name == calibration_base:
-            heads.update({cal: _fingerprint(**shared, **own, calibrator=file_sha256(path)) for cal, path in calibrators.items()})
-        todo = {h: f for h, f in heads.items() if not (reuse and _stored(out_dir, extra_dirs, h) == f)}
+            heads.update({cal: _fingerprint(**shared, **own, calibrator=file_sha256(path)) for cal, path in files.items()})
+            folders.update({cal: main for cal in calibrators})
+            folders.update({cal: resampled_folders for cal in (resampled or {})})  # type: ignore[misc]
+        todo = {h: f for h, f in heads.items() if not (reuse and _stored(folders[h], h) == f)}
         status.update({h: "re-used" for h in heads if h not in todo})
         if not todo:
             continue
@@ -141,16 +167,31 @@ def evaluate_condition(
             result = evaluate_checkpoint(
                 net.checkpoint, cached, name=net.name, architecture=net.architecture, method=net.method,
                 fingerprint=fingerprint, condition=condition, settings=settings, device=device,
-                calibrators={h: calibrators[h] for h in group if h != net.name}, with_samples=samples_dir is not None,
+                calibrators={h: files[h] for h in group if h != net.name}, with_samples=samples_dir is not None,
             )
             for head in (h for h in group if h in todo):
                 document = result.documents[head]
                 document["run"]["fingerprint"] = todo[head]
-                if samples_dir is not None:
-                    save_samples_npz(samples_dir / f"{head}.npz", result.samples[head])
-                if states_dir is not None:
-                    write_states(states_dir / f"{head}.npz", result.states[head])
-                write_json(out_dir / f"{head}.json", document)  # last: a document means its samples are there
+                where = folders[head]
+                if where.samples is not None:
+                    save_samples_npz(where.samples / f"{head}.npz", result.samples[head])
+                if where.states is not None:
+                    write_states(where.states / f"{head}.npz", result.states[head])
+                write_json(where.metrics / f"{head}.json", document)  # last: a document means its samples are there
                 status[head] = "evaluated"
                 documents[head] = document
     return ConditionResult(status=status, documents=documents)
+
+
+def remove_other_heads(folders: HeadFolders, heads: set[str]) -> list[Path]:
+    """Delete the result files in ``folders`` of heads not in ``heads`` (a resample no longer asked for: its
+    folder is persistent under DVC), and return them; a folder that does not exist is left alone."""
+    removed = []
+    for folder, suffix in ((folders.metrics, ".json"), (folders.samples, ".npz"), (folders.states, ".npz")):
+        if folder is None or not folder.is_dir():
+            continue
+        for path in sorted(folder.glob(f"*{suffix}")):
+            if path.is_file() and path.stem not in heads:
+                path.unlink()
+                removed.append(path)
+    return removed

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from reliocc.atomic import atomic_dir, atomic_file, write_json
 from reliocc.errors import DataFormatError
+from reliocc.report.calibrator_spread import calibrator_spread
 from reliocc.report.catalog import BASELINE, CLEAN, PROPOSED, Roles
 from reliocc.report.figures.calibration import rejection_figure, reliability_figure
 from reliocc.report.figures.maps import error_uncertainty_figure
@@ -240,6 +241,7 @@ def build_report(
                             missing=missing, provenance=provenance)
     missing = missing + stats.problems
     summary["missing"] = missing
+    summary["calibrator_spread"] = calibrator_spread(sources.metrics, settings.offline_methods, settings.seeds)
     write_json(out / "summary.json", summary)
     with atomic_dir(out / HEADLINE_DIR) as tmp:
         for name, values in headline_files(summary).items():
