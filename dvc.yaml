@@ -293,6 +293,86 @@ stages:
       outs:
         - models/reference/${item}.pt
 
+  # The LiDAR reference models of evaluate.lidar (the paper's Table 1: camera vs LiDAR), once per training seed: the
+  # scan's voxelised occupancy (voxels/FFFFFF.bin of data/dataset, no image, no stereo) through the LiDAR network,
+  # trained with the same objective and engine as the camera models; evaluated on clean only (evaluate@clean).
+  train_lidar:
+    matrix:
+      model: ${evaluate.lidar}
+      seed: ${train.seeds}
+    cmd: >-
+      reliocc train --params params.yaml --model ${item.model} --seed ${item.seed} --data data/dataset
+      --out models/seed${item.seed}/${item.model}.pt --log reports/train/seed${item.seed}/${item.model}.csv
+    deps:
+      - data/dataset/manifest.json
+      - reliocc/__init__.py
+      - reliocc/atomic.py
+      - reliocc/classes.py
+      - reliocc/data/__init__.py
+      - reliocc/data/camera.py
+      - reliocc/data/dataset.py
+      - reliocc/data/downsample.py
+      - reliocc/data/grid.py
+      - reliocc/data/manifest.py
+      - reliocc/data/semantickitti.py
+      - reliocc/data/synthetic/__init__.py
+      - reliocc/data/synthetic/config.py
+      - reliocc/engine/__init__.py
+      - reliocc/engine/infer.py
+      - reliocc/engine/logs.py
+      - reliocc/engine/settings.py
+      - reliocc/engine/train.py
+      - reliocc/engine/training.py
+      - reliocc/errors.py
+      - reliocc/layout.py
+      - reliocc/losses
+      - reliocc/methods
+      - reliocc/metrics/__init__.py
+      - reliocc/metrics/accumulators.py
+      - reliocc/metrics/binning.py
+      - reliocc/metrics/definitions.py
+      - reliocc/metrics/formulas.py
+      - reliocc/metrics/functional.py
+      - reliocc/metrics/results.py
+      - reliocc/metrics/scan_states.py
+      - reliocc/metrics/specs.py
+      - reliocc/metrics/statistics.py
+      - reliocc/metrics/validation.py
+      - reliocc/metrics/voxel_views.py
+      - reliocc/models
+      - reliocc/outputs.py
+      - reliocc/schema.py
+      - reliocc/seeds.py
+      - pipeline/__init__.py
+      - pipeline/cli.py
+      - pipeline/groups.py
+      - pipeline/options.py
+      - pipeline/params/__init__.py
+      - pipeline/params/base.py
+      - pipeline/params/data.py
+      - pipeline/params/loading.py
+      - pipeline/params/models.py
+      - pipeline/train.py
+    params:  # train.* but the seed list; no image, stereo or camera-architecture setting reaches it
+      - device
+      - data.grid_downsample
+      - models.online.${item.model}
+      - train.epochs
+      - train.lr
+      - train.final_lr_ratio
+      - train.weight_decay
+      - train.batch_size
+      - train.grad_clip
+      - train.workers
+      - train.threads
+      - train.cache_samples
+      - train.occupancy_loss
+      - train.val_every
+    outs:
+      - models/seed${item.seed}/${item.model}.pt
+      - reports/train/seed${item.seed}/${item.model}.csv:
+          cache: false
+
   # Every offline calibrator of evaluate.calibrators from one frozen pass of the calibration base
   # over the calib split (the ReliOcc ablations share the reliocc_cal section, so models.offline is
   # tracked whole anyway), once per training seed.

@@ -195,6 +195,7 @@ models:
     hau: {method: hau, weight: 1.0, samples: 2}     # Kendall's T-sample logit-noise loss, weight 1
     dul: {method: dul, weight: 1.0, kl_weight: 0.01}   # feature noise + KL; 0.01 as in DUL
     mcd: {method: mcd, dropout: 0.2, test_samples: 4}  # dropout on BEV output and v; K = 40 test passes (paper)
+    lidar: {method: lidar, voxel_channels: 4, bev_channels: 8, bev_blocks: 1, column_channels: 4, feature_dim: 8, norm_groups: 4, location_prior: true}  # LiDAR reference (Table 1): the scan's occupancy through the camera net's BEV trunk sizes; evaluate.lidar
   offline:                  # offline calibrators of the frozen baseline (docs/calibration.md), fitted on calib only
     temps:
       init_temperature: 1.0     # T before fitting: the uncalibrated softmax (Calib3D's TempS start)
@@ -257,6 +258,9 @@ evaluate:
   # temperature, MetaC's rejection, ReliOcc's uncertainty-aware one); clean and the strong level
   # of each corruption. 19 stages instead of 31.
   models: [baseline, reliocc, mcd]
+  # LiDAR reference models (models.online, method lidar: the scan's voxelised occupancy), trained like the camera
+  # models (stage train_lidar@<model>-<seed>) and evaluated on clean only: the paper's Table 1, camera vs LiDAR.
+  lidar: [lidar]
   # Trivial reference predictors, evaluated on clean data only.
   references: [empty, prior]
   # The frozen network the offline calibrators are fitted on (one of the models above).

@@ -5,7 +5,8 @@
 For every training seed S of ``train.seeds``: writes the metrics of every online model of
 ``evaluate.models``, every calibrator of ``evaluate.calibrators`` (on the frozen
 ``evaluate.calibration_base``, one forward pass for all) and, under ``clean``, every reference of
-``evaluate.references`` (no seed), with their samples and per-scan states (``evaluate.states``, for
+``evaluate.references`` (no seed) and every LiDAR model of ``evaluate.lidar`` (it reads the scan, so clean
+only; ``.../seed<S>/<model>.json`` like a camera model), with their samples and per-scan states (``evaluate.states``, for
 the report's bootstrap intervals), where ``reliocc.layout`` puts them
 (``reports/metrics/<K>/seed<S>/<head>.json``, ...); under ``clean`` also every calibrator's fits on the
 ``calibrate.resamples`` bootstrap resamples of the calib streets (heads ``<name>@r<k>``, metrics only, in
@@ -59,7 +60,12 @@ def condition_command(
         raise ParamsError(f"--condition {condition!r} is not in evaluate.conditions ({', '.join(e.conditions)})")
     torch.set_num_threads(e.threads)
     frames = layout.condition(condition)
-    dataset, fingerprint = open_split(layout.dataset, "val", **p.data.sample_args(), image_root=frames, stereo_root=frames)
+    lidar = e.lidar if condition == CLEAN else []  # the scan is not a camera: corruptions do not reach it
+    for name in lidar:
+        if p.models.method(name).sensor != "lidar":
+            raise ParamsError(f"evaluate.lidar: {name!r} does not read the LiDAR scan (models.online.{name}.method)")
+    dataset, fingerprint = open_split(layout.dataset, "val", **p.data.sample_args(), image_root=frames, stereo_root=frames,
+                                      with_scan=bool(lidar))
     cached = CachedSamples(dataset)
     shared = {"condition": condition, "fingerprint": fingerprint, "inputs_digest": tree_digest(frames),
               "device": resolve_device(p.device), "reuse": not recompute}
@@ -72,6 +78,7 @@ def condition_command(
     wanted = [(layout.checkpoint(r, None), layout.checkpoint_stage(r, None)) for r in references]
     for seed in p.train.seeds:
         wanted += [(layout.checkpoint(m, seed), layout.checkpoint_stage(m, seed)) for m in e.models]
+        wanted += [(layout.checkpoint(m, seed), layout.lidar_stage(m, seed)) for m in lidar]
         wanted += [(layout.calibrator(c, seed), layout.calibrator_stage(seed)) for c in e.calibrators]
         wanted += [(path, layout.calibrator_stage(seed)) for path in resampled(seed).values()]
     for path, stage in wanted:
@@ -81,7 +88,8 @@ def condition_command(
     status: dict[str, str] = {}
     documents: dict[str, dict] = {}
     runs = [(seed, [Network(name=m, checkpoint=layout.checkpoint(m, seed), architecture=p.models.architecture,
-                            method=p.models.method(m)) for m in e.models],
+                            method=p.models.method(m)) for m in e.models]
+             + [Network(name=m, checkpoint=layout.checkpoint(m, seed), method=p.models.method(m)) for m in lidar],
              {c: layout.calibrator(c, seed) for c in e.calibrators}) for seed in p.train.seeds]
     if references:
         runs.append((None, [Network(name=r, checkpoint=layout.checkpoint(r, None), method=p.models.method(r))

@@ -77,6 +77,7 @@ def report(
         offline_methods=tuple(cfg.evaluate.calibrators),
         references=tuple(cfg.evaluate.references),
         conditions=tuple(cfg.evaluate.conditions),
+        lidar_models=tuple(cfg.evaluate.lidar),
     )
     sources = ReportSources(metrics=metrics, train=train_logs, samples=samples, preview=preview, data=data, notes=notes,
                             timings=timings, calibration=calibration_logs, stereo=stereo, states=states)

@@ -6,7 +6,9 @@
 Under ``torchrun --nproc-per-node N`` (environment ``WORLD_SIZE`` > 1) it trains with DDP: gloo on
 the CPU, nccl on CUDA (one GPU per rank, ``cuda:LOCAL_RANK``); rank 0 writes the files. The
 reference predictors ``empty`` and ``prior`` are "trained" the same way (``prior`` counts the
-training labels per voxel) and then go through ``reliocc evaluate model`` like any network.
+training labels per voxel) and then go through ``reliocc evaluate model`` like any network. A LiDAR
+model (its method's ``sensor`` is ``lidar``, e.g. ``models.online.lidar``) reads each labelled frame's
+scan occupancy (``voxels/FFFFFF.bin``) instead of the cameras; it needs no ``--stereo``.
 """
 
 from __future__ import annotations
@@ -59,13 +61,15 @@ def train(
     world, local_rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("LOCAL_RANK", "0"))
     device = join_process_group(resolve_device(p.device), world, local_rank)
     torch.set_num_threads(p.train.threads)
-    dataset, fingerprint = open_split(data, "train", **p.data.sample_args(), stereo_root=stereo)
+    lidar = method.sensor == "lidar"
+    dataset, fingerprint = open_split(data, "train", **p.data.sample_args(), stereo_root=stereo, with_scan=lidar)
     after_epoch = None
     if not method.reference and p.train.val_every:
-        val, _ = open_split(data, "val", **p.data.sample_args(), image_root=val_images, stereo_root=val_stereo or stereo)
+        val, _ = open_split(data, "val", **p.data.sample_args(), image_root=val_images, stereo_root=val_stereo or stereo,
+                            with_scan=lidar)
         after_epoch = epoch_validation(val, every=p.train.val_every, batch_size=p.train.batch_size, device=device)
     result = train_to_files(
-        model, dataset, architecture=None if method.reference else p.models.architecture,
+        model, dataset, architecture=None if method.reference or lidar else p.models.architecture,
         method=method, settings=p.train, seed=seed,
         fingerprint=fingerprint, checkpoint=out, log=log,
         device=device, progress=progress_enabled(), after_epoch=after_epoch,

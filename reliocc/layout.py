@@ -4,6 +4,7 @@
     data/stereo/                          stereo depth of the train and calib frames          stage stereo
     data/conditions/<K>/                  a condition's val frames and their stereo depth     stage condition@K
     models/seed<S>/<model>.pt             an online network of training seed S                stage train@<model>-<S>
+                                          (a LiDAR model of evaluate.lidar)                   stage train_lidar@<model>-<S>
     models/reference/<name>.pt            a reference predictor (no seed)                     stage reference@<name>
     models/seed<S>/offline/<name>.pt      an offline calibrator on seed S's base network      stage calibrate@<S>
     models/seed<S>/offline/resamples/<name>@r<k>.pt   its fit on bootstrap resample k of the calib streets  stage calibrate@<S>
@@ -125,6 +126,11 @@ class Layout:
     def checkpoint_stage(model: str, seed: int | None) -> str:
         """The DVC stage that writes a checkpoint: ``train@<model>-<S>`` or ``reference@<model>``."""
         return f"reference@{model}" if seed is None else f"train@{model}-{seed}"
+
+    @staticmethod
+    def lidar_stage(model: str, seed: int) -> str:
+        """The DVC stage that trains a LiDAR model of ``evaluate.lidar``: ``train_lidar@<model>-<S>``."""
+        return f"train_lidar@{model}-{seed}"
 
     @staticmethod
     def calibrator_stage(seed: int) -> str:

@@ -27,6 +27,10 @@ def expected(stage: str) -> list[Path] | None:
     if kind == "train":
         model, _, seed = item.rpartition("-")
         return [L.checkpoint(model, int(seed)), L.train_log(model, int(seed))]
+    if kind == "train_lidar":
+        model, _, seed = item.rpartition("-")
+        assert L.lidar_stage(model, int(seed)) == stage
+        return [L.checkpoint(model, int(seed)), L.train_log(model, int(seed))]
     if kind == "reference":
         return [L.checkpoint(item, None)]
     if kind == "calibrate":
@@ -57,5 +61,6 @@ def test_the_layout_names_the_stage_of_each_artifact() -> None:
     # The resampled fits live inside the calibrate@S output folder, their clean results inside evaluate@clean's.
     assert L.resampled_calibrator("temps", 0, 2).is_relative_to(L.offline(0))
     assert L.resample_results("metrics", "clean", 0).is_relative_to(L.results("metrics", "clean"))
+    assert L.checkpoint("lidar", 0) == Path("models/seed0/lidar.pt") and L.lidar_stage("lidar", 0) in OUTS
     assert L.result("states", "fog-strong", "reliocc", 0) == Path("artifacts/states/fog-strong/seed0/reliocc.npz")
     assert L.result("metrics", "clean", "prior") == Path("reports/metrics/clean/prior.json")

@@ -23,6 +23,8 @@ from reliocc.engine.settings import EvaluationSettings
 from reliocc.engine.settings import EXTERNAL_PLACEHOLDERS as PLACEHOLDERS
 from reliocc.methods.references import REFERENCES
 
+LIDAR_METHOD = "lidar"
+"""The ``method`` of the LiDAR reference network (``reliocc.methods.lidar``): its models go in ``evaluate.lidar``."""
 NON_LEVEL_KEYS = ("seed", "backend")
 """Keys of the ``corruptions`` section that are not a corruption's severity mapping."""
 
@@ -102,6 +104,7 @@ class ExternalModel(StrictModel):
 
 class EvaluateParams(StrictModel):
     models: list[str]
+    lidar: list[str]  # LiDAR reference models (models.online entries whose method reads the scan): clean only
     references: list[str]
     calibration_base: str
     calibrators: list[str]
@@ -128,7 +131,8 @@ class EvaluateParams(StrictModel):
         if len(set(names)) != len(names):
             raise ValueError(f"a name is listed twice in {names}")
         evaluate = (info.context or {}).get("tree", {}).get("evaluate") or {}
-        taken = set(evaluate.get("models") or []) | set(evaluate.get("calibrators") or []) | set(REFERENCES)
+        taken = (set(evaluate.get("models") or []) | set(evaluate.get("lidar") or []) | set(evaluate.get("calibrators") or [])
+                 | set(REFERENCES))
         clash = sorted(set(names) & taken)
         if clash:
             raise ValueError(f"external model {clash[0]!r} has the name of a built-in model")
@@ -137,8 +141,26 @@ class EvaluateParams(StrictModel):
     @field_validator("models")
     @classmethod
     def _models(cls, names: list[str], info: ValidationInfo) -> list[str]:
-        online = list(((info.context or {}).get("tree", {}).get("models") or {}).get("online") or {})
-        return _check_names(names, online)
+        online = ((info.context or {}).get("tree", {}).get("models") or {}).get("online") or {}
+        for name in _check_names(names, list(online)):
+            if (online.get(name) or {}).get("method") == LIDAR_METHOD:
+                raise ValueError(f"{name!r} reads the LiDAR scan (method {LIDAR_METHOD}): list it in evaluate.lidar, "
+                                 "not in the camera models run under every condition")
+        return names
+
+    @field_validator("lidar")
+    @classmethod
+    def _lidar(cls, names: list[str], info: ValidationInfo) -> list[str]:
+        tree = (info.context or {}).get("tree", {})
+        online = ((tree.get("models") or {}).get("online") or {})
+        _check_names(names, list(online))
+        camera = set((tree.get("evaluate") or {}).get("models") or [])
+        for name in names:
+            if name in camera:
+                raise ValueError(f"{name!r} is in both models and lidar: a LiDAR model is evaluated on clean only")
+            if (online.get(name) or {}).get("method") != LIDAR_METHOD:
+                raise ValueError(f"{name!r}: a LiDAR model needs method {LIDAR_METHOD} (models.online.{name}.method)")
+        return names
 
     @field_validator("references")
     @classmethod

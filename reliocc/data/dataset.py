@@ -7,7 +7,10 @@ frames before the sequence's first repeat it), ``intrinsics`` (3, 3) of the resi
 ``labels`` (X, Y, Z) int64 on the model grid (255 = ignore), with ``with_depth`` ``depth``
 (T, H, W) metres along the ray (inf = sky; the rendered depth, an oracle for experiments) and with
 ``stereo_root`` ``stereo`` (T, H, W) metres along the ray from the stereo pair (inf = no depth;
-``reliocc stereo``). Images are resized with ``cv2.INTER_AREA`` and the intrinsics scaled with pixel
+``reliocc stereo``), and with ``with_scan`` ``scan`` (X, Y, Z) float32: the LiDAR scan's voxelised
+occupancy ``voxels/FFFFFF.bin`` on the model grid, each model voxel holding the fraction of its
+``grid_downsample``^3 stored voxels the scan occupies (``scan_occupancy``: > 0 is the any-occupied
+rule). Images are resized with ``cv2.INTER_AREA`` and the intrinsics scaled with pixel
 centres at integers; depth maps are resized by nearest neighbour (so inf stays inf). The
 ``evidence*`` fields stay None here: a caller that keeps samples may store a network's stereo
 evidence in them (``reliocc.engine.train.CachedSamples``), computed once instead of every epoch.
@@ -30,12 +33,23 @@ from reliocc.data.downsample import downsample_labels
 from reliocc.data.grid import VoxelGrid
 from reliocc.data.manifest import MANIFEST_NAME, data_fingerprint, grid_from_manifest, read_manifest, resolve_tree, splits_for
 from reliocc.data.semantickitti import (
-    Calib, frame_name, list_frames, list_labelled_frames, read_calib, read_depth, read_image, read_poses,
+    Calib, frame_name, list_frames, list_labelled_frames, read_bits, read_calib, read_depth, read_image, read_poses,
     read_voxels, sequence_dir, stereo_path,
 )
 from reliocc.errors import ConfigError, DataFormatError
 
-__all__ = ["Sample", "Batch", "collate_samples", "OccupancyDataset", "open_split"]
+__all__ = ["Sample", "Batch", "collate_samples", "OccupancyDataset", "open_split", "scan_occupancy"]
+
+
+def scan_occupancy(occupied: np.ndarray, factor: int) -> np.ndarray:
+    """(X, Y, Z) bool scan occupancy on the stored grid -> (X/f, Y/f, Z/f) float32: the fraction of each block's
+    f^3 voxels that are occupied (multiples of 1/f^3; > 0 wherever any is, the any-occupied rule)."""
+    occupied = np.asarray(occupied, dtype=bool)
+    if occupied.ndim != 3 or factor < 1 or any(n % factor for n in occupied.shape):
+        raise ConfigError(f"scan occupancy {occupied.shape} cannot be downsampled by {factor}")
+    x, y, z = (n // factor for n in occupied.shape)
+    blocks = occupied.reshape(x, factor, y, factor, z, factor)
+    return (np.count_nonzero(blocks, axis=(1, 3, 5)) / float(factor ** 3)).astype(np.float32)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -53,6 +67,7 @@ class Sample:
     evidence: torch.Tensor | None = None
     evidence_weights: torch.Tensor | None = None
     evidence_key: str | None = None
+    scan: torch.Tensor | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -70,6 +85,7 @@ class Batch:
     evidence: torch.Tensor | None = None
     evidence_weights: torch.Tensor | None = None
     evidence_key: str | None = None
+    scan: torch.Tensor | None = None
 
     def to(self, device: torch.device | str, non_blocking: bool = False) -> Batch:
         """The batch with every tensor on ``device``."""
@@ -87,7 +103,7 @@ def collate_samples(samples: list[Sample]) -> Batch:
     """Stack samples into a ``Batch`` (usable as a DataLoader ``collate_fn``)."""
     if not samples:
         raise ConfigError("collate_samples needs at least one sample")
-    for key in ("depth", "stereo"):
+    for key in ("depth", "stereo", "scan"):
         given = getattr(samples[0], key) is not None
         if any((getattr(s, key) is not None) != given for s in samples):
             raise ConfigError(f"collate_samples: either every sample has {key} or none has")
@@ -107,6 +123,7 @@ def collate_samples(samples: list[Sample]) -> Batch:
         evidence=torch.stack([s.evidence for s in samples]) if evidence else None,  # type: ignore[misc]
         evidence_weights=torch.stack([s.evidence_weights for s in samples]) if weights else None,  # type: ignore[misc]
         evidence_key=key if evidence else None,
+        scan=torch.stack([s.scan for s in samples]) if samples[0].scan is not None else None,  # type: ignore[misc]
     )
 
 
@@ -132,12 +149,13 @@ class OccupancyDataset(Dataset):
         grid: the stored voxel grid; ``None`` reads it from ``root/manifest.json`` when there is
             one, else SemanticKITTI's 256 x 256 x 32 at 0.2 m.
         cache_labels: keep each frame's model-grid labels in memory after the first read.
+        with_scan: also load the labelled frame's scan occupancy ``voxels/FFFFFF.bin`` (``Sample.scan``).
     """
 
     def __init__(self, root: str | os.PathLike[str], sequences: list[str] | tuple[str, ...], *, window: int,
                  image_size: tuple[int, int], grid_downsample: int, image_root: str | os.PathLike[str] | None = None,
                  with_depth: bool = False, stereo_root: str | os.PathLike[str] | None = None,
-                 grid: VoxelGrid | None = None, cache_labels: bool = True) -> None:
+                 grid: VoxelGrid | None = None, cache_labels: bool = True, with_scan: bool = False) -> None:
         self.root = Path(root)
         if window < 0:
             raise ConfigError(f"window must be >= 0, got {window}")
@@ -154,6 +172,7 @@ class OccupancyDataset(Dataset):
         self.grid_downsample = int(grid_downsample)
         self.model_grid = grid.downsampled(self.grid_downsample)
         self.cache_labels = cache_labels
+        self.with_scan = with_scan
         self._labels: dict[tuple[str, int], np.ndarray] = {}
         self._info: dict[str, _SequenceInfo] = {}
         self.items: list[tuple[str, int]] = []
@@ -223,7 +242,13 @@ class OccupancyDataset(Dataset):
             sequence=sequence,
             frame=int(frame),
             stereo=torch.from_numpy(np.stack(stereo).astype(np.float32)) if self.stereo_root is not None else None,
+            scan=torch.from_numpy(self.scan(sequence, frame)) if self.with_scan else None,
         )
+
+    def scan(self, sequence: str, frame: int) -> np.ndarray:
+        """The labelled frame's scan occupancy on the model grid, (X, Y, Z) float32 (``scan_occupancy``)."""
+        stored = read_bits(sequence_dir(self.root, sequence) / "voxels" / f"{frame_name(frame)}.bin", self.grid)
+        return scan_occupancy(stored, self.grid_downsample)
 
     def _resized_depth(self, depth: np.ndarray) -> np.ndarray:
         """A depth map at the model's image size, nearest neighbour (inf stays inf)."""
@@ -234,11 +259,12 @@ class OccupancyDataset(Dataset):
 
 def open_split(dataset_dir: str | os.PathLike[str], split: str, *, window: int, image_size: tuple[int, int],
                grid_downsample: int, image_root: str | os.PathLike[str] | None = None,
-               with_depth: bool = False, stereo_root: str | os.PathLike[str] | None = None) -> tuple[OccupancyDataset, str]:
+               with_depth: bool = False, stereo_root: str | os.PathLike[str] | None = None,
+               with_scan: bool = False) -> tuple[OccupancyDataset, str]:
     """The ``OccupancyDataset`` of one split of a dataset folder (synthetic tree or prepared manifest),
     and the data's fingerprint (``manifest.data_fingerprint``) that checkpoints are checked against."""
     root, manifest = resolve_tree(dataset_dir)
     dataset = OccupancyDataset(root, splits_for(root, manifest, split), window=window, image_size=image_size,
                                grid_downsample=grid_downsample, image_root=image_root, with_depth=with_depth,
-                               stereo_root=stereo_root, grid=grid_from_manifest(manifest))
+                               stereo_root=stereo_root, grid=grid_from_manifest(manifest), with_scan=with_scan)
     return dataset, data_fingerprint(manifest)

@@ -69,7 +69,8 @@ def train_to_files(
     Args:
         dataset: the train split.
         architecture, method: the network's settings (a reference predictor: no architecture, its
-            ``reliocc.methods.references`` method; it is fitted from the training labels).
+            ``reliocc.methods.references`` method; it is fitted from the training labels; the LiDAR
+            network, ``method.sensor == "lidar"``: no architecture, its sizes are its method's).
         settings: optimisation settings; ``seed`` the master seed (initial weights, order, noise).
         fingerprint: the data's manifest hash, stored in the checkpoint.
         checkpoint: where the checkpoint goes; ``log`` the per-epoch CSV (networks only).
@@ -82,10 +83,9 @@ def train_to_files(
         net = build_model(name, dataset.model_grid, label_counts=counts)
         digest = save_checkpoint(checkpoint, net, data_manifest_sha256=fingerprint) if _rank() == 0 else None
         return TrainingResult(checkpoint_sha256=digest, wall_time_s=time.perf_counter() - start)
-    assert architecture is not None
     weights = class_weights(counts.sum(dim=(1, 2, 3)))
     net = build_model(name, dataset.model_grid, architecture=architecture, method=method, seed=seed)
-    if architecture.location_prior:
+    if net.prior_channels:  # the network holds the location prior (camera: models.architecture; LiDAR: its method)
         net.set_location_prior(location_log_prior(counts))
     objective = Objective(net, weights, settings.occupancy_loss)
     records: list[EpochRecord] = []

@@ -38,9 +38,12 @@ class Method:
         test_time_keys: settings that change evaluation only (not the trained weights): checkpoint
             checks ignore them.
         references: True for the fitted reference predictors (``reliocc.methods.references``).
+        sensor: what the network reads: ``camera`` (images and stereo depth, ``reliocc.models.occnet``) or
+            ``lidar`` (the scan's voxelised occupancy, ``reliocc.models.lidar``).
     """
 
     has_sigma: ClassVar[bool] = False
+    sensor: ClassVar[str] = "camera"
     test_time_keys: ClassVar[tuple[str, ...]] = ()
     reference: ClassVar[bool] = False
 

@@ -10,11 +10,12 @@ from reliocc.methods.base import Method
 from reliocc.methods.baseline import BaselineMethod
 from reliocc.methods.dul import DULMethod
 from reliocc.methods.hau import HAUMethod
+from reliocc.methods.lidar import LidarMethod
 from reliocc.methods.mcd import MCDMethod
 from reliocc.methods.reliocc import ReliOccMethod
 from reliocc.schema import parse
 
-METHODS: tuple[type[Method], ...] = (BaselineMethod, ReliOccMethod, HAUMethod, DULMethod, MCDMethod)
+METHODS: tuple[type[Method], ...] = (BaselineMethod, ReliOccMethod, HAUMethod, DULMethod, MCDMethod, LidarMethod)
 """Every online method class; its ``method`` field's literal is the params key that selects it."""
 
 OnlineMethod = Annotated[Union[METHODS], pydantic.Field(discriminator="method")]  # type: ignore[valid-type]
@@ -27,4 +28,4 @@ def parse_method(name: str, values: Any) -> Method:
 
 
 __all__ = ["METHODS", "OnlineMethod", "parse_method", "BaselineMethod", "ReliOccMethod", "HAUMethod", "DULMethod",
-           "MCDMethod"]
+           "MCDMethod", "LidarMethod"]

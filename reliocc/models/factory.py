@@ -13,6 +13,7 @@ from reliocc.methods.base import Method
 from reliocc.methods.references import is_reference
 from reliocc.methods.registry import parse_method
 from reliocc.models.config import Architecture, parse_architecture
+from reliocc.models.lidar import LidarOccupancyNet
 from reliocc.models.occnet import OccupancyNet
 from reliocc.models.trivial import EmptyPredictor, PriorPredictor, location_log_prior
 
@@ -34,7 +35,8 @@ def build_model(
             (``reliocc.methods.references``; the prior from ``label_counts``, uniform without), any
             other name is a network.
         grid: the model grid (the stored grid downsampled by ``data.grid_downsample``).
-        architecture: ``params.models.architecture`` (a dataclass or its mapping; networks only).
+        architecture: ``params.models.architecture`` (a dataclass or its mapping; camera networks only: a
+            method whose ``sensor`` is ``lidar`` builds ``reliocc.models.lidar.LidarOccupancyNet`` from its own settings).
         method: ``params.models.online[name]`` (a dataclass or its mapping; networks only).
         num_classes: C = S + 1.
         seed: initial weights come from ``torch.Generator().manual_seed(seed)``.
@@ -44,8 +46,13 @@ def build_model(
         if name == "empty":
             return EmptyPredictor(grid, num_classes)
         return PriorPredictor(grid, num_classes, None if label_counts is None else location_log_prior(label_counts))
-    arch = architecture if isinstance(architecture, Architecture) else parse_architecture(architecture)
     settings = method if isinstance(method, Method) else parse_method(name, method)
+    if settings.sensor == "lidar":  # the scan network has its own sizes (its method), no camera architecture
+        with torch.random.fork_rng(devices=[]):
+            lidar = LidarOccupancyNet(name, settings, grid, num_classes)
+        lidar.initialise(torch.Generator().manual_seed(seed))
+        return lidar
+    arch = architecture if isinstance(architecture, Architecture) else parse_architecture(architecture)
     # Layer constructors draw torch's default init from the global RNG; fork_rng restores its
     # state afterwards (nothing is seeded) and every weight is then redrawn from our generator.
     with torch.random.fork_rng(devices=[]):

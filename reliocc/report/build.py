@@ -22,6 +22,7 @@ from reliocc.report.figures.robustness import robustness_figure
 from reliocc.report.figures.training import training_figure
 from reliocc.report.headline import headline_files
 from reliocc.report.inputs import ReportInputs, check_one_run, gather_inputs, read_samples
+from reliocc.report.lidar_table import lidar_table
 from reliocc.report.intervals import BootstrapSettings, Stats
 from reliocc.report.provenance import collect_provenance, data_manifest
 from reliocc.report.readme import ReadmeContent, render_readme
@@ -49,6 +50,7 @@ class ReportSettings:
     offline_methods: tuple[str, ...] = ()  # calibrators on the frozen network, run under every condition
     references: tuple[str, ...] = ()  # trivial predictors, run on clean only
     conditions: tuple[str, ...] = ()
+    lidar_models: tuple[str, ...] = ()  # LiDAR references (evaluate.lidar), clean only: Table 1 beside the baseline
 
     @property
     def roles(self) -> Roles:
@@ -242,6 +244,8 @@ def build_report(
     missing = missing + stats.problems
     summary["missing"] = missing
     summary["calibrator_spread"] = calibrator_spread(sources.metrics, settings.offline_methods, settings.seeds)
+    summary["lidar_table"] = lidar_table(sources.metrics, sources.states, lidar=settings.lidar_models, seeds=settings.seeds,
+                                         bootstrap=settings.bootstrap)
     write_json(out / "summary.json", summary)
     with atomic_dir(out / HEADLINE_DIR) as tmp:
         for name, values in headline_files(summary).items():

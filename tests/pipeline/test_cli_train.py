@@ -168,7 +168,7 @@ def test_evaluate_condition_reevaluates_only_what_changed(tiny_data: Path, train
     assert made.exit_code == 0, made.output
     monkeypatch.chdir(project)
     args = ["evaluate", "condition", "--condition", "clean", "--params", TINY,
-            "--set", "evaluate.models=[baseline, mcd]", "--set", "evaluate.calibrators=[]"]
+            "--set", "evaluate.models=[baseline, mcd]", "--set", "evaluate.calibrators=[]", "--set", "evaluate.lidar=[]"]
     first = invoke(*args)
     assert first.exit_code == 0, first.output
     assert "4 evaluated, 0 re-used" in first.output  # baseline, mcd, and the references empty and prior under clean
