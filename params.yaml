@@ -195,13 +195,14 @@ models:
     hau: {method: hau, weight: 1.0, samples: 10}     # Kendall's T-sample logit-noise loss, weight 1
     dul: {method: dul, weight: 1.0, kl_weight: 0.01}   # feature noise + KL; 0.01 as in DUL
     mcd: {method: mcd, dropout: 0.2, test_samples: 40}  # dropout on BEV output and v; K = 40 test passes (paper)
+    lidar: {method: lidar, voxel_channels: 16, bev_channels: 64, bev_blocks: 2, column_channels: 16, feature_dim: 32, norm_groups: 8, location_prior: true}  # LiDAR reference (Table 1): the scan's occupancy through the camera net's BEV trunk sizes; evaluate.lidar
   offline:                  # offline calibrators of the frozen baseline (docs/calibration.md), fitted on calib only
     temps:
       init_temperature: 1.0     # T before fitting: the uncalibrated softmax (Calib3D's TempS start)
     diris:
       odir_lambda: 0.01         # off-diagonal W^2 penalty, / C(C-1): tiny next to the NLL (~0.1-1 nats) on 1e5-1e6 voxels, keeps rare-class rows near the identity
       odir_mu: 0.01             # bias b^2 penalty, / C: same reason
-    metac:
+    metac:                      # MetaC; also used by metac_keep (the same fit; rejected voxels keep the network's argmax)
       miscoverage: 0.05         # fraction of correctly classified voxels sent to the uniform (Meta-Cal's alpha)
       threshold_samples: 10000  # correct voxels that set the entropy threshold (Meta-Cal caps at 500 on CIFAR; the default calib split has 3e5 voxels)
       init_temperature: 1.0     # T before fitting
@@ -248,17 +249,22 @@ calibrate:                  # fitting of every offline calibrator (network froze
   workers: 0                # DataLoader workers for that pass (results do not depend on it)
   threads: 2                # torch CPU threads of the frozen network's pass over the calib split
   fit_threads: 1            # torch CPU threads while fitting: ~1e3-voxel batches run fastest on one, immune to oversubscribed cores
+  resamples: 3              # every calibrator also fitted on 3 bootstrap resamples of the calib streets (same frozen pass): the report's spread of its ECE/PRR
+  resample_street_frames: 0 # streets resampled: 0 = a sequence each (the synthetic world); > 0 = blocks of this many frames (one long real sequence)
 
 # ---------------------------------------------------------------- evaluation and report (issue: pipeline)
 evaluate:
   # Online models, trained from scratch and evaluated under every condition (train@ and evaluate@ stages).
   models: [baseline, reliocc, reliocc_abs, reliocc_rel, hau, dul, mcd]
+  # LiDAR reference models (models.online, method lidar: the scan's voxelised occupancy), trained like the camera
+  # models (stage train_lidar@<model>-<seed>) and evaluated on clean only: the paper's Table 1, camera vs LiDAR.
+  lidar: [lidar]
   # Trivial reference predictors, evaluated on clean data only.
   references: [empty, prior]
   # The frozen network the offline calibrators are fitted on (one of the models above).
   calibration_base: baseline
   # Offline calibrators fitted on the calib split on top of that frozen network (calibrate@ stages).
-  calibrators: [temps, diris, metac, depts, reliocc_cal, reliocc_cal_noaffine, reliocc_cal_scale, reliocc_cal_abs, reliocc_cal_rel]
+  calibrators: [temps, diris, metac, metac_keep, depts, reliocc_cal, reliocc_cal_noaffine, reliocc_cal_scale, reliocc_cal_abs, reliocc_cal_rel]
   # Condition name -> its corruption and severity, a level of the corruptions section. Each condition is its own
   # stage (condition@<name>, evaluate@<name>) depending on that level (corruptions.<corruption>.<severity>) and on
   # that corruption's module alone (corruptions/<corruption>.py): changing one level or one corruption's code

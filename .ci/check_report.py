@@ -35,6 +35,17 @@ if external:
         assert f"(`{name}`)" in section, f"the report's external section lacks {name}"
         for condition in params["evaluate"]["conditions"]:
             assert name in summary["metrics"] and condition in summary["metrics"][name], f"summary lacks {name} / {condition}"
+lidar = params["evaluate"].get("lidar", [])
+for name in lidar:
+    section = readme.split("## Camera vs LiDAR", 1)[-1].split("\n## ", 1)[0]
+    assert f"| `{name}` | LiDAR |" in section, f"the report's camera-vs-LiDAR table lacks {name}"
+    for seed in seeds:
+        assert (pathlib.Path("reports/metrics/clean") / f"seed{seed}" / f"{name}.json").is_file(), f"no clean metrics of {name}"
+resamples = params["calibrate"].get("resamples", 0)
+if resamples and params["evaluate"]["calibrators"]:
+    spread = summary["calibrator_spread"]
+    assert spread["resamples"] == resamples, f"summary.json's calibrator spread has {spread['resamples']} resamples"
+    assert "## How much a calibrator depends on its calib data" in readme, "the report lacks the calibrator spread"
 files = list(pathlib.Path("reports/metrics").rglob("*.json"))
 print(f"tiny pipeline: report ok, {len(files)} metrics files, {len(models)} models x {len(seeds)} seed(s) "
       f"and {len(external)} external model(s) in the tables")

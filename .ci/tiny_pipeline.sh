@@ -48,9 +48,11 @@ echo "tiny pipeline: after an edit to reliocc/calibration/temps.py: $(echo $cali
 if echo "$calibrator" | grep -q -e '^train@' -e '^condition@' -e '^data$' -e '^stereo$' -e '^reference@'; then
   echo "an edit to a calibrator re-runs training, a condition, the data or the stereo stage" >&2; exit 1; fi
 add_snow() {  # a condition the tiny profile does not evaluate, added to evaluate.conditions
-  .venv/bin/python -c "import yaml; p = yaml.safe_load(open('params.yaml')); \
+  # ruamel's round trip (DVC's own YAML): PyYAML's safe_dump writes the sequence id '08' unquoted, which YAML 1.2
+  # (DVC) reads as the integer 8, so data.splits would look changed and the data stage would re-run.
+  .venv/bin/python -c "from ruamel.yaml import YAML; y = YAML(); p = y.load(open('params.yaml')); \
 p['evaluate']['conditions']['snow-strong'] = {'corruption': 'snow', 'severity': 'strong'}; \
-yaml.safe_dump(p, open('params.yaml', 'w'), sort_keys=False)"
+y.dump(p, open('params.yaml', 'w'))"
 }
 cp params.yaml "$scratch/params.tiny.yaml"
 # `dvc status`, not `repro --dry`: a dry run stops at the first stage whose dependency an
@@ -59,7 +61,7 @@ snow=$(add_snow; newcomer .venv/bin/dvc status --json \
   | .venv/bin/python -c "import json, sys; print('\n'.join(sorted(json.load(sys.stdin))))")
 cp "$scratch/params.tiny.yaml" params.yaml
 echo "tiny pipeline: adding snow-strong runs: $(echo $snow | tr '\n' ' ')"
-if echo "$snow" | grep -q -e '^train@' -e '^calibrate@' -e '^reference@'; then echo "adding a condition re-trains or re-calibrates" >&2; exit 1; fi
+if echo "$snow" | grep -q -e '^train' -e '^calibrate@' -e '^reference@' -e '^data$' -e '^stereo$'; then echo "adding a condition re-makes data, stereo, trainings or calibrators" >&2; exit 1; fi
 echo "$snow" | grep -q '^condition@snow-strong$' || { echo "adding snow-strong does not run condition@snow-strong" >&2; exit 1; }
 newcomer make dvc DVC_ARGS="plots show -o $scratch/plots" > /dev/null
 if grep -q "<script" "$scratch/plots/index.html"; then echo "dvc plots page loads scripts (not readable offline)" >&2; exit 1; fi

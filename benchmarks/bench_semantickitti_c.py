@@ -13,13 +13,16 @@ frame, both cameras, PNG decode and encode included, each image's sha256, the re
 Prints, per condition (written alone, one process): milliseconds per frame (both cameras) and bytes per
 frame; then every condition of ``evaluate.conditions`` at once (the clean frames and their depth read
 once for all) with ``--jobs 1`` and ``--jobs 2`` (median of the repeats); and the projection for
-sequence 08 (815 frames) with the eight corrupted conditions and clean. The machine's other load
-shows in the absolute times; the ratios between rows of one run are the reliable part.
+sequence 08 (815 frames) with the eight corrupted conditions and clean. Every row gives the wall time and
+the CPU time (this process and its workers, user + system): on a shared machine the wall time holds the
+other jobs' load, the CPU time much less of it, so the projection is given both ways (measured wall, and
+CPU time / 2 for two idle cores).
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import shutil
 import statistics
 import sys
@@ -56,18 +59,25 @@ def without_depth(world: Path, folder: Path) -> Path:
     return real
 
 
+def cpu_seconds() -> float:
+    """User + system CPU seconds of this process and of its finished children (the ``--jobs`` workers)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 def timed(root: Path, out: Path, conditions: list[Condition], frames: dict, seed: int, stereo: StereoSettings,
-          jobs: int, repeats: int) -> tuple[float, int]:
-    """(median seconds, bytes of the images written) of writing ``conditions`` under ``out``."""
-    seconds = []
+          jobs: int, repeats: int) -> tuple[float, float, int]:
+    """(median wall seconds, median CPU seconds, bytes of the images written) of writing ``conditions``."""
+    wall, cpu = [], []
     for _ in range(repeats):
         shutil.rmtree(out, ignore_errors=True)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), cpu_seconds()
         write_trees(root, {c.name: out / c.name for c in conditions}, conditions, frames, seed=seed, stereo=stereo,
                     jobs=jobs)
-        seconds.append(time.perf_counter() - start)
+        wall.append(time.perf_counter() - start)
+        cpu.append(cpu_seconds() - start_cpu)
     size = sum(p.stat().st_size for p in out.rglob("*.png"))
-    return statistics.median(seconds), size
+    return statistics.median(wall), statistics.median(cpu), size
 
 
 def main() -> None:
@@ -93,27 +103,31 @@ def main() -> None:
         frames = {sequence: sk.folder_frames(world / "sequences" / sequence)}
         n = len(frames[sequence])
         print(f"\n{n} frames of 1241x376, both cameras, PNG I/O and sha256 included; median of {args.repeats}\n")
-        print(f"{'source':<9} {'condition':<18} {'ms/frame':>9} {'MB/frame':>9}")
-        per_condition: dict[str, dict[str, tuple[float, int]]] = {}
+        print(f"{'source':<9} {'condition':<18} {'wall ms/frame':>13} {'CPU ms/frame':>12} {'MB/frame':>9}")
+        per_condition: dict[str, dict[str, tuple[float, float, int]]] = {}
         for label, root in sources.items():
             for condition in conditions:
-                seconds, size = timed(root, work / "out", [condition], frames, p.corruptions.seed, p.stereo, 1, args.repeats)
-                per_condition.setdefault(label, {})[condition.name] = (seconds, size)
-                print(f"{label:<9} {condition.name:<18} {1000 * seconds / n:>9.1f} {size / n / 1e6:>9.2f}")
-        print(f"\n{'source':<9} {'all conditions':<18} {'jobs':>4} {'ms/frame':>9} {'frames/s':>9}")
-        together: dict[tuple[str, int], float] = {}
+                wall, cpu, size = timed(root, work / "out", [condition], frames, p.corruptions.seed, p.stereo, 1,
+                                        args.repeats)
+                per_condition.setdefault(label, {})[condition.name] = (wall, cpu, size)
+                print(f"{label:<9} {condition.name:<18} {1000 * wall / n:>13.1f} {1000 * cpu / n:>12.1f} "
+                      f"{size / n / 1e6:>9.2f}")
+        print(f"\n{'source':<9} {'all conditions':<18} {'jobs':>4} {'wall ms/frame':>13} {'CPU ms/frame':>12}")
+        together: dict[tuple[str, int], tuple[float, float]] = {}
         for label, root in sources.items():
             for jobs in (1, 2):
-                seconds, _ = timed(root, work / "out", conditions, frames, p.corruptions.seed, p.stereo, jobs, args.repeats)
-                together[(label, jobs)] = seconds
-                print(f"{label:<9} {len(conditions):>2} conditions{'':<6} {jobs:>4} {1000 * seconds / n:>9.1f} "
-                      f"{n / seconds:>9.2f}")
+                wall, cpu, _ = timed(root, work / "out", conditions, frames, p.corruptions.seed, p.stereo, jobs,
+                                     args.repeats)
+                together[(label, jobs)] = (wall, cpu)
+                print(f"{label:<9} {len(conditions):>2} conditions{'':<6} {jobs:>4} {1000 * wall / n:>13.1f} "
+                      f"{1000 * cpu / n:>12.1f}")
         print(f"\nsequence 08 ({SEQUENCE_08_FRAMES} frames, both cameras, {len(conditions)} conditions incl. clean):")
         for label in sources:
-            size = sum(size for _, size in per_condition[label].values()) / n * SEQUENCE_08_FRAMES
-            minutes = together[(label, 2)] / n * SEQUENCE_08_FRAMES / 60
-            print(f"  {label:<9} --jobs 2: {minutes:5.1f} min, {size / 1e9:5.2f} GB of images "
-                  f"(clean {per_condition[label]['clean'][1] / n * SEQUENCE_08_FRAMES / 1e9:.2f} GB of it)")
+            size = sum(size for _, _, size in per_condition[label].values()) / n * SEQUENCE_08_FRAMES
+            wall, cpu = together[(label, 2)]
+            print(f"  {label:<9} --jobs 2: {wall / n * SEQUENCE_08_FRAMES / 60:5.1f} min measured, "
+                  f"{cpu / 2 / n * SEQUENCE_08_FRAMES / 60:5.1f} min on 2 idle cores (CPU / 2), {size / 1e9:5.2f} GB "
+                  f"of images (clean {per_condition[label]['clean'][2] / n * SEQUENCE_08_FRAMES / 1e9:.2f} GB of it)")
 
 
 if __name__ == "__main__":

@@ -195,6 +195,7 @@ models:
     hau: {method: hau, weight: 1.0, samples: 2}     # Kendall's T-sample logit-noise loss, weight 1
     dul: {method: dul, weight: 1.0, kl_weight: 0.01}   # feature noise + KL; 0.01 as in DUL
     mcd: {method: mcd, dropout: 0.2, test_samples: 4}  # dropout on BEV output and v; K = 40 test passes (paper)
+    lidar: {method: lidar, voxel_channels: 4, bev_channels: 8, bev_blocks: 1, column_channels: 4, feature_dim: 8, norm_groups: 4, location_prior: true}  # LiDAR reference (Table 1): the scan's occupancy through the camera net's BEV trunk sizes; evaluate.lidar
   offline:                  # offline calibrators of the frozen baseline (docs/calibration.md), fitted on calib only
     temps:
       init_temperature: 1.0     # T before fitting: the uncalibrated softmax (Calib3D's TempS start)
@@ -248,6 +249,8 @@ calibrate:                  # fitting of every offline calibrator (network froze
   workers: 0                # DataLoader workers for that pass (results do not depend on it)
   threads: 2                # torch CPU threads of the frozen network's pass over the calib split
   fit_threads: 1            # torch CPU threads while fitting: ~1e3-voxel batches run fastest on one, immune to oversubscribed cores
+  resamples: 3              # every calibrator also fitted on 3 bootstrap resamples of the calib streets (same frozen pass): the report's spread of its ECE/PRR
+  resample_street_frames: 0 # streets resampled: 0 = a sequence each (the synthetic world); > 0 = blocks of this many frames (one long real sequence)
 
 # ---------------------------------------------------------------- evaluation and report (issue: pipeline)
 evaluate:
@@ -256,12 +259,15 @@ evaluate:
   # temperature, MetaC's rejection, ReliOcc's uncertainty-aware one); clean and the strong level
   # of each corruption. 19 stages instead of 31.
   models: [baseline, reliocc, mcd]
+  # LiDAR reference models (models.online, method lidar: the scan's voxelised occupancy), trained like the camera
+  # models (stage train_lidar@<model>-<seed>) and evaluated on clean only: the paper's Table 1, camera vs LiDAR.
+  lidar: [lidar]
   # Trivial reference predictors, evaluated on clean data only.
   references: [empty, prior]
   # The frozen network the offline calibrators are fitted on (one of the models above).
   calibration_base: baseline
   # Offline calibrators fitted on the calib split on top of that frozen network (calibrate@ stages).
-  calibrators: [temps, metac, reliocc_cal]
+  calibrators: [temps, metac, metac_keep, reliocc_cal]
   # Condition name -> its corruption and severity, a level of the corruptions section. Each condition is its own
   # stage (condition@<name>, evaluate@<name>) depending on that level (corruptions.<corruption>.<severity>) and on
   # that corruption's module alone (corruptions/<corruption>.py): changing one level or one corruption's code

@@ -99,6 +99,7 @@ def report(
         references=tuple(cfg.evaluate.references),
         external_models=tuple(e.name for e in cfg.evaluate.external),
         conditions=tuple(cfg.evaluate.conditions),
+        lidar_models=tuple(cfg.evaluate.lidar),
     )
     sources = ReportSources(metrics=metrics, train=train_logs, samples=samples, preview=preview, data=data, notes=notes,
                             timings=timings, calibration=calibration_logs, stereo=stereo, states=states, external=external)

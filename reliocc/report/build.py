@@ -14,6 +14,7 @@ from pathlib import Path
 
 from reliocc.atomic import atomic_dir, atomic_file, write_json
 from reliocc.errors import DataFormatError
+from reliocc.report.calibrator_spread import calibrator_spread, spread_table
 from reliocc.report.catalog import BASELINE, CLEAN, PROPOSED, Roles
 from reliocc.report.figures.calibration import rejection_figure, reliability_figure
 from reliocc.report.figures.maps import error_uncertainty_figure
@@ -23,6 +24,7 @@ from reliocc.report.headline import headline_files
 from reliocc.report.inputs import ReportInputs, check_one_run, gather_inputs, read_samples
 from reliocc.report.families import FamilySettings
 from reliocc.report.intervals import IntervalSettings, Stats
+from reliocc.report.lidar_table import lidar_table, lidar_table_markdown
 from reliocc.report.provenance import collect_provenance, data_manifest
 from reliocc.report.readme import ReadmeContent, render_readme
 from reliocc.report.reading import honest_reading
@@ -57,6 +59,7 @@ class ReportSettings:
     references: tuple[str, ...] = ()  # trivial predictors, run on clean only
     external_models: tuple[str, ...] = ()  # evaluate.external: other codebases' models, run under every condition
     conditions: tuple[str, ...] = ()
+    lidar_models: tuple[str, ...] = ()  # LiDAR references (evaluate.lidar), clean only: Table 1 beside the baseline
 
     @property
     def roles(self) -> Roles:
@@ -266,6 +269,9 @@ def build_report(
                             provenance=provenance)
     missing = missing + stats.problems
     summary["missing"] = missing
+    summary["calibrator_spread"] = calibrator_spread(sources.metrics, settings.offline_methods, settings.seeds)
+    summary["lidar_table"] = lidar_table(sources.metrics, sources.states, lidar=settings.lidar_models, seeds=settings.seeds,
+                                         intervals=settings.intervals)
     write_json(out / "summary.json", summary)
     with atomic_dir(out / HEADLINE_DIR) as tmp:
         for name, values in headline_files(summary).items():
@@ -279,13 +285,32 @@ def build_report(
     )
     readme = out / "README.md"
     with atomic_file(readme) as tmp:
-        tmp.write_text(render_readme(content))
+        tmp.write_text(render_readme(content) + _reference_sections(summary))
     _make_readable(figures_dir, out / "summary.json", readme)
     return ReportResult(
         readme=readme, summary=out / "summary.json",
         figures=sorted(figures_dir / Path(p).name for p in figures.values() if p),
         missing=missing, num_runs=len(inputs.runs), reading=reading_facts,
     )
+
+
+def _reference_sections(summary: dict) -> str:
+    """The README's closing sections: camera vs LiDAR (the paper's Table 1) and the calibrators' fit variance, when
+    the params ask for them (empty otherwise)."""
+    parts = []
+    lidar = summary.get("lidar_table") or {}
+    if lidar.get("lidar"):
+        parts.append("## Camera vs LiDAR (the paper's Table 1)\n\nClean val, percent, 95 % intervals in brackets; "
+                     "the LiDAR model reads the scan's voxelised occupancy (`evaluate.lidar`, docs/models.md).\n\n"
+                     + lidar_table_markdown(lidar)
+                     + (f"\n\nMissing: {', '.join(lidar['missing'])}." if lidar.get("missing") else ""))
+    spread = summary.get("calibrator_spread") or {}
+    if spread.get("calibrators") and spread.get("resamples"):
+        parts.append(f"## How much a calibrator depends on its calib data\n\nEach calibrator fitted once on the calib "
+                     f"split (single) and on {spread['resamples']} bootstrap resamples of the calib streets "
+                     f"(`calibrate.resamples`), clean val, percent; sd pooled within seeds (docs/calibration.md).\n\n"
+                     + spread_table(spread))
+    return "".join(f"\n{part}\n" for part in parts)
 
 
 def _make_readable(folder: Path, *files: Path) -> None:
