@@ -25,15 +25,41 @@ SCALAR_METRICS: tuple[str, ...] = tuple(METRICS)
 """Scalar keys of ``OccupancyMetrics.compute()`` the report reads (fractions in [0, 1])."""
 PAPER_COLUMNS = ("miou", "prr_sem", "ece_sem", "iou", "prr_geo", "ece_geo")
 """The six columns of the paper's Tables 2 and 3, in its order."""
-METHOD_COLUMNS = ("miou", "prr_sem", "prr_sem_occupied", "ece_sem", "ece_sem_occupied", "iou", "prr_geo", "ece_geo")
-"""Columns of our Tables 2 and 3: the paper's six with the GT-occupied semantic PRR/ECE beside the headline
-ones (about 4 in 5 valid voxels are empty, and they dominate PRR_sem and ECE_sem)."""
+METHOD_COLUMNS = ("miou", "prr_sem_occupied", "ece_sem_occupied", "prr_sem", "ece_sem", "iou", "prr_geo", "ece_geo")
+"""Columns of our Tables 2 and 3: the paper's six in its order, reliability led by the ground-truth-occupied view
+(PRR_sem,occ, ECE_sem,occ before the all-voxel PRR_sem, ECE_sem: about 4 in 5 valid voxels are empty, and they
+dominate PRR_sem and ECE_sem)."""
+FIELD_COLUMNS = ("nll_sem_occupied", "brier_sem_occupied", "ece_adaptive_sem_occupied", "nll_sem", "brier_sem",
+                 "ece_adaptive_sem", "nll_geo", "brier_geo", "ece_adaptive_geo")
+"""The companion table of Tables 2 and 3 (the "field metrics"): per view, in the method table's order of views, the
+proper scores (NLL in nats, the Brier score) and the equal-mass ECE beside the table's equal-width one."""
 RELIABILITY_COLUMNS = ("prr_sem", "ece_sem", "prr_geo", "ece_geo")
 """The four columns of the paper's ablation Tables 4 and 5."""
 ACCURACY_METRICS = ("miou", "iou")
-SECOND_VIEW_COLUMNS = ("miou_present", "prr_sem_occupied", "ece_sem_occupied", "prr_sem_sigma", "prr_geo_sigma")
-"""Columns of the second-view table; the sigma ones (PRR ranked by a learned sigma) only where a model has one."""
-
+SECOND_VIEW_COLUMNS = ("miou_present", "prr_relis_sem_occupied", "prr_relis_sem", "prr_relis_geo",
+                       "prr_sem_occupied_sigma", "prr_sem_sigma", "prr_geo_sigma")
+"""Columns of the other-views table: mIoU over the present classes, the PRR as naver/relis computes it (for
+comparison with relis-based numbers), and PRR ranked by a learned sigma (only where a model has one)."""
+FAILURE_COLUMNS = ("auroc_sem_occupied", "fpr95_sem_occupied", "aurc_sem_occupied", "eaurc_sem_occupied",
+                   "auroc_geo", "fpr95_geo", "aurc_geo", "eaurc_geo")
+"""The failure-detection and selective-risk table: AUROC, FPR95, AURC, E-AURC of the GT-occupied semantic view and
+the geometric view; the all-voxel semantic view folds out (:data:`FAILURE_ALL_VOXEL_COLUMNS`)."""
+FAILURE_ALL_VOXEL_COLUMNS = ("auroc_sem", "fpr95_sem", "aurc_sem", "eaurc_sem")
+CALIBRATION_DETAIL_COLUMNS = ("ece_by_range_0_20_sem_occupied", "ece_by_range_20_35_sem_occupied",
+                              "ece_by_range_35_inf_sem_occupied", "ece_by_range_0_20_geo", "ece_by_range_20_35_geo",
+                              "ece_by_range_35_inf_geo", "ece_classwise_sem_occupied", "ece_classwise_sem")
+"""The calibration-detail table: ECE by range from the velodyne origin (0-20, 20-35, > 35 m) of the GT-occupied
+semantic and the geometric view, and the class-wise ECE; the all-voxel semantic view by range folds out."""
+RANGE_ALL_VOXEL_COLUMNS = ("ece_by_range_0_20_sem", "ece_by_range_20_35_sem", "ece_by_range_35_inf_sem")
+MCE_METRICS = ("miou", "iou")
+"""The metrics of the mean corruption error (``1 - metric`` is the error, RoboBEV's and Robo3D's convention for an
+accuracy score: NDS there, mIoU for Robo3D's segmentation)."""
+ERROR_SET_FORMULAS = ("prr", "prr_relis", "auroc", "fpr95", "eaurc")
+ERROR_SET_METRICS: tuple[str, ...] = tuple(m.key for m in METRIC_SPECS if m.formula in ERROR_SET_FORMULAS)
+"""Metrics that rank a model's own errors against its right voxels (PRR, AUROC, FPR95, E-AURC, by confidence or
+sigma): two models are compared on them over one error set only when their argmax is the same
+(``reliocc.report.comparability``). AURC is not among them: it is the selective risk itself, accuracy included, so
+it compares different error sets on one scale."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -91,12 +117,24 @@ PRR_NOT_COMPARABLE: dict[str, str] = {
     "metac": "MetaC sends the voxels it rejects to the uniform distribution, so its argmax (and IoU) change: its PRR "
              "ranks other predictions than an argmax-keeping method's and is not compared with theirs",
 }
-"""Methods whose PRR is shown but never bolded, ranked best or compared with the others' (why)."""
-PRR_COLUMNS = ("prr_sem", "prr_geo", "prr_sem_occupied", "prr_sem_sigma", "prr_geo_sigma")
+"""Why a method changes its base's argmax, by design (the reason the report gives; whether a run's argmax changed
+is measured from the data, ``reliocc.report.comparability``, this list standing in only where nothing is
+measurable)."""
+PRR_COLUMNS = ERROR_SET_METRICS  # the former name
+
 
 def prr_comparable(model: str, metric: str) -> bool:
-    """False for a PRR column of a method of :data:`PRR_NOT_COMPARABLE`."""
-    return not (metric in PRR_COLUMNS and model in PRR_NOT_COMPARABLE)
+    """The static rule: False for an error-set metric of a method of :data:`PRR_NOT_COMPARABLE` (the report uses
+    the measured one, ``comparability.ArgmaxChecks.comparable``)."""
+    return not (metric in ERROR_SET_METRICS and model in PRR_NOT_COMPARABLE)
+
+
+NOT_COMPARABLE_MARK = "\u2020"
+"""After an error-set metric (:data:`ERROR_SET_METRICS`) of a calibrator whose argmax differs from its base's: never
+bold, ranked or compared."""
+OTHER_NETWORK_MARK = "\u2021"
+"""After an error-set metric of another network than the baseline (its argmax differs): compared as the paper does,
+but over its own errors."""
 
 DISPLAY_NAMES: dict[str, str] = {
     "baseline": "Baseline",
@@ -154,6 +192,7 @@ class TableSpec:
     show_references: bool = False
     flags: tuple[str, ...] = ()
     flag_values: tuple[tuple[bool, ...], ...] = ()
+    field_metrics: tuple[str, ...] = ()  # the companion "field metrics" table of the same rows (none: no such table)
 
 
 ONLINE_TABLE = TableSpec(
@@ -163,6 +202,7 @@ ONLINE_TABLE = TableSpec(
     rows=("baseline", "hau", "dul", "mcd", "reliocc"),
     show_references=True,
     metrics=METHOD_COLUMNS,
+    field_metrics=FIELD_COLUMNS,
 )
 OFFLINE_TABLE = TableSpec(
     key="offline",
@@ -172,6 +212,7 @@ OFFLINE_TABLE = TableSpec(
             "hence mIoU and IoU, stay the baseline's.",
     rows=("baseline", "temps", "diris", "metac", "depts", "reliocc_cal", "reliocc_cal_noaffine"),
     metrics=METHOD_COLUMNS,
+    field_metrics=FIELD_COLUMNS,
 )
 ABLATION_ONLINE_TABLE = TableSpec(
     key="ablation_online",

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from reliocc.report.catalog import MISSING_CELL
-from reliocc.report.estimates import Estimate, Quantity
+from reliocc.report.catalog import METRICS, MISSING_CELL
+from reliocc.report.estimates import FRACTION, Estimate, Quantity, printed
 from reliocc.report.intervals import Stats
 
 
@@ -22,25 +22,33 @@ def format_percent(value: float) -> str:
     return f"{100.0 * value:.2f}" if math.isfinite(value) else MISSING_CELL
 
 
-def best_flags(values: Sequence[float], higher_is_better: bool) -> list[bool]:
-    """Which values are best at the printed precision; all False when fewer than two are finite."""
-    printed = [round(100.0 * v, 2) if math.isfinite(v) else None for v in values]
-    finite = [p for p in printed if p is not None]
+def best_flags(values: Sequence[float], higher_is_better: bool, unit: str = FRACTION) -> list[bool]:
+    """Which values are best at the printed precision (``estimates.printed``: percent with two decimals, three
+    decimals in nats or as a score); all False when fewer than two are finite."""
+    shown = [printed(v, unit) for v in values]
+    finite = [p for p in shown if p is not None]
     if len(finite) < 2:
         return [False] * len(values)
     best = max(finite) if higher_is_better else min(finite)
-    return [p == best for p in printed]
+    return [p == best for p in shown]
 
 
-def resolved_best(stats: Stats, quantities: Sequence[Quantity], metric: str, higher_is_better: bool) -> list[bool]:
+def metric_unit(metric: str) -> str:
+    """How ``metric``'s values print (``specs.MetricSpec.unit``; ``fraction`` for a class IoU)."""
+    return METRICS[metric].unit if metric in METRICS else FRACTION
+
+
+def resolved_best(stats: Stats, quantities: Sequence[Quantity], metric: str, higher_is_better: bool,
+                  unit: str | None = None) -> list[bool]:
     """Bold flags of a column of ``quantities`` of ``metric``: only the unique best, and only where it is
-    judged better than every other row with a value (``Stats.better``)."""
-    flags = best_flags([q.point for q in quantities], higher_is_better)
+    judged better than every other row with a value (``Stats.better``). ``unit``: how the quantities print
+    (default the metric's; a rate is a fraction whatever its metric)."""
+    flags = best_flags([q.point for q in quantities], higher_is_better, metric_unit(metric) if unit is None else unit)
     if sum(flags) != 1:
         return [False] * len(quantities)
     best = quantities[flags.index(True)]
     others = [q for q, f in zip(quantities, flags) if not f and math.isfinite(q.point)]
-    resolved = all(stats.better(best, other, metric) for other in others)
+    resolved = all(stats.better(best, other, metric, higher_is_better) for other in others)
     return [f and resolved for f in flags]
 
 

@@ -1,7 +1,9 @@
 """A reported number with its interval, a paired comparison with its verdict and p-value, how both are printed,
 and the :class:`Quantity` behind them (point, per-seed values, seed-mean leave-one-street-out values).
 
-Values are fractions (the metrics contract); text is percent (rates too: 1.0 prints as 100.00).
+Values are fractions (the metrics contract); text is percent (rates too: 1.0 prints as 100.00), except a metric
+whose unit (``specs.MetricSpec.unit``) is ``nats`` (NLL) or ``score`` (the Brier score): printed as it is, with
+three decimals (``0.412 ± 0.031``; a difference ``+0.012 [-0.003, +0.027]``).
 
 - A value prints as ``x ± h`` where h is the larger distance from x to either end of its 95 %
   interval (the street-jackknife t interval is symmetric, so h is its half-width); the exact ends are
@@ -31,21 +33,36 @@ def _clean(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _pct(value: float, signed: bool = False) -> str:
+FRACTION = "fraction"
+"""The unit of every metric printed in percent (``specs.UNITS``); the others print as they are."""
+
+
+def _pct(value: float, signed: bool = False, unit: str = FRACTION) -> str:
     if not math.isfinite(value):
         return MISSING_CELL
+    if unit != FRACTION:
+        return f"{value:+.3f}" if signed else f"{value:.3f}"
     return f"{100.0 * value:+.2f}" if signed else f"{100.0 * value:.2f}"
+
+
+def printed(value: float, unit: str = FRACTION) -> float | None:
+    """``value`` at its printed precision (percent with two decimals, or three decimals of a value in nats or a
+    score); None when not finite. Two values print the same exactly when these are equal."""
+    if not math.isfinite(value):
+        return None
+    return round(100.0 * value, 2) if unit == FRACTION else round(value, 3)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Estimate:
-    """A number (the metrics files' value, or the mean over seeds), its percentile interval (NaN bounds:
-    none) and its spread over training seeds (None with one seed)."""
+    """A number (the metrics files' value, or the mean over seeds), its interval (NaN bounds: none), its spread
+    over training seeds (None with one seed) and its unit (``fraction``: printed in percent)."""
 
     value: float
     low: float = math.nan
     high: float = math.nan
     spread: SeedSpread | None = None
+    unit: str = FRACTION
 
     @property
     def has_interval(self) -> bool:
@@ -59,14 +76,15 @@ class Estimate:
         return max(self.high - self.value, self.value - self.low, 0.0)
 
     def text(self) -> str:
-        """``44.72 ± 1.20``, ``44.72 ± 1.20 (sd 0.31)`` with seeds, ``44.72`` without an interval."""
+        """``44.72 ± 1.20``, ``44.72 ± 1.20 (sd 0.31)`` with seeds, ``44.72`` without an interval (``0.412 ± 0.031``
+        in nats or as a score)."""
         if not math.isfinite(self.value):
             return MISSING_CELL
-        text = _pct(self.value)
+        text = _pct(self.value, unit=self.unit)
         if self.has_interval:
-            text += f" \u00b1 {_pct(self.half_width)}"
+            text += f" \u00b1 {_pct(self.half_width, unit=self.unit)}"
         if self.spread is not None and math.isfinite(self.spread.sd):
-            text += f" (sd {_pct(self.spread.sd)})"
+            text += f" (sd {_pct(self.spread.sd, unit=self.unit)})"
         return text
 
     def as_dict(self) -> dict:
@@ -98,17 +116,20 @@ class Difference:
     null: float = 0.0
     seeds: int = 0
     one_seed: tuple[str, ...] = ()
+    unit: str = FRACTION
 
     @property
     def has_interval(self) -> bool:
         return math.isfinite(self.low) and math.isfinite(self.high)
 
     def text(self) -> str:
-        """``+5.00 [+3.10, +6.90]`` (pp; a ratio: ``96.00 [94.10, 97.90]`` %); ``+5.00`` without an interval."""
+        """``+5.00 [+3.10, +6.90]`` (pp; a ratio: ``96.00 [94.10, 97.90]`` %; nats: ``+0.012 [-0.003, +0.027]``);
+        ``+5.00`` without an interval."""
         signed = self.kind != "ratio"
-        text = _pct(self.value, signed)
+        unit = FRACTION if self.kind == "ratio" else self.unit
+        text = _pct(self.value, signed, unit)
         if self.has_interval:
-            text += f" [{_pct(self.low, signed)}, {_pct(self.high, signed)}]"
+            text += f" [{_pct(self.low, signed, unit)}, {_pct(self.high, signed, unit)}]"
         return text
 
     def as_dict(self) -> dict:
@@ -127,6 +148,10 @@ class Difference:
 
 def subtract(a, b):
     return a - b
+
+
+def add(a, b):
+    return a + b
 
 
 def divide(a, b):
@@ -178,6 +203,22 @@ class Quantity:
         paired = self.replicates is not None and other.replicates is not None and self.scan_set == other.scan_set
         return Quantity(point, seeds, self.scan_set if paired else None,
                         op(self.replicates, other.replicates) if paired else None, self.one_seed | other.one_seed)
+
+    def map(self, op) -> Quantity:
+        """``op`` applied to the point, every per-seed value and every left-out value (e.g. ``1 - x``)."""
+        return Quantity(op(self.point) if math.isfinite(self.point) else math.nan,
+                        {k: op(v) for k, v in self.seeds.items()}, self.scan_set,
+                        None if self.replicates is None else op(self.replicates), self.one_seed)
+
+    @staticmethod
+    def total(quantities: Sequence[Quantity]) -> Quantity:
+        """The sum of ``quantities`` (paired as :meth:`combine`); NaN when there is none."""
+        if not quantities:
+            return Quantity(math.nan, {})
+        out = quantities[0]
+        for q in quantities[1:]:
+            out = out.combine(q, add)
+        return out
 
     @staticmethod
     def mean(quantities: Sequence[Quantity], complete: int) -> Quantity:

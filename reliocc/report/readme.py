@@ -9,11 +9,16 @@ from dataclasses import dataclass, field
 from reliocc.report.attribution import attribution_table
 from reliocc.report.catalog import (
     BASELINE,
+    CLEAN,
+    FAILURE_COLUMNS,
+    MCE_METRICS,
     METHOD_TABLES,
     METRICS,
+    NOT_COMPARABLE_MARK,
+    OTHER_NETWORK_MARK,
     PAPER_COLUMNS,
     PROPOSED,
-    PRR_NOT_COMPARABLE,
+    SECOND_VIEW_COLUMNS,
     TableSpec,
     condition_order,
     display_name,
@@ -22,12 +27,21 @@ from reliocc.report.families import PRIMARY, SECONDARY
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.intervals import Stats
 from reliocc.report.robustness_claim import robustness_block, robustness_section
-from reliocc.report.robustness_tables import mrr_table, robustness_tables, stereo_condition_table
+from reliocc.report.robustness_tables import (
+    baseline_corruptions,
+    corruption_summary_table,
+    mrr_table,
+    robustness_tables,
+    stereo_condition_table,
+)
 from reliocc.report.verdicts import Judge
 from reliocc.report.tables import (
-    NOT_COMPARABLE_MARK,
+    calibration_detail_table,
     empty_share,
+    failure_table,
+    field_table,
     format_percent,
+    marked_rows,
     method_table,
     per_class_table,
     second_view_table,
@@ -86,12 +100,25 @@ def _one_seed_note(content: ReadmeContent, rows: tuple[str, ...]) -> str | None:
             f"variation between seeds; those of the one-seed rows do not.")
 
 
-def _not_comparable_note(rows: tuple[str, ...], table) -> str | None:
-    found = [m for m in rows if m in PRR_NOT_COMPARABLE]
-    if not found or table is None or NOT_COMPARABLE_MARK not in table.render():
-        return None
-    return " ".join(f"{NOT_COMPARABLE_MARK} {display_name(m).removeprefix('+ ')}'s PRR is never bold: "
-                    f"{PRR_NOT_COMPARABLE[m]}." for m in found)
+def _names(models) -> str:
+    return ", ".join(display_name(m).removeprefix("+ ") for m in models)
+
+
+def marks_note(content: ReadmeContent, models, metrics, condition: str = CLEAN) -> str | None:
+    """What the error-set marks of a table mean, for the models that carry them (``reliocc.report.comparability``)."""
+    marked = marked_rows(content.stats, models, metrics, condition)
+    parts = []
+    for model in marked.get(NOT_COMPARABLE_MARK, []):
+        status = content.stats.argmax.status(model, condition)
+        parts.append(f"{NOT_COMPARABLE_MARK} {status.reason} (measured: {status.evidence or 'not measurable'}); never "
+                     "bold, ranked or compared.")
+    others = marked.get(OTHER_NETWORK_MARK, [])
+    if others:
+        parts.append(f"{OTHER_NETWORK_MARK} {_names(others)}: another network than the baseline, its argmax differs "
+                     "(measured: its confusion is not the baseline's), so its PRR, AUROC, FPR95 and E-AURC rank its "
+                     "own errors: compared as the paper does, but over different error sets (AURC, the selective risk "
+                     "with accuracy included, compares them on one scale: the failure-detection table).")
+    return " ".join(parts) or None
 
 
 def _method_sections(content: ReadmeContent) -> list[str]:
@@ -99,14 +126,22 @@ def _method_sections(content: ReadmeContent) -> list[str]:
     for spec in METHOD_TABLES:
         table = method_table(spec, content.inputs, stats=content.stats)
         body = table.render() if table else "_No metrics files for these methods on `clean`._"
+        rows = [m for m in spec.rows if (m, CLEAN) in content.inputs.runs]
         note = " ".join(n for n in (
             _occupied_note(content) if "prr_sem_occupied" in spec.metrics and table else None,
             _one_seed_note(content, spec.rows) if table else None,
-            _not_comparable_note(spec.rows, table)) if n) or None
+            marks_note(content, rows, spec.metrics) if table else None) if n) or None
         seeds = seed_range_table(spec, content.inputs, stats=content.stats)
         spread = (f"<details><summary>Range over the training seeds (min \u2013 max)</summary>\n\n{seeds.render()}"
                   "\n\n</details>") if seeds else None
-        sections.append(_section(spec.title, spec.caption, note, body, spread))
+        field = field_table(spec, content.inputs, stats=content.stats)
+        companion = None
+        if field is not None:
+            companion = (f"**Field metrics of the same rows** (the proper scores beside ECE): per view, NLL (nats) and "
+                         "the Brier score, which reward a calibrated and sharp distribution over every class (ECE looks "
+                         "at the top-1 confidence only, and a predictor that knows nothing can score well on it), and "
+                         "the adaptive ECE (15 equal-mass bins).\n\n" + field.render())
+        sections.append(_section(spec.title, spec.caption, note, body, spread, companion))
     return sections
 
 
@@ -127,6 +162,64 @@ def _external_section(content: ReadmeContent) -> str | None:
              "and voxels as ours. Their intervals hold no training-seed variation (one prediction per condition).")
     return _section("External models beside ours", intro,
                     *(parts or ["_No external model's metrics file was found._"]))
+
+
+def _fold(summary: str, table) -> str | None:
+    return f"<details><summary>{summary}</summary>\n\n{table.render()}\n\n</details>" if table is not None else None
+
+
+def _failure_section(content: ReadmeContent) -> str | None:
+    table = failure_table(content.inputs, stats=content.stats)
+    if table is None:
+        return None
+    models = [m for m in content.inputs.roles.order(content.inputs.models) if (m, CLEAN) in content.inputs.runs]
+    return _section(
+        "Failure detection and selective risk",
+        "Clean val, per view: AUROC of telling the wrong voxels from the right ones by confidence, FPR95 (the share of "
+        "wrong voxels accepted when 95 % of the right ones are), AURC (the area under the risk-coverage curve: the "
+        "error rate among the kept voxels, averaged over every coverage; accuracy included) and E-AURC (AURC minus "
+        "the oracle's at the same error rate). The semantic view over the ground-truth-occupied voxels first, then "
+        "the geometric one.",
+        marks_note(content, models, FAILURE_COLUMNS),
+        table.render(),
+        _fold("The semantic view over all valid voxels", failure_table(content.inputs, stats=content.stats,
+                                                                       all_voxels=True)),
+    )
+
+
+def _calibration_detail_section(content: ReadmeContent) -> str | None:
+    table = calibration_detail_table(content.inputs, stats=content.stats)
+    if table is None:
+        return None
+    return _section(
+        "Calibration by range and by class",
+        "Clean val: ECE (15 equal-width bins) of the voxels 0-20 m, 20-35 m and beyond 35 m from the velodyne origin, "
+        "of the ground-truth-occupied semantic view and the geometric one; then the class-wise ECE (Kull et al. "
+        "2019: every class's probability against its label, mean over the classes present), over the "
+        "ground-truth-occupied voxels and over all valid ones.",
+        table.render(),
+        _fold("ECE_sem by range over all valid voxels", calibration_detail_table(content.inputs, stats=content.stats,
+                                                                                 all_voxels=True)),
+    )
+
+
+def _corruption_summary_part(content: ReadmeContent) -> list[str]:
+    table = corruption_summary_table(content.inputs, stats=content.stats)
+    if table is None:
+        return []
+    corrupted = baseline_corruptions(content.inputs)
+    labels = " and ".join(METRICS[k].label for k in MCE_METRICS)
+    return [
+        "### Corruption summary: mCE and mRR",
+        f"RoboBEV's definitions on {labels} (the accuracy metrics; Robo3D uses mIoU): CE_i = \u03a3_l (1 \u2212 "
+        "metric)_{i,l} of the model / that of the baseline over the severities l of corruption i, mCE = the mean "
+        "of CE_i over the corruption types (the baseline's is 100 % by definition; lower is better); RR_i = "
+        "\u03a3_l metric_{i,l} / (L \u00b7 metric_clean), mRR = their mean (higher is better). Over "
+        f"{', '.join(f'`{c}`' for c in corrupted)}; the trivial references read no image, so their clean run stands "
+        "for every condition (their mRR is 100 %). Intervals: the street jackknife of the same ratios (the same "
+        "street left out of every run). `summary.json`: `corruption_summary`, with every CE_i and RR_i.",
+        table.render(),
+    ]
 
 
 def _stereo_part(content: ReadmeContent) -> list[str]:
@@ -178,7 +271,10 @@ def _robustness_section(content: ReadmeContent) -> str:
     summary = mrr_table(content.inputs, PAPER_COLUMNS, stats=content.stats)
     if summary is None:
         return _section("Robustness under corruption", *parts, "_No model has both clean and corrupted runs._")
-    parts += ["### Mean resilience rate", summary.render()]
+    parts += _corruption_summary_part(content)
+    models = [m for m in content.inputs.roles.order(content.inputs.models)]
+    parts += ["### Mean resilience rate", summary.render(),
+              *(n for n in [marks_note(content, models, PAPER_COLUMNS)] if n)]
     for metric in PAPER_COLUMNS:
         tables = robustness_tables(content.inputs, metric, stats=content.stats)
         if tables is None:
@@ -276,12 +372,23 @@ def _definitions(content: ReadmeContent) -> str:
         "rejection the model's confidence ranking achieves; ECE: 15 equal-width confidence bins. `_sem`: "
         "top-1 class over all valid voxels (most of them empty, so empty voxels dominate it); `_geo`: occupied vs "
         "empty (p_occ = 1 - p_empty); `_sem,occ`: top-1 class over ground-truth-occupied voxels only.\n"
+        "- Proper scores: NLL = mean of -log max(p_label, 1e-15) in nats; Brier = mean of \u03a3_c (p_c - y_c)^2 "
+        "(over the classes; over empty/occupied for `_geo`), in [0, 2], printed as it is (three decimals). aECE: "
+        "15 equal-mass bins. cwECE (class-wise): every class's probability binned against 1[label = c], mean over the "
+        "classes present. ECE by range: the voxels 0-20, 20-35 and > 35 m from the velodyne origin.\n"
+        "- Failure detection: AUROC of right versus wrong voxels by confidence; FPR95 the wrong voxels accepted at "
+        "95 % of the right ones; AURC the area under the risk-coverage curve, E-AURC its excess over the oracle's. "
+        "PRR, AUROC, FPR95 and E-AURC rank a model's own errors: \u2020 marks a calibrator whose argmax differs from "
+        "its base's (measured on the per-scan confusion: never compared), \u2021 another network than the baseline "
+        "(compared over its own errors). PRR_relis: the PRR as naver/relis computes it (oracle area \u03b5\u00b2/200), "
+        "for comparison with relis-based numbers only.\n"
         "- Stereo diagnostics per condition: `within 5 %` is the share of reference-depth pixels whose stereo "
         "depth is within 5 % of it, `coverage` the share with any stereo estimate, `median rel. error` over "
         "the covered pixels.\n"
-        "- Resilience rate RR = metric(corrupted) / metric(clean); mRR its mean over the corrupted conditions. "
-        "Their intervals are percentile intervals of the paired ratio (the same resampled scans in both "
-        "conditions: the val frames are the same under every condition).\n"
+        "- Resilience rate RR = metric(corrupted) / metric(clean); mRR (RoboBEV) the mean over the corruption types "
+        "of the mean over their severities; mCE (RoboBEV) the mean over the types of \u03a3 (1 - metric) of the model / "
+        "that of the baseline. Their intervals are street-jackknife t intervals of the paired ratio (the same street "
+        "left out under every condition: the val frames are the same under every condition).\n"
         f"- Intervals (`reliocc.report.intervals`, `docs/statistics.md`): {100 * content.stats.settings.level:.0f} % "
         "street-jackknife t intervals from every val scan's metric tallies (`artifacts/states`): each val street "
         "left out in turn, t with G - 1 df; differences are paired (the same street left out of both sides). "
@@ -319,8 +426,8 @@ def render_readme(content: ReadmeContent) -> str:
     header = "\n\n".join([
         TITLE,
         f"Generated by `reliocc report` from {sources or 'the per-run files'}; rebuild it, do not edit it. "
-        "Values in percent with two decimals; \u2191 higher is better, \u2193 lower is better; \u2013: no file, or the "
-        "metric is undefined for that run.",
+        "Values in percent with two decimals (NLL in nats and the Brier score as they are, three decimals); \u2191 "
+        "higher is better, \u2193 lower is better; \u2013: no file, or the metric is undefined for that run.",
         _interval_note(content),
         f"{len(inputs.runs)} metrics files: {len(models)} models ({', '.join(f'`{m}`' for m in models) or 'none'}) "
         f"under {len(conditions)} conditions ({', '.join(f'`{c}`' for c in conditions) or 'none'}).",
@@ -361,9 +468,16 @@ def render_readme(content: ReadmeContent) -> str:
         robustness_section(content.verdicts, robustness_block(content.verdicts)),
         *_method_sections(content),
         _external_section(content),
-        _section("Second semantic view", "mIoU over the classes present in the val ground truth; PRR and ECE over "
-                 "ground-truth-occupied voxels only; PRR_\u03c3: voxels ranked by the model's learned sigma instead "
-                 "of its confidence (models with a sigma head only); clean val split.", second.render() if second else None),
+        _failure_section(content),
+        _calibration_detail_section(content),
+        _section("Other views", "mIoU over the classes present in the val ground truth; the PRR as naver/relis "
+                 "computes it (`relis_comparable`: oracle area \u03b5\u00b2/200 instead of the exact one, about PRR "
+                 "(1 - \u03b5) at error rate \u03b5; for comparison with numbers from relis-based code only); "
+                 "PRR_\u03c3: voxels ranked by the model's learned sigma instead of its confidence (models with a "
+                 "sigma head only); clean val split.",
+                 marks_note(content, [m for m in inputs.roles.order(inputs.models) if (m, CLEAN) in inputs.runs],
+                            SECOND_VIEW_COLUMNS) if second else None,
+                 second.render() if second else None),
         _section("Per-class IoU, clean", per_class.render() if per_class else "_No clean baseline or ReliOcc run._"),
         _robustness_section(content),
         *figures,

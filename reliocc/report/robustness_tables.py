@@ -1,31 +1,36 @@
-"""Robustness tables: a metric per model and condition, resilience rates and their mean (mRR), and the
-stereo diagnostics per condition beside the models' metrics; every value with its interval
-(``reliocc.report.cells``: ``x ± h``, bold on the resolved best only).
+"""Robustness tables: a metric per model and condition, resilience rates and their mean (mRR), the corruption
+summary (mCE and mRR per model), and the stereo diagnostics per condition beside the models' metrics; every value
+with its interval (``reliocc.report.cells``: ``x ± h``, bold on the resolved best only).
 
-A rate's interval is the percentile interval of the paired per-replicate ratio corrupted / clean
-(``Stats.rate``); mRR's that of the per-replicate mean of the rates (``Stats.mean_rate``).
+A rate's interval is the street-jackknife t interval of the paired ratio corrupted / clean (``Stats.rate``); mRR's
+that of RoboBEV's mean of the rates (``Stats.mean_rate``); mCE's that of the mean of the corruption errors
+(``Stats.mean_corruption_error``), every ratio paired (the same street left out of every run).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
+import math
+
 from reliocc.report.catalog import (
     BASELINE,
     CLEAN,
+    MCE_METRICS,
     METRICS,
+    NOT_COMPARABLE_MARK,
+    OTHER_NETWORK_MARK,
     PRIOR,
     PROPOSED,
     STEREO_COLUMNS,
     condition_order,
     display_name,
-    prr_comparable,
 )
 from reliocc.report.cells import cell, format_percent, resolved_best
-from reliocc.report.estimates import Quantity
+from reliocc.report.estimates import FRACTION, Quantity
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.intervals import Stats
-from reliocc.report.tables import NOT_COMPARABLE_MARK, MarkdownTable, metric_cells, model_cell
+from reliocc.report.tables import MarkdownTable, metric_cells, model_cell
 
 
 def robustness_models(inputs: ReportInputs) -> list[str]:
@@ -33,13 +38,25 @@ def robustness_models(inputs: ReportInputs) -> list[str]:
     return [m for m in inputs.roles.order(inputs.models) if any(c != CLEAN for mm, c in inputs.runs if mm == m)]
 
 
-def _column(stats: Stats, quantities: Sequence[Quantity], metric: str, models: Sequence[str]) -> list[str]:
-    """Cells of one column of ``quantities`` (one per model of ``models``), bold on the resolved best; a PRR that
-    is not comparable (``catalog.PRR_NOT_COMPARABLE``) is marked and never compared."""
-    comparable = [i for i, m in enumerate(models) if prr_comparable(m, metric)]
-    flags = resolved_best(stats, [quantities[i] for i in comparable], metric, METRICS[metric].higher_is_better)
+def rate_mark(stats: Stats, model: str, metric: str, conditions: Sequence[str]) -> str:
+    """The mark of a rate (or mean of rates) of ``model`` over ``conditions`` and clean: :data:`NOT_COMPARABLE_MARK`
+    when its argmax differs from its base's under any of them, :data:`OTHER_NETWORK_MARK` when it is another
+    network than the baseline, else none (error-set metrics only)."""
+    marks = {stats.argmax.mark(model, metric, c) for c in (CLEAN, *conditions)}
+    return next((m for m in (NOT_COMPARABLE_MARK, OTHER_NETWORK_MARK) if m in marks), "")
+
+
+def _column(stats: Stats, quantities: Sequence[Quantity], metric: str, models: Sequence[str],
+            conditions: Sequence[Sequence[str]]) -> list[str]:
+    """Cells of one column of rates ``quantities`` (one per model of ``models``, over ``conditions[i]``), bold on the
+    resolved best; an error-set metric of a calibrator whose argmax changed is marked and never compared, of another
+    network marked (:func:`rate_mark`)."""
+    marks = [rate_mark(stats, m, metric, c) for m, c in zip(models, conditions)]
+    comparable = [i for i, mark in enumerate(marks) if mark != NOT_COMPARABLE_MARK]
+    flags = resolved_best(stats, [quantities[i] for i in comparable], metric, METRICS[metric].higher_is_better,
+                          unit=FRACTION)
     bold = dict(zip(comparable, flags))
-    return [cell(stats.estimate(q), bold.get(i, False)) + ("" if i in bold else f" {NOT_COMPARABLE_MARK}")
+    return [cell(stats.estimate(q), bold.get(i, False)) + (f" {marks[i]}" if marks[i] and math.isfinite(q.point) else "")
             for i, q in enumerate(quantities)]
 
 
@@ -61,8 +78,10 @@ def robustness_tables(inputs: ReportInputs, metric: str, stats: Stats | None = N
     spec = METRICS[metric]
     corrupted = [c for c in conditions if c != CLEAN]
     values = {c: metric_cells(stats, models, models, metric, c) for c in conditions}
-    rates = {c: _column(stats, [stats.rate(m, c, metric) for m in models], metric, models) for c in corrupted}
-    mrr = _column(stats, [stats.mean_rate(m, _corrupted(inputs, m), metric) for m in models], metric, models)
+    rates = {c: _column(stats, [stats.rate(m, c, metric) for m in models], metric, models, [[c]] * len(models))
+             for c in corrupted}
+    spans = [_corrupted(inputs, m) for m in models]
+    mrr = _column(stats, [stats.mean_rate(m, span, metric) for m, span in zip(models, spans)], metric, models, spans)
     value_rows = [[model_cell(m, inputs.roles), *(values[c][m] for c in conditions), mrr[i]] for i, m in enumerate(models)]
     rate_rows = [[model_cell(m, inputs.roles), *(rates[c][i] for c in corrupted), mrr[i]] for i, m in enumerate(models)]
     value_table = MarkdownTable(
@@ -84,11 +103,59 @@ def mrr_table(inputs: ReportInputs, metrics: Sequence[str], stats: Stats | None 
     models = [m for m in robustness_models(inputs) if (m, CLEAN) in inputs.runs]
     if not models:
         return None
-    columns = {k: _column(stats, [stats.mean_rate(m, _corrupted(inputs, m), k) for m in models], k, models)
+    spans = [_corrupted(inputs, m) for m in models]
+    columns = {k: _column(stats, [stats.mean_rate(m, span, k) for m, span in zip(models, spans)], k, models, spans)
                for k in metrics}
     body = [[model_cell(m, inputs.roles), *(columns[k][i] for k in metrics)] for i, m in enumerate(models)]
     header = ["Method", *(f"mRR {METRICS[k].label} (%) {METRICS[k].arrow}" for k in metrics)]
     return MarkdownTable(header=header, rows=body, align=["l", *("r" for _ in metrics)])
+
+
+def corruption_summary_models(inputs: ReportInputs, baseline: str = BASELINE) -> list[str]:
+    """The rows of the corruption summary: every model with clean and corrupted runs, then the references (their
+    clean run stands for every condition: they read no image); none without the baseline's corrupted runs."""
+    if not baseline_corruptions(inputs, baseline):
+        return []
+    models = [m for m in robustness_models(inputs) if (m, CLEAN) in inputs.runs]
+    return models + [m for m in inputs.roles.references if (m, CLEAN) in inputs.runs and m not in models]
+
+
+def baseline_corruptions(inputs: ReportInputs, baseline: str = BASELINE) -> list[str]:
+    """The corrupted conditions of the baseline: what every model's mCE is taken over."""
+    return condition_order({c for m, c in inputs.runs if m == baseline and c != CLEAN})
+
+
+def summary_conditions(inputs: ReportInputs, model: str, baseline: str = BASELINE) -> list[str]:
+    """The corrupted conditions of ``model``'s mRR: its own (a reference: the baseline's)."""
+    return baseline_corruptions(inputs, baseline) if model in inputs.roles.references else _corrupted(inputs, model)
+
+
+def corruption_summary_table(inputs: ReportInputs, metrics: Sequence[str] = MCE_METRICS, stats: Stats | None = None,
+                             baseline: str = BASELINE) -> MarkdownTable | None:
+    """Per model (rows): mCE of each metric against ``baseline`` (RoboBEV: the mean over corruption types of
+    sum_l (1 - metric) / the baseline's), then mRR (RoboBEV's mean of the resilience rates); None without the
+    baseline's corrupted runs. Bold on the resolved best (lowest mCE, highest mRR) among the non-references."""
+    stats = stats if stats is not None else Stats(inputs)
+    models = corruption_summary_models(inputs, baseline)
+    if not models:
+        return None
+    corrupted = baseline_corruptions(inputs, baseline)
+    compared = [i for i, m in enumerate(models) if m not in inputs.roles.references]
+    columns = []
+    for metric in metrics:
+        quantities = [stats.mean_corruption_error(m, corrupted, metric, baseline) for m in models]
+        flags = dict(zip(compared, resolved_best(stats, [quantities[i] for i in compared], metric,
+                                                 not METRICS[metric].higher_is_better, unit=FRACTION)))
+        columns.append([cell(stats.estimate(q), flags.get(i, False)) for i, q in enumerate(quantities)])
+    for metric in metrics:
+        quantities = [stats.mean_rate(m, summary_conditions(inputs, m, baseline), metric) for m in models]
+        flags = dict(zip(compared, resolved_best(stats, [quantities[i] for i in compared], metric,
+                                                 METRICS[metric].higher_is_better, unit=FRACTION)))
+        columns.append([cell(stats.estimate(q), flags.get(i, False)) for i, q in enumerate(quantities)])
+    header = ["Method", *(f"mCE {METRICS[k].label} (%) \u2193" for k in metrics),
+              *(f"mRR {METRICS[k].label} (%) {METRICS[k].arrow}" for k in metrics)]
+    body = [[model_cell(m, inputs.roles), *(column[i] for column in columns)] for i, m in enumerate(models)]
+    return MarkdownTable(header=header, rows=body, align=["l", *("r" for _ in header[1:])])
 
 
 CONDITION_MODEL_METRICS = ("iou", "miou", "prr_sem", "ece_sem")

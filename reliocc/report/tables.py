@@ -15,22 +15,28 @@ from dataclasses import dataclass
 
 from reliocc.report.catalog import (
     BASELINE,
+    CALIBRATION_DETAIL_COLUMNS,
     CLEAN,
+    FAILURE_ALL_VOXEL_COLUMNS,
+    FAILURE_COLUMNS,
     METRICS,
+    NOT_COMPARABLE_MARK,
+    OTHER_NETWORK_MARK,
     PROPOSED,
+    RANGE_ALL_VOXEL_COLUMNS,
     SECOND_VIEW_COLUMNS,
     SEMANTIC_CLASSES,
     Roles,
     TableSpec,
     display_name,
-    prr_comparable,
 )
-from reliocc.report.cells import best_flags, cell, format_percent, resolved_best
+from reliocc.report.cells import best_flags, cell, format_percent, metric_unit, resolved_best
 from reliocc.report.inputs import ReportInputs
 from reliocc.report.intervals import Stats, class_iou_key
 
-__all__ = ["CHECK", "MarkdownTable", "best_flags", "empty_share", "format_percent", "method_table", "metric_cells",
-           "model_cell", "per_class_table", "second_view_table", "seed_range_table"]
+__all__ = ["CHECK", "NOT_COMPARABLE_MARK", "OTHER_NETWORK_MARK", "MarkdownTable", "all_models_table", "best_flags",
+           "calibration_detail_table", "empty_share", "failure_table", "field_table", "format_percent", "marked_rows", "method_table", "metric_cells", "model_cell",
+           "per_class_table", "second_view_table", "seed_range_table"]
 
 CHECK = "\u2713"
 
@@ -70,31 +76,46 @@ def _metric_columns(inputs: ReportInputs, models: Sequence[str], metrics: Sequen
     return [k for k in metrics if any(math.isfinite(r.value(k)) for r in runs)]
 
 
-NOT_COMPARABLE_MARK = "\u2020"
-"""After a PRR that is not compared with the others' (``catalog.PRR_NOT_COMPARABLE``): never bold."""
-
-
 def metric_cells(stats: Stats, compared: Sequence[str], shown: Sequence[str], metric: str, condition: str) -> dict[str, str]:
     """Model -> cell of ``metric`` at ``condition`` for the ``shown`` models, bold on the resolved best of
-    the ``compared`` ones (a PRR that is not comparable is marked and never compared)."""
+    the ``compared`` ones. An error-set metric (``catalog.ERROR_SET_METRICS``: PRR, AUROC, FPR95, E-AURC) of a
+    calibrator whose argmax differs from its base's is marked :data:`NOT_COMPARABLE_MARK` and never compared; of
+    another network than the baseline, marked :data:`OTHER_NETWORK_MARK` (``reliocc.report.comparability``)."""
     quantities = {m: stats.quantity((m, condition), metric) for m in shown}
     higher = METRICS[metric].higher_is_better if metric in METRICS else True
-    compared = [m for m in compared if prr_comparable(m, metric)]
+    argmax = stats.argmax
+    compared = [m for m in compared if argmax.comparable(m, metric, condition)]
     bold = dict(zip(compared, resolved_best(stats, [quantities[m] for m in compared], metric, higher)))
-    cells = {m: cell(stats.estimate(quantities[m]), bold.get(m, False)) for m in shown}
-    return {m: (f"{c} {NOT_COMPARABLE_MARK}" if not prr_comparable(m, metric) and c != "\u2013" else c)
-            for m, c in cells.items()}
+    unit = metric_unit(metric)
+    cells = {m: cell(stats.estimate(quantities[m], unit), bold.get(m, False)) for m in shown}
+    marks = {m: argmax.mark(m, metric, condition) for m in shown}
+    return {m: (f"{c} {marks[m]}" if marks[m] and c != "\u2013" else c) for m, c in cells.items()}
 
 
-def method_table(spec: TableSpec, inputs: ReportInputs, condition: str = CLEAN, stats: Stats | None = None) -> MarkdownTable | None:
-    """The paper-shaped table ``spec`` for ``condition``; None when none of its rows has a file."""
+def marked_rows(stats: Stats, models: Sequence[str], metrics: Sequence[str], condition: str = CLEAN) -> dict[str, list[str]]:
+    """Mark -> the models of ``models`` whose error-set metrics among ``metrics`` carry it at ``condition`` (what a
+    table's footnote explains)."""
+    found: dict[str, list[str]] = {}
+    for model in models:
+        mark = next((stats.argmax.mark(model, k, condition) for k in metrics if stats.argmax.mark(model, k, condition)), "")
+        if mark:
+            found.setdefault(mark, []).append(model)
+    return found
+
+
+def method_table(spec: TableSpec, inputs: ReportInputs, condition: str = CLEAN, stats: Stats | None = None,
+                 metrics: Sequence[str] | None = None) -> MarkdownTable | None:
+    """The paper-shaped table ``spec`` for ``condition`` (its columns, or ``metrics``); None when none of its rows has
+    a file or none of the columns a value."""
     stats = _stats(inputs, stats)
     flags = dict(zip(spec.rows, spec.flag_values))
     rows = [m for m in spec.rows if (m, condition) in inputs.runs]
     refs = [m for m in inputs.roles.references if (m, condition) in inputs.runs] if spec.show_references else []
     if not rows:
         return None
-    columns = _metric_columns(inputs, rows + refs, spec.metrics, condition)
+    columns = _metric_columns(inputs, rows + refs, spec.metrics if metrics is None else metrics, condition)
+    if metrics is not None and not columns:
+        return None
     cells = {k: metric_cells(stats, rows, rows + refs, k, condition) for k in columns}
     header = ["Method", *spec.flags, *(METRICS[k].header for k in columns)]
     align = ["l", *("c" for _ in spec.flags), *("r" for _ in columns)]
@@ -136,13 +157,23 @@ def empty_share(inputs: ReportInputs, condition: str = CLEAN) -> float:
     return math.nan
 
 
-def second_view_table(inputs: ReportInputs, condition: str = CLEAN, stats: Stats | None = None) -> MarkdownTable | None:
-    """mIoU over the classes present in the GT, PRR/ECE over GT-occupied voxels only."""
+def field_table(spec: TableSpec, inputs: ReportInputs, condition: str = CLEAN, stats: Stats | None = None) -> MarkdownTable | None:
+    """The companion of method table ``spec``: its rows in its ``field_metrics`` (proper scores, equal-mass ECE);
+    None when it has none or no row has a value."""
+    if not spec.field_metrics:
+        return None
+    return method_table(spec, inputs, condition, stats, metrics=spec.field_metrics)
+
+
+def all_models_table(inputs: ReportInputs, metrics: Sequence[str], condition: str = CLEAN,
+                     stats: Stats | None = None) -> MarkdownTable | None:
+    """Every model with a file at ``condition`` (role order; references in italics, never compared) in the columns of
+    ``metrics`` that have a value; bold on the resolved best of the others. None when nothing is left."""
     stats = _stats(inputs, stats)
     models = [m for m in inputs.roles.order(inputs.models) if (m, condition) in inputs.runs]
     if not models:
         return None
-    columns = _metric_columns(inputs, models, SECOND_VIEW_COLUMNS, condition)
+    columns = _metric_columns(inputs, models, metrics, condition)
     if not columns:
         return None
     compared = [m for m in models if m not in inputs.roles.references]
@@ -151,6 +182,25 @@ def second_view_table(inputs: ReportInputs, condition: str = CLEAN, stats: Stats
     return MarkdownTable(
         header=["Method", *(METRICS[k].header for k in columns)], rows=body, align=["l", *("r" for _ in columns)]
     )
+
+
+def second_view_table(inputs: ReportInputs, condition: str = CLEAN, stats: Stats | None = None) -> MarkdownTable | None:
+    """Other views: mIoU over the classes present in the GT, the relis-comparable PRR, PRR ranked by sigma."""
+    return all_models_table(inputs, SECOND_VIEW_COLUMNS, condition, stats)
+
+
+def failure_table(inputs: ReportInputs, condition: str = CLEAN, stats: Stats | None = None,
+                  all_voxels: bool = False) -> MarkdownTable | None:
+    """Failure detection and selective risk (AUROC, FPR95, AURC, E-AURC) of the GT-occupied semantic and the
+    geometric view (``all_voxels``: of the all-voxel semantic view)."""
+    return all_models_table(inputs, FAILURE_ALL_VOXEL_COLUMNS if all_voxels else FAILURE_COLUMNS, condition, stats)
+
+
+def calibration_detail_table(inputs: ReportInputs, condition: str = CLEAN, stats: Stats | None = None,
+                             all_voxels: bool = False) -> MarkdownTable | None:
+    """ECE by range (0-20, 20-35, > 35 m) and class-wise ECE (``all_voxels``: the all-voxel semantic ECE by range)."""
+    return all_models_table(inputs, RANGE_ALL_VOXEL_COLUMNS if all_voxels else CALIBRATION_DETAIL_COLUMNS, condition,
+                            stats)
 
 
 def per_class_table(

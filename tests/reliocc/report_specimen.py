@@ -84,6 +84,22 @@ def specimen_metrics(rng: np.random.Generator, *, strength: float = 1.0) -> dict
         metrics[f"prr_{view}"] = prr
         metrics["reliability"][view] = _reliability(rng, ece)
         metrics["rejection"][view] = _rejection(float(rng.uniform(0.05, 0.3)), prr)
+    for view in ("geo", "sem", "sem_occupied"):  # the field's metrics, drawn after the paper's (their draws unchanged)
+        ece, prr = metrics[f"ece_{view}"], metrics[f"prr_{view}"]
+        aurc = float(rng.uniform(0.02, 0.15) / strength)
+        metrics.update({
+            f"nll_{view}": float(rng.uniform(0.1, 0.9) / strength),
+            f"brier_{view}": float(rng.uniform(0.05, 0.5) / strength),
+            f"ece_adaptive_{view}": float(ece * rng.uniform(0.8, 1.2)),
+            f"prr_relis_{view}": float(prr * rng.uniform(0.7, 0.95)),
+            f"auroc_{view}": float(rng.uniform(0.7, 0.9) * strength ** 0.5),
+            f"fpr95_{view}": float(min(1.0, rng.uniform(0.4, 0.8) / strength)),
+            f"aurc_{view}": aurc,
+            f"eaurc_{view}": float(aurc * rng.uniform(0.2, 0.5)),
+            **{f"ece_by_range_{r}_{view}": float(ece * rng.uniform(0.6, 1.6)) for r in ("0_20", "20_35", "35_inf")},
+        })
+        if view != "geo":
+            metrics[f"ece_classwise_{view}"] = float(rng.uniform(0.005, 0.03) / strength)
     return metrics
 
 

@@ -106,7 +106,7 @@ def test_holm_against_a_hand_computed_case() -> None:
 
 def test_summary_has_the_new_blocks_and_seeds_for_the_claims_models(report: dict) -> None:
     summary = report["summary"]
-    assert summary["schema"] == "reliocc-report/3"
+    assert summary["schema"] == "reliocc-report/4"
     for key in ("families", "non_inferiority", "robustness_claim", "attribution", "pairwise", "variants", "intervals"):
         assert summary[key], key
     seeds = summary["intervals"]["seeds"]
@@ -192,7 +192,11 @@ def test_metac_prr_is_marked_and_never_bold(report: dict) -> None:
     table3 = report["readme"].split("## Offline calibration of the frozen baseline (paper Table 3)")[1].split("\n## ")[0]
     row = next(line for line in table3.splitlines() if "(`metac`)" in line)
     assert "95.00" in row and "\u2020" in row and "**95.00" not in row
-    assert "MetaC's PRR is never bold" in table3
+    assert "\u2020 MetaC sends the voxels it rejects to the uniform distribution" in table3  # the catalog's reason
+    assert "(measured: per-scan confusion of the states); never bold, ranked or compared." in table3
+    assert report["summary"]["argmax"]["metac"]["clean"] == {
+        "base": "baseline", "status": "changed", "evidence": "per-scan confusion of the states",
+        "detail": report["summary"]["argmax"]["metac"]["clean"]["detail"]}
     table4 = report["readme"].split("## Ablation of online uncertainty learning (paper Table 4)")[1].split("\n## ")[0]
     assert ("Training seeds: 3 training seeds (0, 1, 2) for `baseline`, `reliocc`; one training seed (0) for "
             "`reliocc_abs`, `reliocc_rel`.") in table4  # the one-seed rows are named where they appear

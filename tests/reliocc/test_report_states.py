@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -220,7 +221,10 @@ def test_extra_seeds_of_the_claims_models_are_read_from_the_params_and_checked(t
     from reliocc.engine.settings import TrainSettings
 
     params = Path(__file__).resolve().parents[2] / "params.yaml"
-    text = params.read_text().replace("train:\n", "train:\n  extra_seeds: {models: [baseline, reliocc], seeds: [2, 1]}\n", 1)
+    line = "  extra_seeds: {models: [baseline, reliocc], seeds: [2, 1]}"
+    text = params.read_text()  # params.yaml may declare extra seeds itself: this line replaces its own
+    text = (re.sub(r"^  extra_seeds:.*$", line, text, count=1, flags=re.M) if re.search(r"^  extra_seeds:", text, re.M)
+            else text.replace("train:\n", f"train:\n{line}\n", 1))
     path = tmp_path / "params.yaml"
     path.write_text(text)
     assert seed_design(path, None) == ((0,), (1, 2), ("baseline", "reliocc"))

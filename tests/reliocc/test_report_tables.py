@@ -86,8 +86,8 @@ def test_online_table_numbers_and_references() -> None:
     inputs.runs[("empty", "clean")].metrics["iou"] = 0.999  # a reference is never marked best
     header, rows = parse(method_table(ONLINE_TABLE, inputs))
     assert header[0] == "Method" and header[1:] == [METRICS[k].header for k in METHOD_COLUMNS]
-    assert header[1:] == ["mIoU (%) ↑", "PRR_sem (%) ↑", "PRR_sem,occ (%) ↑", "ECE_sem (%) ↓", "ECE_sem,occ (%) ↓",
-                          "IoU (%) ↑", "PRR_geo (%) ↑", "ECE_geo (%) ↓"]
+    assert header[1:] == ["mIoU (%) ↑", "PRR_sem,occ (%) ↑", "ECE_sem,occ (%) ↓", "PRR_sem (%) ↑", "ECE_sem (%) ↓",
+                          "IoU (%) ↑", "PRR_geo (%) ↑", "ECE_geo (%) ↓"]  # the occupied view leads reliability
     compared = ["baseline", "hau", "dul", "mcd", "reliocc"]
     assert list(rows) == compared + ["empty", "prior"]
     for col, key in enumerate(METHOD_COLUMNS, start=1):
@@ -187,9 +187,9 @@ def test_ablation_check_marks(spec) -> None:
 def test_second_view_and_per_class() -> None:
     inputs = make_inputs(["baseline", "reliocc", "prior"])
     header, rows = parse(second_view_table(inputs))
-    assert "mIoU_present (%) ↑" in header
-    col = header.index("ECE_sem,occ (%) ↓")
-    assert number(rows["prior"][col]) == round(100 * inputs.runs[("prior", "clean")].value("ece_sem_occupied"), 2)
+    assert header[1:5] == ["mIoU_present (%) ↑", "PRR_relis_sem,occ (%) ↑", "PRR_relis_sem (%) ↑", "PRR_relis_geo (%) ↑"]
+    col = header.index("PRR_relis_sem (%) ↑")
+    assert number(rows["prior"][col]) == round(100 * inputs.runs[("prior", "clean")].value("prr_relis_sem"), 2)
     header, rows = parse(per_class_table(inputs))
     base, prop = inputs.runs[("baseline", "clean")], inputs.runs[("reliocc", "clean")]
     car = next(cells for key, cells in rows.items() if key.startswith("car"))
@@ -209,17 +209,22 @@ def test_robustness_values_and_resilience_computed_independently() -> None:
         assert r_header[1:-1] == [f"RR {c} (%)" for c in CONDITIONS[1:]]
         for model in ("baseline", "reliocc", "hau"):
             clean = inputs.runs[(model, "clean")].value(metric)
-            rrs = []
+            rrs: dict[str, list[float]] = {}
             for i, condition in enumerate(CONDITIONS[1:], start=1):
                 run = inputs.runs.get((model, condition))
                 if run is None:
                     assert r_rows[model][i] == MISSING_CELL and v_rows[model][i + 1] == MISSING_CELL
                     continue
                 rr = run.value(metric) / clean
-                rrs.append(rr)
+                rrs.setdefault(condition.split("-")[0], []).append(rr)
                 assert number(r_rows[model][i]) == pytest.approx(round(100 * rr, 2), abs=1e-9)
                 assert number(v_rows[model][i + 1]) == pytest.approx(round(100 * run.value(metric), 2), abs=1e-9)
-            assert number(v_rows[model][-1]) == pytest.approx(round(100 * sum(rrs) / len(rrs), 2), abs=1e-9)
+            # RoboBEV: RR_i = the mean over corruption i's severities, mRR = the mean of RR_i (fog has two here, rain one)
+            mrr = np.mean([np.mean(v) for v in rrs.values()])
+            assert number(v_rows[model][-1]) == pytest.approx(round(100 * mrr, 2), abs=1e-9)
+            if model == "baseline":  # not the plain mean over the conditions when the severities are unequal
+                plain = np.mean([r for v in rrs.values() for r in v])
+                assert round(100 * mrr, 2) != round(100 * plain, 2)
             assert r_rows[model][-1] == v_rows[model][-1]
     header, rows = parse(mrr_table(inputs, PAPER_COLUMNS))
     assert list(rows) == ["baseline", "hau", "reliocc"]
