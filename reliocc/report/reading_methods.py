@@ -49,29 +49,48 @@ def resilience_sentence(inputs: ReportInputs, facts: dict) -> str | None:
         return None
     facts["resilience_ranges"] = {k: list(v) for k, v in ranges.items()}
     parts = [f"{METRICS[k].label} {100 * lo:.1f}\u2013{100 * hi:.1f} %" for k, (lo, hi) in ranges.items()]
-    return (f"**Mean resilience rates** (metric under corruption / clean, mean over the corrupted conditions), "
+    return (f"**Mean resilience rates** (metric under corruption / clean; RoboBEV's mean over the corruption types of the mean over their severities), "
             f"range over the {len(models)} models with clean and corrupted runs, per metric: " + "; ".join(parts)
             + ". For ECE a rate above 100 % means calibration got worse.")
 
 
-def _clean_values(inputs: ReportInputs, models: Sequence[str], metric: str) -> list[tuple[str, float]]:
-    """(model, clean value) of the models with a finite value, leaving out a PRR that is not comparable
-    (``catalog.PRR_NOT_COMPARABLE``)."""
+def _comparable(judge: Judge | None, model: str, metric: str) -> bool:
+    """Whether ``model``'s clean ``metric`` is ranked: False for an error-set metric (PRR, AUROC, FPR95, E-AURC) of a
+    calibrator whose argmax differs from its base's, as measured for the tables (``Stats.argmax``); the static rule
+    (``catalog.PRR_NOT_COMPARABLE``) for a judge without states."""
+    stats = getattr(judge, "stats", None)
+    if stats is None:
+        return prr_comparable(model, metric)
+    return stats.argmax.comparable(model, metric, CLEAN)
+
+
+def _clean_values(inputs: ReportInputs, models: Sequence[str], metric: str,
+                  judge: Judge | None = None) -> list[tuple[str, float]]:
+    """(model, clean value) of the models with a finite value, leaving out an error-set metric that is not
+    comparable (:func:`_comparable`)."""
     scored = [(m, inputs.runs[(m, CLEAN)].value(metric)) for m in models
-              if (m, CLEAN) in inputs.runs and prr_comparable(m, metric)]
+              if (m, CLEAN) in inputs.runs and _comparable(judge, m, metric)]
     return [(m, v) for m, v in scored if math.isfinite(v)]
 
 
-def _best_of(inputs: ReportInputs, models: Sequence[str], metric: str) -> tuple[str, float] | None:
-    scored = _clean_values(inputs, models, metric)
+def _why_not_comparable(judge: Judge | None, model: str) -> str:
+    stats = getattr(judge, "stats", None)
+    reason = stats.argmax.status(model, CLEAN).reason if stats is not None else ""
+    return reason or PRR_NOT_COMPARABLE.get(model, "its argmax differs from its base's")
+
+
+def _best_of(inputs: ReportInputs, models: Sequence[str], metric: str,
+             judge: Judge | None = None) -> tuple[str, float] | None:
+    scored = _clean_values(inputs, models, metric, judge)
     if not scored:
         return None
     pick = max if METRICS[metric].higher_is_better else min
     return pick(scored, key=lambda mv: mv[1])
 
 
-def _rank(inputs: ReportInputs, models: Sequence[str], metric: str, model: str) -> tuple[int, int] | None:
-    scored = _clean_values(inputs, models, metric)
+def _rank(inputs: ReportInputs, models: Sequence[str], metric: str, model: str,
+          judge: Judge | None = None) -> tuple[int, int] | None:
+    scored = _clean_values(inputs, models, metric, judge)
     if model not in dict(scored):
         return None
     ordered = sorted(scored, key=lambda mv: -mv[1] if METRICS[metric].higher_is_better else mv[1])
@@ -97,14 +116,14 @@ def sanity_paragraph(inputs: ReportInputs, judge: Judge) -> str | None:
     )
 
 
-def _paper_sentence(inputs: ReportInputs, methods: Sequence[str], facts: dict) -> str | None:
+def _paper_sentence(inputs: ReportInputs, methods: Sequence[str], facts: dict, judge: Judge | None = None) -> str | None:
     parts = []
     block = {}
     for metric in RELIABILITY_COLUMNS:
-        here = _best_of(inputs, methods, metric)
+        here = _best_of(inputs, methods, metric, judge)
         if here is None:
             continue
-        theirs = paper_best(metric, [m for m, _ in _clean_values(inputs, methods, metric)])
+        theirs = paper_best(metric, [m for m, _ in _clean_values(inputs, methods, metric, judge)])
         if not theirs:
             continue
         block[metric] = {"here": here[0], "paper": theirs}
@@ -131,7 +150,7 @@ def offline_paragraph(inputs: ReportInputs, judge: Judge) -> tuple[str | None, d
     facts: dict = {"best": {}}
     parts = []
     for metric in RELIABILITY_COLUMNS:
-        best = _best_of(inputs, methods, metric)
+        best = _best_of(inputs, methods, metric, judge)
         if best is None:
             continue
         facts["best"][metric] = best[0]
@@ -140,10 +159,10 @@ def offline_paragraph(inputs: ReportInputs, judge: Judge) -> tuple[str | None, d
         parts.append(f"{METRICS[metric].label}: {short(best[0])} ({pct(best[1])}{ref}; "
                      f"{_resolution(inputs, judge, methods, metric, best[0])})")
     text = "**Offline calibration:** best value per metric: " + "; ".join(parts) + "."
-    for model in (m for m in methods if m in PRR_NOT_COMPARABLE):
+    for model in (m for m in methods if not _comparable(judge, m, "prr_sem")):
         values = ", ".join(f"{METRICS[k].label} {pct(inputs.runs[(model, CLEAN)].value(k))}"
                            for k in ("prr_sem", "prr_geo"))
-        text += f" {short(model)}'s PRR ({values}) is left out of these bests: {PRR_NOT_COMPARABLE[model]}."
+        text += f" {short(model)}'s PRR ({values}) is left out of these bests: {_why_not_comparable(judge, model)}."
         facts.setdefault("prr_not_comparable", []).append(model)
     if base is not None:
         ece = {m: judge.verdict(compare(inputs, "ece_sem", (BASELINE, CLEAN), (m, CLEAN))) for m in methods}
@@ -163,19 +182,19 @@ def offline_paragraph(inputs: ReportInputs, judge: Judge) -> tuple[str | None, d
         kept = [m for m in methods if m not in changed]
         if kept:
             text += " Accuracy change not resolved with: " + ", ".join(short(m) for m in kept) + "."
-    rank = _rank(inputs, methods, "ece_sem", PROPOSED_OFFLINE)
+    rank = _rank(inputs, methods, "ece_sem", PROPOSED_OFFLINE, judge)
     if rank is not None:
-        prr_rank = _rank(inputs, methods, "prr_sem", PROPOSED_OFFLINE)
+        prr_rank = _rank(inputs, methods, "prr_sem", PROPOSED_OFFLINE, judge)
         text += f" ReliOcc's offline calibration ranks {rank[0]} of {rank[1]} by ECE_sem"
         text += f" and {prr_rank[0]} of {prr_rank[1]} by PRR_sem." if prr_rank else "."
         facts["reliocc_cal_rank_ece_sem"] = rank[0]
-    paper = _paper_sentence(inputs, methods, facts)
+    paper = _paper_sentence(inputs, methods, facts, judge)
     return (text + (f" {paper}" if paper else "")), facts
 
 
 def unresolved_against(inputs: ReportInputs, judge: Judge, methods: Sequence[str], metric: str, best: str) -> list[str]:
     """The methods of ``methods`` (clean runs) that ``best`` is not judged better than on ``metric``."""
-    others = [m for m, _ in _clean_values(inputs, methods, metric) if m != best]
+    others = [m for m, _ in _clean_values(inputs, methods, metric, judge) if m != best]
     return [m for m in others if judge.verdict(compare(inputs, metric, (m, CLEAN), (best, CLEAN))) != BETTER]
 
 
@@ -190,7 +209,7 @@ def online_paragraph(inputs: ReportInputs, judge: Judge) -> str | None:
     methods = [m for m in ONLINE_TABLE.rows if (m, CLEAN) in inputs.runs]
     if len(methods) < 3 or PROPOSED not in methods:
         return None
-    bests = {k: _best_of(inputs, methods, k) for k in RELIABILITY_COLUMNS}
+    bests = {k: _best_of(inputs, methods, k, judge) for k in RELIABILITY_COLUMNS}
     wins = [f"{METRICS[k].label} ({_resolution(inputs, judge, methods, k, PROPOSED)})"
             for k, b in bests.items() if b and b[0] == PROPOSED]
     others = [f"{METRICS[k].label}: {short(b[0])} ({_resolution(inputs, judge, methods, k, b[0])})"
