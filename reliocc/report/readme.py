@@ -101,7 +101,7 @@ def _one_seed_note(content: ReadmeContent, rows: tuple[str, ...]) -> str | None:
 
 
 def _names(models) -> str:
-    return ", ".join(display_name(m).removeprefix("+ ") for m in models)
+    return "; ".join(display_name(m).removeprefix("+ ") for m in models)
 
 
 def marks_note(content: ReadmeContent, models, metrics, condition: str = CLEAN) -> str | None:
@@ -251,9 +251,9 @@ def _robustness_section(content: ReadmeContent) -> str:
         "Every model evaluated under the corruptions. The figures show the change from clean (corrupted \u2212 "
         f"clean, pp) with its paired {100 * content.stats.settings.level:.0f} % interval as an error bar, and the "
         "prior's level relative to each model's clean value dashed; the tables a value per "
-        "condition, then the mean resilience rate mRR = mean over corrupted conditions of metric(corrupted) / "
-        "metric(clean) (RoboBEV style; it may exceed 100 %; for ECE, lower is better, so a rate above 100 % "
-        "means calibration got worse).",
+        "condition, then the mean resilience rate mRR (RoboBEV: per corruption type the mean over its severities of "
+        "metric(corrupted) / metric(clean), then the mean over the types; it may exceed 100 %; for ECE, lower is "
+        "better, so a rate above 100 % means calibration got worse).",
         _figure(content, "robustness_semantic", "Semantic robustness: change of mIoU, PRR_sem, ECE_sem from clean"),
         _figure(content, "robustness_geometric", "Geometric robustness: change of IoU, PRR_geo, ECE_geo from clean"),
         *_stereo_part(content),

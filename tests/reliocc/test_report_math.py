@@ -29,7 +29,7 @@ def test_resilience_table_against_loop() -> None:
     for metric in ("a", "b"):
         expected = [values[c][metric] / values["clean"][metric] for c in rates]
         assert [rates[c][metric] for c in rates] == pytest.approx(expected)
-        assert mrr[metric] == pytest.approx(sum(expected) / 2)
+        assert mrr[metric] == pytest.approx(sum(expected) / 2)  # one severity per type: the plain mean
 
 
 def random_grid(rng, shape=(6, 5, 4)):
@@ -65,3 +65,28 @@ def test_auroc_against_pairwise_count() -> None:
     assert auroc(score, positive) == pytest.approx(expected)
     assert auroc(np.array([0.1, 0.9]), np.array([False, True])) == 1.0
     assert math.isnan(auroc(np.array([0.1, 0.2]), np.array([True, True])))
+
+
+def test_corruption_error_and_robobev_means_by_hand() -> None:
+    from reliocc.report.resilience import (
+        by_corruption,
+        corruption_error,
+        mean_corruption_error,
+        mean_resilience_by_corruption,
+    )
+
+    assert by_corruption(["fog-weak", "rain-strong", "fog-strong"]) == {"fog": ["fog-weak", "fog-strong"],
+                                                                        "rain": ["rain-strong"]}
+    # CE of an accuracy: sum of (1 - metric) over the severities, model over baseline
+    assert corruption_error([0.6, 0.4], [0.5, 0.3]) == pytest.approx((0.4 + 0.6) / (0.5 + 0.7))
+    assert corruption_error([0.1, 0.2], [0.2, 0.2], higher_is_better=False) == pytest.approx(0.3 / 0.4)
+    assert math.isnan(corruption_error([0.6], [0.5, 0.3])) and math.isnan(corruption_error([1.0], [1.0]))
+    baseline = {"fog-weak": 0.5, "fog-strong": 0.3, "rain-strong": 0.4}
+    model = {"fog-weak": 0.6, "fog-strong": 0.4, "rain-strong": 0.4}
+    expected = ((0.4 + 0.6) / (0.5 + 0.7) + 0.6 / 0.6) / 2  # the mean over the two types, not the three conditions
+    assert mean_corruption_error(model, baseline) == pytest.approx(expected)
+    assert mean_corruption_error(baseline, baseline) == pytest.approx(1.0)
+    assert math.isnan(mean_corruption_error({"fog-weak": 0.6, "fog-strong": 0.4}, baseline))  # rain lacking
+    rates = {"fog-weak": 0.9, "fog-strong": 0.5, "rain-strong": 0.8}
+    assert mean_resilience_by_corruption(rates) == pytest.approx(((0.9 + 0.5) / 2 + 0.8) / 2)
+    assert mean_resilience_by_corruption({**rates, "rain-strong": math.nan}) == pytest.approx(0.7)

@@ -241,3 +241,52 @@ def test_resilience_may_exceed_100_percent() -> None:
 def test_robustness_needs_a_corrupted_condition() -> None:
     assert robustness_tables(make_inputs(["baseline"]), "miou") is None
     assert mrr_table(make_inputs(["baseline"]), PAPER_COLUMNS) is None
+
+
+def test_corruption_summary_mce_and_mrr_computed_independently() -> None:
+    from reliocc.report.robustness_tables import corruption_summary_table
+
+    inputs = make_inputs(["baseline", "reliocc", "hau"], CONDITIONS, seed=7)
+    inputs.runs[("prior", "clean")] = RunRecord(model="prior", condition="clean", metrics=specimen_metrics(
+        np.random.default_rng(8)), run={}, path=Path("prior/clean.json"))
+    header, rows = parse(corruption_summary_table(inputs))
+    assert header == ["Method", "mCE mIoU (%) ↓", "mCE IoU (%) ↓", "mRR mIoU (%) ↑", "mRR IoU (%) ↑"]
+    assert list(rows) == ["baseline", "hau", "reliocc", "prior"]
+    types = {"fog": ["fog-weak", "fog-strong"], "rain": ["rain-strong"]}
+    for model in ("baseline", "reliocc", "hau", "prior"):
+        for i, metric in enumerate(("miou", "iou")):
+            def value(m, c):
+                return inputs.runs[(m, "clean" if m == "prior" else c)].value(metric)
+            ces = [sum(1 - value(model, c) for c in cs) / sum(1 - value("baseline", c) for c in cs) for cs in types.values()]
+            rrs = [np.mean([value(model, c) / value(model, "clean") for c in cs]) for cs in types.values()]
+            assert number(rows[model][1 + i]) == pytest.approx(round(100 * np.mean(ces), 2), abs=1e-9)
+            assert number(rows[model][3 + i]) == pytest.approx(round(100 * np.mean(rrs), 2), abs=1e-9)
+    assert number(rows["baseline"][1]) == 100.0 and number(rows["prior"][3]) == 100.0  # by definition
+    assert not any("**" in c for r in rows.values() for c in r)  # no states: nothing is resolved
+    assert corruption_summary_table(make_inputs(["baseline", "reliocc"])) is None  # no corrupted baseline run
+
+
+def test_field_failure_and_calibration_detail_tables() -> None:
+    from reliocc.report.catalog import CALIBRATION_DETAIL_COLUMNS, FAILURE_COLUMNS, FIELD_COLUMNS
+    from reliocc.report.tables import calibration_detail_table, failure_table, field_table
+
+    inputs = make_inputs(["baseline", "hau", "reliocc", "prior"])
+    header, rows = parse(field_table(ONLINE_TABLE, inputs))
+    assert header[1:] == [METRICS[k].header for k in FIELD_COLUMNS]
+    assert header[1] == "NLL_sem,occ (nats) ↓" and header[2] == "Brier_sem,occ (score) ↓"
+    for col, key in enumerate(FIELD_COLUMNS, start=1):
+        for model in ("baseline", "reliocc", "prior"):
+            value = inputs.runs[(model, "clean")].value(key)
+            if METRICS[key].unit == "fraction":
+                assert number(rows[model][col]) == pytest.approx(round(100 * value, 2), abs=1e-9)
+            else:  # NLL in nats, the Brier score as it is: three decimals
+                assert rows[model][col] == f"{value:.3f}"
+    for table, keys in ((failure_table(inputs), FAILURE_COLUMNS), (calibration_detail_table(inputs), CALIBRATION_DETAIL_COLUMNS)):
+        header, rows = parse(table)
+        assert header[1:] == [METRICS[k].header for k in keys] and list(rows) == ["baseline", "hau", "reliocc", "prior"]
+        for col, key in enumerate(keys, start=1):
+            assert number(rows["hau"][col]) == pytest.approx(round(100 * inputs.runs[("hau", "clean")].value(key), 2), abs=1e-9)
+    for run in inputs.runs.values():  # a metrics file without the new metrics (an older run): no such table
+        for key in (*FIELD_COLUMNS, *FAILURE_COLUMNS):
+            run.metrics.pop(key)
+    assert field_table(ONLINE_TABLE, inputs) is None and failure_table(inputs) is None
