@@ -221,3 +221,28 @@ def test_rebuild_is_byte_identical(report: dict) -> None:
     sources = ReportSources(metrics=root / "metrics", train=root / "train", samples=root / "samples", states=root / "states")
     build_report(sources, settings(), out, repo=root, params_hash="h", params_path="p.yaml")
     assert {name: (out / name).read_bytes() for name in ("README.md", "summary.json")} == before
+
+
+def test_the_field_metrics_corruption_summary_and_recompute_facts_in_the_summary(report: dict) -> None:
+    summary = report["summary"]
+    base = summary["metrics"]["baseline"]["clean"]
+    for key in ("nll_sem", "brier_geo", "ece_adaptive_sem_occupied", "auroc_sem", "fpr95_geo", "aurc_sem",
+                "eaurc_sem_occupied", "ece_classwise_sem", "ece_by_range_35_inf_geo", "prr_relis_sem"):
+        assert base[key]["low"] <= base[key]["value"] <= base[key]["high"], key  # every metric has an interval
+    block = summary["corruption_summary"]
+    assert block["corruptions"] == {"fog": ["fog-strong"], "rain": ["rain-strong"]}
+    mce = block["models"]["baseline"]["mce"]["miou"]
+    assert mce["value"] == 1.0 and mce["verdict"] == "not resolved"
+    ours = block["models"]["reliocc"]
+    assert ours["mce"]["iou"]["low"] < ours["mce"]["iou"]["value"] < ours["mce"]["iou"]["high"]
+    assert set(ours["ce"]) == {"fog", "rain"} and set(ours["rr"]) == {"fog", "rain"}
+    recompute = summary["intervals"]["states_recompute"]
+    assert "prr_sem" in recompute["coarsened"] and "nll_sem" in recompute["exact"]
+    assert recompute["prr_bins"] == [{"metrics_file": 200, "states": 100}]
+    offsets = recompute["max_offset"]
+    assert offsets["prr_geo"]["absolute"] > 0.5  # MetaC's file PRR is not its states' (set to 95 % above): it shows
+    assert all(v["absolute"] < 0.05 for k, v in offsets.items() if k not in ("prr_sem", "prr_geo"))  # 200 -> 100 bins
+    assert summary["argmax"]["reliocc"]["clean"]["status"] == "other network"
+    prr = [d for d in summary["differences"] if d["metric"] == "prr_sem" and d["candidate"]["model"] == "metac"
+           and d["reference"]["model"] == "baseline"]
+    assert prr and all(d["error_sets"] == "differ" and d["comparable"] is False for d in prr)
