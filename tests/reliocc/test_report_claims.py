@@ -106,7 +106,7 @@ def test_holm_against_a_hand_computed_case() -> None:
 
 def test_summary_has_the_new_blocks_and_seeds_for_the_claims_models(report: dict) -> None:
     summary = report["summary"]
-    assert summary["schema"] == "reliocc-report/3"
+    assert summary["schema"] == "reliocc-report/4"
     for key in ("families", "non_inferiority", "robustness_claim", "attribution", "pairwise", "variants", "intervals"):
         assert summary[key], key
     seeds = summary["intervals"]["seeds"]
@@ -192,7 +192,11 @@ def test_metac_prr_is_marked_and_never_bold(report: dict) -> None:
     table3 = report["readme"].split("## Offline calibration of the frozen baseline (paper Table 3)")[1].split("\n## ")[0]
     row = next(line for line in table3.splitlines() if "(`metac`)" in line)
     assert "95.00" in row and "\u2020" in row and "**95.00" not in row
-    assert "MetaC's PRR is never bold" in table3
+    assert "\u2020 MetaC sends the voxels it rejects to the uniform distribution" in table3  # the catalog's reason
+    assert "(measured: per-scan confusion of the states); never bold, ranked or compared." in table3
+    assert report["summary"]["argmax"]["metac"]["clean"] == {
+        "base": "baseline", "status": "changed", "evidence": "per-scan confusion of the states",
+        "detail": report["summary"]["argmax"]["metac"]["clean"]["detail"]}
     table4 = report["readme"].split("## Ablation of online uncertainty learning (paper Table 4)")[1].split("\n## ")[0]
     assert ("Training seeds: 3 training seeds (0, 1, 2) for `baseline`, `reliocc`; one training seed (0) for "
             "`reliocc_abs`, `reliocc_rel`.") in table4  # the one-seed rows are named where they appear
@@ -217,3 +221,28 @@ def test_rebuild_is_byte_identical(report: dict) -> None:
     sources = ReportSources(metrics=root / "metrics", train=root / "train", samples=root / "samples", states=root / "states")
     build_report(sources, settings(), out, repo=root, params_hash="h", params_path="p.yaml")
     assert {name: (out / name).read_bytes() for name in ("README.md", "summary.json")} == before
+
+
+def test_the_field_metrics_corruption_summary_and_recompute_facts_in_the_summary(report: dict) -> None:
+    summary = report["summary"]
+    base = summary["metrics"]["baseline"]["clean"]
+    for key in ("nll_sem", "brier_geo", "ece_adaptive_sem_occupied", "auroc_sem", "fpr95_geo", "aurc_sem",
+                "eaurc_sem_occupied", "ece_classwise_sem", "ece_by_range_35_inf_geo", "prr_relis_sem"):
+        assert base[key]["low"] <= base[key]["value"] <= base[key]["high"], key  # every metric has an interval
+    block = summary["corruption_summary"]
+    assert block["corruptions"] == {"fog": ["fog-strong"], "rain": ["rain-strong"]}
+    mce = block["models"]["baseline"]["mce"]["miou"]
+    assert mce["value"] == 1.0 and mce["verdict"] == "not resolved"
+    ours = block["models"]["reliocc"]
+    assert ours["mce"]["iou"]["low"] < ours["mce"]["iou"]["value"] < ours["mce"]["iou"]["high"]
+    assert set(ours["ce"]) == {"fog", "rain"} and set(ours["rr"]) == {"fog", "rain"}
+    recompute = summary["intervals"]["states_recompute"]
+    assert "prr_sem" in recompute["coarsened"] and "nll_sem" in recompute["exact"]
+    assert recompute["prr_bins"] == [{"metrics_file": 200, "states": 100}]
+    offsets = recompute["max_offset"]
+    assert offsets["prr_geo"]["absolute"] > 0.5  # MetaC's file PRR is not its states' (set to 95 % above): it shows
+    assert all(v["absolute"] < 0.05 for k, v in offsets.items() if k not in ("prr_sem", "prr_geo"))  # 200 -> 100 bins
+    assert summary["argmax"]["reliocc"]["clean"]["status"] == "other network"
+    prr = [d for d in summary["differences"] if d["metric"] == "prr_sem" and d["candidate"]["model"] == "metac"
+           and d["reference"]["model"] == "baseline"]
+    assert prr and all(d["error_sets"] == "differ" and d["comparable"] is False for d in prr)
