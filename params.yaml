@@ -14,14 +14,16 @@ data:
     train: ["00", "01", "02", "03", "04", "05", "06", "07", "09"]
     calib: ["10"]
     val: ["08"]
-  synthetic:                # the embedded street world (docs/dataset.md); ~157 s CPU (~1.6 min on 2 cores), 388 MB
+  synthetic:                # the embedded street world (docs/dataset.md): bends, grades, junctions, a car that turns, pitches and rolls
     seed: 0               # data seed: sequence i of a split draws from SeedSequence(seed, (split, i, stream))
-    sequences: {train: 12, calib: 4, val: 6}  # one street each: 72 train samples, 24 for calibrators, 36 to evaluate on 6 independent streets
-    frames_per_sequence: 30 # ~30 m of driving (~1 m a frame, KITTI at 10 Hz): 6 labelled frames per street
+    sequences: {train: 12, calib: 4, val: 30}  # one street each: 72 train samples, 24 for calibrators, 30 val scans on 30 independent streets
+    frames_per_sequence: {train: 30, calib: 30, val: 8}  # 10 frames a second at 0-1.5 m a frame; a val street holds one scan and its history
     label_every: 5          # a labelled frame every 5 frames, as SemanticKITTI
+    first_label: {train: 4, calib: 4, val: 7}  # every labelled frame has data.window earlier frames
     image_width: 610        # half of KITTI's 1220x370 SSC crop: detail for the corruptions, cheap to render
     image_height: 185
     grid: [128, 128, 16]    # same extent as SemanticKITTI (51.2 x 51.2 x 6.4 m) at 0.4 m (2x its 0.2 m)
+    sweep_step_m: 4.0       # LiDAR poses every 4 m along the drive (20 m behind to 40 m ahead) decide the valid voxels
 
 # ---------------------------------------------------------------- corruptions (issue: corruptions)
 corruptions:

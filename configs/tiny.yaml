@@ -14,14 +14,16 @@ data:
     train: ["00", "01", "02", "03", "04", "05", "06", "07", "09"]
     calib: ["10"]
     val: ["08"]
-  synthetic:                # the embedded street world (docs/dataset.md); tiny: ~9 s CPU (~5-7 s on 2 cores), 12 MB
+  synthetic:                # the embedded street world (docs/dataset.md)
     seed: 0               # data seed: sequence i of a split draws from SeedSequence(seed, (split, i, stream))
-    sequences: {train: 2, calib: 1, val: 1}  # one street each; the fewest that exercise every split
-    frames_per_sequence: 15 # ~15 m of driving: 3 labelled frames per sequence
+    sequences: {train: 2, calib: 1, val: 2}  # one street each; the fewest that exercise every split (two val clusters)
+    frames_per_sequence: {train: 15, calib: 15, val: 8}  # tiny: 3 labelled frames per train/calib street, one per val street
     label_every: 5          # a labelled frame every 5 frames, as SemanticKITTI
+    first_label: {train: 4, calib: 4, val: 7}  # every labelled frame has data.window earlier frames
     image_width: 320        # rendered size = the model input, so no resizing cost in tests
     image_height: 96
-    grid: [64, 64, 8]       # stored grid over SemanticKITTI's 51.2 x 51.2 x 6.4 m at 0.8 m (a multiple of the 0.2 m world)
+    grid: [64, 64, 8]       # stored grid over SemanticKITTI's 51.2 x 51.2 x 6.4 m at 0.8 m (a multiple of the 0.2 m lattice)
+    sweep_step_m: 4.0       # LiDAR poses every 4 m along the drive decide the valid voxels
 
 # ---------------------------------------------------------------- corruptions (issue: corruptions)
 corruptions:               # the same levels as params.yaml: corrupting costs little, and tiny runs exercise the defaults

@@ -1,8 +1,10 @@
-"""Axis-aligned boxes on the world lattice: the one primitive the synthetic world is made of.
+"""Oriented boxes: the one primitive the synthetic world is made of.
 
-Every box's corners are integer multiples of the lattice step (0.2 m by default), so a box is
-exactly a set of lattice voxels: the surface the renderer hits is the surface of the first
-occupied voxel, and voxelising a box is a slice assignment.
+A box is an axis-aligned interval ``[lo, hi)`` of its own local frame (metres), placed in the world
+by a rotation ``rot`` (world-from-local, columns = the local axes) and a position ``pos`` (the local
+origin in the world): a world point ``p`` is inside when ``lo <= rot^T (p - pos) < hi``. Objects are
+built in their own frame (x forward, y left, z up, origin at the base centre) and placed on the
+street with ``BoxSet.placed``; ground tiles follow the road's heading, grade and crossfall.
 """
 
 from __future__ import annotations
@@ -11,24 +13,32 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from reliocc.data.synthetic import transforms as tf
+
 __all__ = ["BoxSet", "BoxBuilder"]
+
+_BITS = np.array([[(k >> 2) & 1, (k >> 1) & 1, k & 1] for k in range(8)], dtype=np.float64)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class BoxSet:
-    """N boxes as arrays.
+    """N oriented boxes as arrays.
 
     Attributes:
-        lo, hi: (N, 3) int64 lattice indices (x, y, z) of the low corner and the exclusive high corner.
+        lo, hi: (N, 3) float64 local extents, metres (hi > lo).
+        rot: (N, 3, 3) float64 world-from-local rotations.
+        pos: (N, 3) float64 world position of each local origin, metres.
         raw: (N,) uint16 raw SemanticKITTI label id.
         material: (N,) uint8 material id (``textures.Material``).
         colour: (N, 3) float32 linear RGB albedo in [0, 1].
         seed: (N,) uint32 texture salt (one per object, so parts of an object share it).
-        params: (N, 4) float32 material parameters (e.g. window spacing of a facade, metres).
+        params: (N, 4) float32 material parameters (window spacing of a facade, texture origin of a tile, ...).
     """
 
     lo: np.ndarray
     hi: np.ndarray
+    rot: np.ndarray
+    pos: np.ndarray
     raw: np.ndarray
     material: np.ndarray
     colour: np.ndarray
@@ -40,57 +50,54 @@ class BoxSet:
 
     @staticmethod
     def empty() -> BoxSet:
-        return BoxBuilder().build()
+        return _empty()
 
-    def shifted(self, offset: np.ndarray) -> BoxSet:
-        """The same boxes moved by an integer lattice offset, (3,) or (N, 3)."""
-        offset = np.asarray(offset, dtype=np.int64)
-        return BoxSet(lo=self.lo + offset, hi=self.hi + offset, raw=self.raw, material=self.material,
-                      colour=self.colour, seed=self.seed, params=self.params)
+    def placed(self, R: np.ndarray, t: np.ndarray) -> BoxSet:
+        """The boxes moved by the rigid motion ``p -> R p + t`` (R (3, 3), t (3,))."""
+        R = np.asarray(R, dtype=np.float64)
+        return BoxSet(lo=self.lo, hi=self.hi, rot=tf.matmul(R, self.rot), pos=tf.apply_rotation(R, self.pos) + t,
+                      raw=self.raw, material=self.material, colour=self.colour, seed=self.seed, params=self.params)
 
     def select(self, mask: np.ndarray) -> BoxSet:
-        return BoxSet(lo=self.lo[mask], hi=self.hi[mask], raw=self.raw[mask], material=self.material[mask],
-                      colour=self.colour[mask], seed=self.seed[mask], params=self.params[mask])
+        return BoxSet(**{name: getattr(self, name)[mask] for name in _FIELDS})
+
+    def with_raw(self, raw: int) -> BoxSet:
+        return BoxSet(**{**{name: getattr(self, name) for name in _FIELDS}, "raw": np.full(len(self), raw, np.uint16)})
 
     @staticmethod
     def concat(sets: list[BoxSet]) -> BoxSet:
+        sets = [s for s in sets if len(s)]
         if not sets:
             return BoxSet.empty()
+        if len(sets) == 1:
+            return sets[0]
         return BoxSet(**{name: np.concatenate([getattr(s, name) for s in sets]) for name in _FIELDS})
 
-    def split_along(self, axis: int, length: int) -> BoxSet:
-        """Cut boxes longer than ``length`` lattice steps along ``axis`` at multiples of ``length``.
+    def corners(self) -> np.ndarray:
+        """(N, 8, 3) world corners; corner k has bits (x, y, z) = ((k >> 2) & 1, (k >> 1) & 1, k & 1) of hi."""
+        local = self.lo[:, None, :] + _BITS[None] * (self.hi - self.lo)[:, None, :]
+        return tf.apply_rotation(self.rot[:, None], local) + self.pos[:, None, :]
 
-        Long boxes (sidewalks, fences) otherwise cover a large screen rectangle and cost ray tests.
-        """
-        pieces_lo, pieces_hi, index = [], [], []
-        for i in range(len(self)):
-            lo, hi = self.lo[i, axis], self.hi[i, axis]
-            cuts = np.arange((lo // length + 1) * length, hi, length)
-            edges = np.concatenate([[lo], cuts, [hi]])
-            for a, b in zip(edges[:-1], edges[1:]):
-                box_lo, box_hi = self.lo[i].copy(), self.hi[i].copy()
-                box_lo[axis], box_hi[axis] = a, b
-                pieces_lo.append(box_lo)
-                pieces_hi.append(box_hi)
-                index.append(i)
-        if not index:
-            return self
-        idx = np.asarray(index)
-        return BoxSet(lo=np.asarray(pieces_lo, dtype=np.int64), hi=np.asarray(pieces_hi, dtype=np.int64),
-                      raw=self.raw[idx], material=self.material[idx], colour=self.colour[idx],
-                      seed=self.seed[idx], params=self.params[idx])
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World axis-aligned bounds (N, 3), (N, 3) of each box."""
+        c = self.corners()
+        return c.min(axis=1), c.max(axis=1)
+
+    def to_local(self, points: np.ndarray, index: np.ndarray) -> np.ndarray:
+        """World points (M, 3) in the frames of boxes ``index`` (M,)."""
+        R = np.swapaxes(self.rot[index], -1, -2)
+        return tf.apply_rotation(R, points - self.pos[index])
 
 
-_FIELDS = ("lo", "hi", "raw", "material", "colour", "seed", "params")
+_FIELDS = ("lo", "hi", "rot", "pos", "raw", "material", "colour", "seed", "params")
 
 
 @dataclass(slots=True)
 class BoxBuilder:
-    """Collects boxes given in metres, snapping them to the lattice (``step`` metres)."""
+    """Collects boxes given in the builder's frame (metres) and whole ``BoxSet``s, in order."""
 
-    step: float = 0.2
     _rows: list[tuple] = field(default_factory=list)
+    _sets: list[BoxSet] = field(default_factory=list)
 
     def add(
         self,
@@ -103,38 +110,45 @@ class BoxBuilder:
         seed: int,
         params: tuple[float, ...] = (),
     ) -> bool:
-        """Add one box snapped to the lattice; returns False (adding nothing) when thinner than half a step.
-
-        The low corner is rounded half up and the size is rounded to whole steps (at least one),
-        so a 0.2 m pole stays 0.2 m wherever its centre falls.
-        """
-        a = np.asarray(lo_m, dtype=np.float64) / self.step
-        c = np.asarray(hi_m, dtype=np.float64) / self.step
+        """Add one box (corners in any order); returns False (adding nothing) when thinner than 1 cm."""
+        a = np.asarray(lo_m, dtype=np.float64)
+        c = np.asarray(hi_m, dtype=np.float64)
         a, c = np.minimum(a, c), np.maximum(a, c)
-        if np.any(c - a < 0.5):
+        if np.any(c - a < 0.01):
             return False
-        lo = np.floor(a + 0.5 + 1e-9).astype(np.int64)
-        hi = lo + np.maximum(1, np.floor(c - a + 0.5 + 1e-9).astype(np.int64))
         p = np.zeros(4, dtype=np.float32)
         p[: len(params)] = params
-        self._rows.append((lo, hi, raw, material, np.asarray(colour, dtype=np.float32), seed & 0xFFFFFFFF, p))
+        self._rows.append((a, c, raw, material, np.asarray(colour, dtype=np.float32), seed & 0xFFFFFFFF, p))
         return True
 
     def extend(self, other: BoxSet) -> None:
-        for i in range(len(other)):
-            self._rows.append((other.lo[i], other.hi[i], int(other.raw[i]), int(other.material[i]),
-                               other.colour[i], int(other.seed[i]), other.params[i]))
+        """Append a built set (e.g. an object placed on the street) after the boxes added so far."""
+        if len(other):
+            self._sets.append(self._rows_set())
+            self._rows = []
+            self._sets.append(other)
 
-    def build(self) -> BoxSet:
+    def _rows_set(self) -> BoxSet:
         if not self._rows:
-            return BoxSet(lo=np.zeros((0, 3), np.int64), hi=np.zeros((0, 3), np.int64),
-                          raw=np.zeros(0, np.uint16), material=np.zeros(0, np.uint8),
-                          colour=np.zeros((0, 3), np.float32), seed=np.zeros(0, np.uint32),
-                          params=np.zeros((0, 4), np.float32))
+            return _empty()
         cols = list(zip(*self._rows))
+        n = len(self._rows)
         return BoxSet(
-            lo=np.asarray(cols[0], dtype=np.int64), hi=np.asarray(cols[1], dtype=np.int64),
+            lo=np.asarray(cols[0], dtype=np.float64), hi=np.asarray(cols[1], dtype=np.float64),
+            rot=np.broadcast_to(np.eye(3), (n, 3, 3)).copy(), pos=np.zeros((n, 3)),
             raw=np.asarray(cols[2], dtype=np.uint16), material=np.asarray(cols[3], dtype=np.uint8),
             colour=np.asarray(cols[4], dtype=np.float32), seed=np.asarray(cols[5], dtype=np.uint32),
             params=np.asarray(cols[6], dtype=np.float32),
         )
+
+    def __len__(self) -> int:
+        return len(self._rows) + sum(len(s) for s in self._sets)
+
+    def build(self) -> BoxSet:
+        return BoxSet.concat(self._sets + [self._rows_set()]) if (self._sets or self._rows) else _empty()
+
+
+def _empty() -> BoxSet:
+    return BoxSet(lo=np.zeros((0, 3)), hi=np.zeros((0, 3)), rot=np.zeros((0, 3, 3)), pos=np.zeros((0, 3)),
+                  raw=np.zeros(0, np.uint16), material=np.zeros(0, np.uint8), colour=np.zeros((0, 3), np.float32),
+                  seed=np.zeros(0, np.uint32), params=np.zeros((0, 4), np.float32))

@@ -14,8 +14,9 @@ __all__ = ["SPLITS", "SyntheticConfig", "GENERATOR_VERSION", "sequence_rng", "ST
            "STREAM_SENSOR", "STREAM_SENSOR_RIGHT", "SENSOR_STREAMS"]
 
 SPLITS = ("train", "calib", "val")
-GENERATOR_VERSION = "synthetic-street-2"
-"""2: adds the right camera (image_3/, depth_3/); camera 2's files are those of version 1."""
+GENERATOR_VERSION = "synthetic-street-3"
+"""3: streets that bend, climb and meet at junctions, a car that turns, pitches and rolls, oriented boxes,
+bytes independent of the CPU's instruction set (2: the right camera; 1: straight flat streets)."""
 STREAM_WORLD = "world"
 """The world of a sequence: ``sequence_rng(seed, split, index, STREAM_WORLD)``."""
 STREAM_SENSOR = "sensor_2"
@@ -34,23 +35,27 @@ class SyntheticConfig:
     Attributes:
         seed: data seed; sequence i of split s draws from the stream ("synthetic", s, i, ...) of it (``reliocc.seeds``).
         sequences: number of sequences per split (train, calib, val).
-        frames_per_sequence: frames of each sequence (about 1 m apart).
-        label_every: a labelled frame every this many frames (frame 0 first), 5 as in SemanticKITTI.
+        frames_per_sequence: frames of each sequence (10 a second, 0-1.5 m apart), one number or one per split.
+        label_every: a labelled frame every this many frames, 5 as in SemanticKITTI.
+        first_label: the first labelled frame (one number or one per split): ``window`` or more gives every
+            labelled frame a full history of earlier frames.
         image_width, image_height: rendered image size in pixels.
         grid: stored voxel grid shape (X, Y, Z) over SemanticKITTI's extent (51.2 x 51.2 x 6.4 m).
-        world_voxel: lattice of the world, metres; the stored voxel must be a multiple of it.
-        sweep_step_m: spacing of the LiDAR positions that decide which voxels are observed.
+        world_voxel: the lattice the labels are voxelised on, metres (SemanticKITTI's 0.2 m); the stored voxel
+            must be a whole multiple of it.
+        sweep_step_m: spacing of the LiDAR poses along the drive that decide which voxels are observed.
     """
 
     seed: int
     sequences: dict[str, int] = field(default_factory=lambda: {"train": 6, "calib": 2, "val": 2})
-    frames_per_sequence: int = 60
+    frames_per_sequence: int | dict[str, int] = 60
     label_every: int = 5
+    first_label: int | dict[str, int] = 0
     image_width: int = 610
     image_height: int = 185
     grid: tuple[int, int, int] = (128, 128, 16)
     world_voxel: float = 0.2
-    sweep_step_m: float = 2.0
+    sweep_step_m: float = 4.0
 
     def __post_init__(self) -> None:
         if self.seed < 0:
@@ -62,8 +67,18 @@ class SyntheticConfig:
                 raise ConfigError(f"sequences.{split} must be >= 0, got {n}")
         if sum(self.sequences.values()) > 100:
             raise ConfigError("at most 100 sequences in all (two-digit names 00..99)")
-        if self.frames_per_sequence < 1 or self.label_every < 1:
-            raise ConfigError("frames_per_sequence and label_every must be >= 1")
+        for name in ("frames_per_sequence", "first_label"):
+            value = getattr(self, name)
+            if isinstance(value, dict) and set(value) != set(SPLITS):
+                raise ConfigError(f"{name} must be one number or give one for each of {', '.join(SPLITS)}; "
+                                  f"got {sorted(value)}")
+        for split in SPLITS:
+            if self.frames_of(split) < 1 or self.label_every < 1:
+                raise ConfigError(f"frames_per_sequence ({split}: {self.frames_of(split)}) and label_every must be >= 1")
+            first = self._first_label(split)
+            if first < 0 or first >= self.frames_of(split):
+                raise ConfigError(f"first_label ({split}: {first}) must be in 0..frames_per_sequence - 1 "
+                                  f"({self.frames_of(split) - 1})")
         if self.image_width < 16 or self.image_height < 8:
             raise ConfigError(f"image size {self.image_width}x{self.image_height} is too small (>= 16x8)")
         if len(self.grid) != 3 or min(self.grid) < 1:
@@ -82,8 +97,18 @@ class SyntheticConfig:
         return VoxelGrid(shape=tuple(int(n) for n in self.grid), voxel_size=_EXTENT_M[0] / self.grid[0],  # type: ignore[arg-type]
                          origin=SEMANTICKITTI_ORIGIN_M)
 
-    def labelled_frames(self) -> list[int]:
-        return list(range(0, self.frames_per_sequence, self.label_every))
+    def frames_of(self, split: str) -> int:
+        """Frames of each sequence of ``split``."""
+        f = self.frames_per_sequence
+        return int(f[split]) if isinstance(f, dict) else int(f)
+
+    def _first_label(self, split: str) -> int:
+        f = self.first_label
+        return int(f[split]) if isinstance(f, dict) else int(f)
+
+    def labelled_frames(self, split: str) -> list[int]:
+        """The labelled frames of each sequence of ``split``."""
+        return list(range(self._first_label(split), self.frames_of(split), self.label_every))
 
     def sequence_plan(self) -> list[tuple[str, str, int]]:
         """(name, split, index in split) of every sequence: names 00, 01, ... over train, calib, val."""
@@ -96,6 +121,9 @@ class SyntheticConfig:
     def as_dict(self) -> dict:
         d = asdict(self)
         d["grid"] = list(self.grid)
+        for name in ("frames_per_sequence", "first_label"):
+            if isinstance(d[name], dict):
+                d[name] = {split: int(d[name][split]) for split in SPLITS}
         return d
 
 

@@ -1,12 +1,15 @@
 """Voxel ground truth of a sequence: labels, invalid mask and scan occupancy in each labelled frame.
 
-The world's boxes are voxelised on the 0.2 m lattice over the region every labelled frame's grid
-covers, then downsampled to the stored grid with the occupancy-preserving rule (a stored voxel is
-occupied when any of its lattice voxels is; its class is their most frequent one). Validity
-follows SemanticKITTI: a voxel is valid when the LiDAR, swept along the street (the drive itself
-extended ``sweep_before_m`` behind and ``sweep_after_m`` ahead, like SemanticKITTI's accumulation
-over a long sequence), ever observes it; voxels of moving objects are valid when the frame's own
-scan sees them. Stored labels are raw SemanticKITTI ids.
+Each labelled frame's grid lives in that frame's velodyne coordinates, which turn and tilt with
+the car, so the world's oriented boxes are voxelised in the grid's own frame: every box is tested
+on the centres of a fine lattice (``world_voxel``, 0.2 m: SemanticKITTI's voxel) inside the block of
+the grid its bounds cover, ground tiles first and later boxes on top; the fine labels are then
+downsampled to the stored grid with the occupancy-preserving rule (a stored voxel is occupied
+when any of its lattice voxels is; its class is their most frequent one). Validity follows
+SemanticKITTI: a voxel is valid when the LiDAR, swept along the drive (``World.sweep``, the drive
+itself extended behind and ahead, like SemanticKITTI's accumulation over a long sequence), ever
+observes it; voxels of moving objects are valid when the frame's own scan sees them. Stored labels
+are raw SemanticKITTI ids.
 """
 
 from __future__ import annotations
@@ -19,26 +22,16 @@ import numpy as np
 from reliocc.classes import CLASS_NAMES, RAW_ID, remap_lut
 from reliocc.data.downsample import downsample_labels
 from reliocc.data.grid import VoxelGrid
+from reliocc.data.synthetic import transforms as tf
 from reliocc.data.synthetic.boxes import BoxSet
-from reliocc.data.synthetic.lidar import LidarSpec, Scanner, VisibilityTable
-from reliocc.data.synthetic.rig import VELODYNE_HEIGHT_M
+from reliocc.data.synthetic.lidar import LidarSpec, Scanner
 from reliocc.data.synthetic.world import World
 from reliocc.errors import ConfigError
 
-__all__ = ["FrameLabels", "SweepSpec", "label_frames"]
+__all__ = ["FrameLabels", "label_frames", "rasterise"]
 
 _RAW_TO_TRAIN = remap_lut()
 _TRAIN_TO_RAW = np.array([RAW_ID[name] for name in CLASS_NAMES], dtype=np.uint16)
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class SweepSpec:
-    """The LiDAR and the positions it is swept over (every ``step_m`` metres along the ego's lane)."""
-
-    lidar: LidarSpec = LidarSpec()
-    step_m: float = 2.0
-    before_m: float = 20.0
-    after_m: float = 40.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -51,84 +44,111 @@ class FrameLabels:
     occupancy: np.ndarray
 
 
-def _paint(volume: np.ndarray, boxes: BoxSet, origin: tuple[int, int, int], touched: np.ndarray | None = None) -> None:
-    """Write each box's training id into ``volume`` (lattice indices from ``origin``), later boxes on top."""
-    shape = volume.shape
-    for i in range(len(boxes)):
-        lo = boxes.lo[i] - origin
-        hi = boxes.hi[i] - origin
-        a = np.maximum(lo, 0)
-        b = np.minimum(hi, shape)
-        if np.any(b <= a):
-            continue
-        volume[a[0]:b[0], a[1]:b[1], a[2]:b[2]] = _RAW_TO_TRAIN[boxes.raw[i]]
+def rasterise(volume: np.ndarray, boxes: BoxSet, grid_pose: np.ndarray, origin: np.ndarray, step: float,
+              touched: np.ndarray | None = None) -> None:
+    """Write each box's training id into ``volume`` (X, Y, Z) where the box holds a lattice centre, in order.
+
+    The lattice lives in the frame ``grid_pose`` (world-from-grid 4 x 4): voxel (i, j, k) has its
+    centre at ``origin + (i + 0.5, j + 0.5, k + 0.5) * step`` there.
+    """
+    if not len(boxes):
+        return
+    shape = np.asarray(volume.shape)
+    Rg, tg = grid_pose[:3, :3], grid_pose[:3, 3]
+    Rgt = np.ascontiguousarray(Rg.T)
+    corners = tf.apply_rotation(Rgt, boxes.corners() - tg)          # (N, 8, 3) in the grid frame
+    lo_i = np.floor((corners.min(axis=1) - origin) / step - 0.5).astype(np.int64) + 1
+    hi_i = np.floor((corners.max(axis=1) - origin) / step - 0.5).astype(np.int64) + 1
+    lo_i = np.maximum(lo_i, 0)
+    hi_i = np.minimum(hi_i, shape)
+    keep = np.flatnonzero(np.all(hi_i > lo_i, axis=1))
+    if not keep.size:
+        return
+    A = tf.matmul(np.swapaxes(boxes.rot[keep], -1, -2), Rg)            # grid -> box local rotation
+    b = tf.apply_rotation(np.swapaxes(boxes.rot[keep], -1, -2), tg - boxes.pos[keep])
+    ids = _RAW_TO_TRAIN[boxes.raw[keep]]
+    for n, i in enumerate(keep):
+        (x0, y0, z0), (x1, y1, z1) = lo_i[i], hi_i[i]
+        gx = origin[0] + (np.arange(x0, x1) + 0.5) * step
+        gy = origin[1] + (np.arange(y0, y1) + 0.5) * step
+        gz = origin[2] + (np.arange(z0, z1) + 0.5) * step
+        inside = None
+        for a in range(3):
+            la = (A[n, a, 0] * gx)[:, None, None] + (A[n, a, 1] * gy)[None, :, None] + (A[n, a, 2] * gz + b[n, a])[None, None, :]
+            m = (la >= boxes.lo[i, a]) & (la < boxes.hi[i, a])
+            inside = m if inside is None else inside & m
+        block = volume[x0:x1, y0:y1, z0:z1]
+        block[inside] = ids[n]
         if touched is not None:
-            touched[a[0]:b[0], a[1]:b[1], a[2]:b[2]] = True
+            touched[x0:x1, y0:y1, z0:z1] |= inside
 
 
-def label_frames(world: World, grid: VoxelGrid, frames: list[int], sweep: SweepSpec) -> Iterator[FrameLabels]:
-    """Ground truth of ``frames`` (labelled frames, ascending) in each frame's velodyne coordinates."""
-    step = world.step
-    factor = int(round(grid.voxel_size / step))
-    if abs(factor * step - grid.voxel_size) > 1e-6 or factor < 1:
-        raise ConfigError(f"stored voxel {grid.voxel_size} m is not a whole number of world voxels ({step} m)")
-    first = frames[0]
-    x0 = world.ego_x(first)
-    offsets = [int(round((world.ego_x(f) - x0) / grid.voxel_size)) for f in frames]
-    for f, off in zip(frames, offsets):
-        if abs(world.ego_x(f) - x0 - off * grid.voxel_size) > 1e-6:
-            raise ConfigError(f"frame {f} is not a whole number of grid voxels from frame {first}")
-    fine_origin = (int(round(x0 / step)) + int(round(grid.origin[0] / step)),
-                   int(round(world.ego_y / step)) + int(round(grid.origin[1] / step)),
-                   int(round((VELODYNE_HEIGHT_M + grid.origin[2]) / step)))
-    coarse_shape = (offsets[-1] + grid.shape[0], grid.shape[1], grid.shape[2])
-    fine = np.zeros(tuple(n * factor for n in coarse_shape), dtype=np.uint8)
-    ground_z = -1 - fine_origin[2]
-    if 0 <= ground_z < fine.shape[2]:
-        layer = world.ground.layer((fine_origin[0], fine_origin[0] + fine.shape[0]),
-                                   (fine_origin[1], fine_origin[1] + fine.shape[1]))
-        fine[:, :, ground_z] = _RAW_TO_TRAIN[layer]
-    _paint(fine, world.static, fine_origin)
-    coarse = downsample_labels(fine, factor, empty_fraction=1.0)
-
-    scanner = Scanner(sweep.lidar)
-    sensor_yz = (-grid.origin[1], -grid.origin[2])
-    table = VisibilityTable.build(scanner, coarse_shape, grid.voxel_size, sensor_yz)
+def label_frames(world: World, grid: VoxelGrid, frames: list[int], lidar: LidarSpec, *, fine_step: float = 0.2
+                 ) -> Iterator[FrameLabels]:
+    """Ground truth of ``frames`` (labelled frames) in each frame's velodyne coordinates."""
+    factor = int(round(grid.voxel_size / fine_step))
+    if abs(factor * fine_step - grid.voxel_size) > 1e-6 or factor < 1:
+        raise ConfigError(f"stored voxel {grid.voxel_size} m is not a whole number of world voxels ({fine_step} m)")
+    scanner = Scanner(lidar)
+    origin = np.asarray(grid.origin, dtype=np.float64)
+    shape = tuple(int(n) for n in grid.shape)
+    fine_shape = tuple(n * factor for n in shape)
+    half = grid.voxel_size / 2
     tolerance = 0.25 * grid.voxel_size + 0.02
-    observed = np.zeros(coarse_shape, dtype=bool)
-    stride = max(1, int(round(sweep.step_m / grid.voxel_size)))
-    last_x = world.ego_x(max(frames[-1], 0))
-    j_lo = int(np.floor(-sweep.before_m / grid.voxel_size))
-    j_hi = int(np.ceil((last_x - x0 + sweep.after_m) / grid.voxel_size))
-    for j in range(j_lo - (j_lo % stride), j_hi + 1, stride):
-        position = np.array([x0 + j * grid.voxel_size, world.ego_y, VELODYNE_HEIGHT_M])
-        ranges = scanner.ranges(world.static, position, step)
-        observed.reshape(-1)[table.seen(ranges, j, tolerance)] = True
+    ii, jj, kk = np.meshgrid(*(np.arange(n) for n in shape), indexing="ij")
+    centres = origin + (np.stack([ii, jj, kk], axis=-1).reshape(-1, 3) + 0.5) * grid.voxel_size  # grid frame
+    faces: dict[tuple[int, int], np.ndarray] = {}
 
-    nx = grid.shape[0]
-    for f, off in zip(frames, offsets):
-        labels = coarse[off: off + nx].copy()
+    def sweep_face(p: int):
+        def get(k: int) -> np.ndarray:
+            if (p, k) not in faces:
+                faces[(p, k)] = scanner.face(world.static, world.sweep[p], k)
+            return faces[(p, k)]
+        return get
+
+    for f in frames:
+        pose = world.poses[f]
+        fine = np.zeros(fine_shape, dtype=np.uint8)
+        rasterise(fine, world.static, pose, origin, fine_step)
         dynamic = world.dynamic_at(f)
-        crop_origin = (fine_origin[0] + off * factor, fine_origin[1], fine_origin[2])
-        crop = fine[off * factor: (off + nx) * factor].copy()
-        touched = np.zeros(crop.shape, dtype=bool)
-        _paint(crop, dynamic, crop_origin, touched)
-        moving = touched.reshape(nx, factor, grid.shape[1], factor, grid.shape[2], factor).any(axis=(1, 3, 5))
-        if moving.any():
-            xs, ys, zs = (np.flatnonzero(moving.any(axis=axes)) for axes in ((1, 2), (0, 2), (0, 1)))
-            sl = tuple(slice(int(v[0]), int(v[-1]) + 1) for v in (xs, ys, zs))
-            fine_sl = tuple(slice(s.start * factor, s.stop * factor) for s in sl)
-            labels[sl] = downsample_labels(crop[fine_sl], factor, empty_fraction=1.0)
-        position = np.array([world.ego_x(f), world.ego_y, VELODYNE_HEIGHT_M])
-        ranges = scanner.ranges(BoxSet.concat([world.static, dynamic]), position, step)
-        seen_now = np.zeros(coarse_shape, dtype=bool)
-        seen_now.reshape(-1)[table.seen(ranges, off, tolerance)] = True
-        seen_now = seen_now[off: off + nx]
-        invalid = ~observed[off: off + nx]
-        invalid[moving] = ~seen_now[moving]
-        occupancy = np.zeros(grid.shape, dtype=bool)
-        pts = scanner.hit_points(ranges)
-        idx = np.floor((pts - np.asarray(grid.origin)) / grid.voxel_size).astype(np.int64)
-        ok = np.all((idx >= 0) & (idx < np.asarray(grid.shape)), axis=1)
+        touched = np.zeros(fine_shape, dtype=bool)
+        rasterise(fine, dynamic, pose, origin, fine_step, touched)
+        labels = downsample_labels(fine, factor, empty_fraction=1.0)
+        moving = touched.reshape(shape[0], factor, shape[1], factor, shape[2], factor).any(axis=(1, 3, 5))
+        # which voxels the sweep ever observes (nearest poses first; observed voxels leave the active set)
+        world_centres = tf.apply(pose, centres)
+        order = np.argsort(_distances(world.sweep[:, :3, 3], pose[:3, 3]), kind="stable")
+        observed = np.zeros(centres.shape[0], dtype=bool)
+        active = np.arange(centres.shape[0])
+        for p in order:
+            if not active.size:
+                break
+            sp = world.sweep[p]
+            rel = tf.apply_rotation(np.ascontiguousarray(sp[:3, :3].T), world_centres[active] - sp[:3, 3])
+            entry = _entry(centres[active], tf.apply(tf.rigid_inverse(pose), sp[:3, 3][None])[0], half)
+            hit = scanner.seen(sweep_face(p), rel, entry, tolerance)
+            observed[active[hit]] = True
+            active = active[~hit]
+        own = scanner.ranges(BoxSet.concat([world.static, dynamic]), pose)
+        seen_now = scanner.seen(own, centres, _entry(centres, np.zeros(3), half), tolerance)
+        invalid = ~observed.reshape(shape)
+        invalid[moving] = ~seen_now.reshape(shape)[moving]
+        occupancy = np.zeros(shape, dtype=bool)
+        pts = scanner.hit_points(own)
+        idx = np.floor((pts - origin) / grid.voxel_size).astype(np.int64)
+        ok = np.all((idx >= 0) & (idx < np.asarray(shape)), axis=1)
         occupancy[idx[ok, 0], idx[ok, 1], idx[ok, 2]] = True
         yield FrameLabels(frame=f, raw=_TRAIN_TO_RAW[labels], invalid=invalid, occupancy=occupancy)
+
+
+def _distances(points: np.ndarray, p: np.ndarray) -> np.ndarray:
+    d = points - p
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+
+
+def _entry(centres: np.ndarray, sensor: np.ndarray, half: float) -> np.ndarray:
+    """Distance at which the ray from ``sensor`` to each cube centre (grid frame) enters the cube of half size ``half``."""
+    d = centres - sensor
+    dist = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+    m = np.maximum(np.maximum(np.abs(d[:, 0]), np.abs(d[:, 1])), np.abs(d[:, 2]))
+    return np.maximum(dist * (1.0 - half / np.maximum(m, 1e-9)), 0.0)

@@ -1,212 +1,271 @@
-"""The street's cross-section and its ground: lanes, parking, sidewalks, front strips, markings.
+"""A street's cross-section and its lots: lanes, parking, kerbs, verges, sidewalks, and what lies behind.
 
-A ``StreetLayout`` holds the distances (metres from the centre line, per side) of each strip and
-the optional cross street; ``ground_map`` rasterises them into the ground classes and the road paint,
-and ``sidewalk_boxes`` turns the raised sidewalk cells into boxes.
+Everything is in the street's curvilinear coordinates (s along the centreline, d to its left). The
+cross-section is drawn per street and per side (the two sides differ): the carriageway (1 to 3
+lanes, one- or two-way, a crown with a crossfall falling to both edges, optional bike lanes and a
+median), a parking strip on the road's plane, a kerb of its own height, an optional planted verge,
+a sidewalk rising gently away from the road; behind it a row of lots of varied use (a building
+with a front yard, a garden, a parking lot, a raised plaza reached by a ramp, open terrain), and
+a backland of terrain that rises or falls away from the street. ``Street.height`` gives the
+designed surface height of any (s, d); the ground tiles (``ground``) and every object standing on
+the ground follow it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from reliocc.classes import RAW_ID
-from reliocc.data.synthetic.boxes import BoxBuilder
-from reliocc.data.synthetic.objects import srgb
-from reliocc.data.synthetic.textures import Material
+from reliocc.data.synthetic.roads import PlanCurve, Profile
 
-__all__ = ["Side", "StreetLayout", "draw_layout", "ground_map_arrays", "sidewalk_boxes", "SIDEWALK_HEIGHT_M"]
+__all__ = ["Side", "Lot", "CrossSection", "Street", "draw_cross_section", "draw_lots", "LOT_KINDS", "BACKLAND_M"]
 
-SIDEWALK_HEIGHT_M = 0.2
-GROUND_HALF_WIDTH_M = 64.0
+BACKLAND_M = 44.0
+"""Lateral reach of the ground beyond the centreline, metres (the label grid reaches 25.6 m from the ego)."""
+LOT_KINDS = ("building", "garden", "parking_lot", "plaza", "open")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Side:
-    """One side of the street (``sign`` +1 = left, -1 = right); radii in metres from the centre line."""
+    """One side of the street (``sign`` +1 = left, -1 = right); distances are |d| metres from the centreline.
+
+    Attributes:
+        road: edge of the carriageway (bike lane included); ``bike``: width of the bike lane inside it (0 = none).
+        parking: width of the parking strip beyond the road edge, on the road's plane (0 = none).
+        kerb_h: kerb height above the road edge, metres; ``verge``: planted strip behind the kerb (0 = none).
+        sidewalk: sidewalk width; ``sidewalk_slope``: its rise per metre away from the road.
+        backland_slope: rise per metre of the terrain behind the lots (negative: it falls away).
+        lot_depth: depth of the lot row behind the sidewalk.
+    """
 
     sign: int
-    bike_lane: float
+    road: float
+    bike: float
     parking: float
+    kerb_h: float
+    verge: float
     sidewalk: float
-    front: float
-    front_raw: int
+    sidewalk_slope: float
+    backland_slope: float
+    lot_depth: float
 
-    def r_bike(self, road: float) -> float:
-        return road
+    @property
+    def kerb(self) -> float:
+        return self.road + self.parking
 
-    def r_parking(self, road: float) -> float:
-        return road + self.bike_lane
+    @property
+    def walk0(self) -> float:
+        return self.kerb + self.verge
 
-    def r_sidewalk(self, road: float) -> float:
-        return road + self.bike_lane + self.parking
+    @property
+    def front(self) -> float:
+        return self.walk0 + self.sidewalk
 
-    def r_front(self, road: float) -> float:
-        return self.r_sidewalk(road) + self.sidewalk
-
-    def r_build(self, road: float) -> float:
-        return self.r_front(road) + self.front
+    @property
+    def back(self) -> float:
+        return self.front + self.lot_depth
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class StreetLayout:
-    lanes: int
+class Lot:
+    """A stretch [s0, s1) of one side behind the sidewalk with one use (``kind`` in ``LOT_KINDS``).
+
+    Attributes:
+        raise_m: height of the lot's surface above the sidewalk's outer edge (a plaza: 0.3-1.2 m).
+        raw: ground class of its surface; ``yard``: depth of a building's front yard; ``seed``: its draws.
+    """
+
+    side: int
+    s0: float
+    s1: float
+    kind: str
+    raise_m: float
+    raw: int
+    yard: float
+    seed: int
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CrossSection:
+    """Lanes and both sides. ``lanes``: (d of the lane centre, direction +1 along s / -1 against) per lane."""
+
+    lanes: tuple[tuple[float, int], ...]
     lane_width: float
+    crown: float
+    crossfall: float
     median: float
     sides: tuple[Side, Side]
-    cross: tuple[float, float] | None  # x range of a cross street
-    x_max: float
-
-    @property
-    def road(self) -> float:
-        """Half-width of the carriageway (median included), metres."""
-        return self.median / 2 + self.lanes * self.lane_width
 
     def side(self, sign: int) -> Side:
         return self.sides[0] if sign == self.sides[0].sign else self.sides[1]
 
-    def in_cross(self, x0: float, x1: float, margin: float = 0.0) -> bool:
-        if self.cross is None:
-            return False
-        return x1 > self.cross[0] - margin and x0 < self.cross[1] + margin
+    @property
+    def one_way(self) -> bool:
+        return len({direction for _, direction in self.lanes}) == 1
 
 
-def _snap(v: float, step: float = 0.2) -> float:
-    return float(np.round(v / step) * step)
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Street:
+    """One street: centreline, profile, cross-section, the s range it is built over, its lots.
+
+    ``cuts`` hold, per side, s ranges where another street crosses this one's sidewalk / lots
+    (nothing of this street is built there beyond the road); ``starts`` the first s of each strip
+    (a side street begins where it leaves the main street). ``mouth`` = (s, lateral slope, length):
+    a side street's carriageway starts as the plane of the main street it leaves (that lateral
+    slope instead of its crown) and blends into its own crossfall over ``length`` metres.
+    """
+
+    index: int
+    plan: PlanCurve
+    profile: Profile
+    section: CrossSection
+    s_min: float
+    s_max: float
+    lots: tuple[Lot, ...] = ()
+    cuts: dict = field(default_factory=dict)
+    starts: dict = field(default_factory=dict)
+    mouth: tuple[float, float, float] | None = None
+    filler: tuple[float, float, float, float] | None = None
+    """(s0, s1, d0, d1) under a junction: the road plane continued 3 cm low (``ground``)."""
+
+    def road_height(self, s, d) -> np.ndarray:
+        """Carriageway (and parking strip) surface: the profile minus the crossfall away from the crown."""
+        d = np.asarray(d, dtype=np.float64)
+        off = d - self.section.crown
+        crown = -self.section.crossfall * np.abs(off)
+        if self.mouth is None:
+            return self.profile.z(s) + crown
+        s0, slope, length = self.mouth
+        w = np.clip((np.asarray(s, dtype=np.float64) - s0) / length, 0.0, 1.0)
+        return self.profile.z(s) + (1.0 - w) * slope * off + w * crown
+
+    def edge_height(self, s, sign: int) -> np.ndarray:
+        """Height of the road surface at the kerb line of side ``sign``."""
+        return self.road_height(s, sign * self.section.side(sign).kerb)
+
+    def walk_height(self, s, d) -> np.ndarray:
+        """Verge and sidewalk surface: kerb height above the road edge, rising away from the road."""
+        d = np.asarray(d, dtype=np.float64)
+        sign = np.where(d >= 0, 1, -1)
+        out = np.zeros(np.broadcast(np.asarray(s), d).shape)
+        for side in self.section.sides:
+            m = sign == side.sign
+            if np.any(m):
+                base = self.edge_height(s, side.sign) + side.kerb_h
+                out = np.where(m, base + side.sidewalk_slope * np.maximum(np.abs(d) - side.kerb, 0.0), out)
+        return out
+
+    def front_height(self, s, sign: int) -> np.ndarray:
+        """Height of the sidewalk's outer edge (where the lots begin)."""
+        side = self.section.side(sign)
+        return self.edge_height(s, sign) + side.kerb_h + side.sidewalk_slope * (side.front - side.kerb)
+
+    def height(self, s, d, lot: Lot | None = None) -> np.ndarray:
+        """Designed ground height at (s, d): road, walk, a lot (``lot``, else no raise) or the backland."""
+        d = np.asarray(d, dtype=np.float64)
+        s = np.asarray(s, dtype=np.float64)
+        out = self.road_height(s, d)
+        a = np.abs(d)
+        for side in self.section.sides:
+            on = (np.sign(d) == side.sign) | ((d == 0) & (side.sign > 0))
+            walk = on & (a >= side.kerb) & (a < side.front)
+            out = np.where(walk, self.walk_height(s, d), out)
+            front = self.front_height(s, side.sign)
+            raise_m = lot.raise_m if (lot is not None and lot.side == side.sign) else 0.0
+            lots = on & (a >= side.front) & (a < side.back)
+            out = np.where(lots, front + raise_m, out)
+            back = on & (a >= side.back)
+            out = np.where(back, front + side.backland_slope * (a - side.back), out)
+        return out
+
+    def lot_at(self, s: float, sign: int) -> Lot | None:
+        for lot in self.lots:
+            if lot.side == sign and lot.s0 <= s < lot.s1:
+                return lot
+        return None
+
+    def cut(self, sign: int, s0: float, s1: float, what: str = "walk") -> bool:
+        """Whether [s0, s1) of side ``sign`` overlaps a crossing (``what``: 'walk' or 'lots')."""
+        return any(a < s1 and s0 < b for a, b in self.cuts.get((sign, what), ()))
 
 
-def draw_layout(rng: np.random.Generator, *, x_max: float, cross_range: tuple[float, float]) -> StreetLayout:
-    """Draw a cross-section: 1-2 lanes each way, optional median, bike lanes, parking, sidewalks, front strips."""
-    lanes = 1 if rng.random() < 0.6 else 2
-    lane_width = float(rng.choice([3.0, 3.2, 3.4, 3.6]))
-    median = float(rng.choice([1.2, 1.6, 2.0])) if (lanes == 2 and rng.random() < 0.35) else 0.0
+def _choice(rng: np.random.Generator, values, p=None) -> float:
+    return float(values[int(rng.choice(len(values), p=p))])
+
+
+def draw_cross_section(rng: np.random.Generator, *, lanes_total: int | None = None, two_way: bool | None = None
+                       ) -> CrossSection:
+    """Lanes (1-3, one- or two-way), lane width 2.8-3.6 m, crossfall 1-3 %, and two independent sides."""
+    total = lanes_total if lanes_total is not None else int(rng.choice([1, 2, 2, 2, 3, 3]))
+    two = two_way if two_way is not None else (total >= 2 and rng.random() < 0.85)
+    width = _choice(rng, [2.8, 3.0, 3.2, 3.4, 3.6])
+    median = _choice(rng, [0.0, 1.2, 2.0, 3.0]) if (two and total == 3 or (two and total >= 2 and rng.random() < 0.15)) \
+        else 0.0
+    if two:
+        forward = 1 if total == 1 else (total + 1) // 2 if rng.random() < 0.5 else total // 2
+        forward = max(1, min(total - 1, forward)) if total > 1 else 1
+        backward = total - forward
+        lanes = [(-(median / 2 + (k + 0.5) * width), 1) for k in range(forward)]
+        lanes += [(median / 2 + (k + 0.5) * width, -1) for k in range(backward)]
+        right_edge, left_edge = median / 2 + forward * width, median / 2 + backward * width
+        crown = 0.0
+    else:
+        half = total * width / 2
+        lanes = [(-half + (k + 0.5) * width, 1) for k in range(total)]
+        right_edge = left_edge = half
+        crown = 0.0
+    crossfall = float(rng.uniform(0.01, 0.03))
     sides = []
-    for sign in (-1, 1):
+    for sign, edge in ((-1, right_edge), (1, left_edge)):
+        bike = 1.4 if rng.random() < 0.2 else 0.0
+        verge = _choice(rng, [0.0, 0.0, 1.2, 1.8, 2.6, 3.4])
         sides.append(Side(
-            sign=sign,
-            bike_lane=1.4 if rng.random() < 0.3 else 0.0,
-            parking=float(rng.choice([0.0, 2.2, 2.4, 2.6], p=[0.3, 0.25, 0.25, 0.2])),
-            sidewalk=float(rng.choice([1.8, 2.2, 2.6, 3.0, 3.6, 4.0])),
-            front=float(rng.choice([0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 6.0])),
-            front_raw=RAW_ID["terrain"] if rng.random() < 0.6 else RAW_ID["other-ground"],
+            sign=sign, road=edge + bike + 0.2, bike=bike,
+            parking=_choice(rng, [0.0, 2.0, 2.2, 2.4, 2.6], p=[0.35, 0.15, 0.2, 0.15, 0.15]),
+            kerb_h=_choice(rng, [0.08, 0.10, 0.12, 0.14, 0.16, 0.18, 0.20, 0.22]),
+            verge=verge,
+            sidewalk=_choice(rng, [1.4, 1.8, 2.2, 2.6, 3.0, 3.6, 4.4, 5.2]),
+            sidewalk_slope=float(rng.uniform(0.005, 0.025)),
+            backland_slope=float(rng.uniform(-0.12, 0.15)),
+            lot_depth=float(rng.uniform(16.0, 26.0)),
         ))
-    cross = None
-    if rng.random() < 0.5:
-        x0 = _snap(rng.uniform(*cross_range))
-        cross = (x0, x0 + float(rng.choice([6.0, 7.0, 8.0, 10.0])))
-    return StreetLayout(lanes=lanes, lane_width=lane_width, median=median, sides=(sides[0], sides[1]),
-                        cross=cross, x_max=x_max)
+    lanes.sort()
+    return CrossSection(lanes=tuple(lanes), lane_width=width, crown=crown, crossfall=crossfall, median=median,
+                        sides=(sides[0], sides[1]))
 
 
-def ground_map_arrays(layout: StreetLayout, step: float, paint_step: float = 0.05
-                      ) -> tuple[np.ndarray, tuple[int, int], np.ndarray, tuple[float, float]]:
-    """Rasterise the layout: (raw (GX, GY) uint16, origin lattice (x0, y0), paint (PX, PY) bool, paint origin m)."""
-    gx = int(round(layout.x_max / step))
-    half = int(round(GROUND_HALF_WIDTH_M / step))
-    y_centres = (np.arange(-half, half) + 0.5) * step
-    x_centres = (np.arange(gx) + 0.5) * step
-    absy = np.abs(y_centres)
-    raw = np.full((gx, 2 * half), RAW_ID["terrain"], dtype=np.uint16)
-    road = layout.road
-    row = np.full(2 * half, RAW_ID["terrain"], dtype=np.uint16)
-    for side in layout.sides:
-        on = np.sign(y_centres) == side.sign
-        row[on & (absy < road)] = RAW_ID["road"]
-        row[on & (absy >= road) & (absy < side.r_parking(road))] = RAW_ID["road"]
-        row[on & (absy >= side.r_parking(road)) & (absy < side.r_sidewalk(road))] = RAW_ID["parking"]
-        row[on & (absy >= side.r_sidewalk(road)) & (absy < side.r_front(road))] = RAW_ID["sidewalk"]
-        row[on & (absy >= side.r_front(road)) & (absy < side.r_build(road))] = side.front_raw
-    if layout.median > 0:
-        row[absy < layout.median / 2] = RAW_ID["terrain"]
-    raw[:] = row[None, :]
-    if layout.cross is not None:
-        c0, c1 = layout.cross
-        in_cross = (x_centres >= c0) & (x_centres < c1)
-        raw[in_cross, :] = RAW_ID["road"]
-        for side in layout.sides:
-            sw = side.sidewalk
-            far = (np.sign(y_centres) == side.sign) & (absy >= side.r_sidewalk(road))
-            for a, b in ((c0 - sw, c0), (c1, c1 + sw)):
-                xs = (x_centres >= a) & (x_centres < b)
-                raw[np.ix_(xs, far)] = RAW_ID["sidewalk"]
-    paint, paint_origin = _paint(layout, paint_step)
-    return raw, (0, -half), paint, paint_origin
+_LOT_P = {"building": 0.42, "garden": 0.24, "parking_lot": 0.12, "plaza": 0.10, "open": 0.12}
 
 
-def _paint(layout: StreetLayout, ps: float) -> tuple[np.ndarray, tuple[float, float]]:
-    """Road markings: centre, lane and edge lines, bike lane lines, zebra and stop line at a cross street."""
-    y_half = 20.0
-    px, py = int(round(layout.x_max / ps)), int(round(2 * y_half / ps))
-    paint = np.zeros((px, py), dtype=bool)
-    x = (np.arange(px) + 0.5) * ps
-    y = (np.arange(py) + 0.5) * ps - y_half
-    road = layout.road
-    dash_centre = (np.mod(x, 9.0) < 3.0)
-    lines: list[tuple[float, float, np.ndarray]] = []  # (y centre, half width, mask along x)
-    solid = np.ones(px, dtype=bool)
-    if layout.median == 0:
-        lines.append((0.0, 0.06, dash_centre if layout.lanes == 1 else solid))
-    for side in layout.sides:
-        s = side.sign
-        for k in range(1, layout.lanes):
-            lines.append((s * (layout.median / 2 + k * layout.lane_width), 0.06, dash_centre))
-        lines.append((s * (road - 0.15), 0.06, solid))
-        if side.bike_lane > 0:
-            lines.append((s * (road + side.bike_lane - 0.1), 0.05, solid))
-    if layout.cross is not None:
-        c0, c1 = layout.cross
-        outside = (x < c0 - 0.5) | (x > c1 + 0.5)
-        lines = [(yc, hw, m & outside) for yc, hw, m in lines]
-    for yc, hw, mask in lines:
-        cols = np.abs(y - yc) < hw
-        paint[np.ix_(mask, cols)] = True
-    if layout.cross is not None:
-        c0, _ = layout.cross
-        zebra_x = (x > c0 - 4.5) & (x < c0 - 1.5)
-        zebra_y = (np.abs(y) < road) & (np.mod(y, 1.0) < 0.5)
-        paint[np.ix_(zebra_x, zebra_y)] = True
-        stop_x = (x > c0 - 5.4) & (x < c0 - 5.0)
-        paint[np.ix_(stop_x, (y < 0) & (y > -road))] = True
-    return paint, (0.0, -y_half)
-
-
-def sidewalk_boxes(b: BoxBuilder, raw: np.ndarray, origin: tuple[int, int], step: float, *, colour: np.ndarray,
-                   seed: int) -> None:
-    """Raised sidewalk boxes (z from -step to ``SIDEWALK_HEIGHT_M``) covering the sidewalk cells, merged into rectangles."""
-    mask = raw == RAW_ID["sidewalk"]
-    for x0, x1, y0, y1 in _rectangles(mask):
-        b.add(((origin[0] + x0) * step, (origin[1] + y0) * step, -step),
-              ((origin[0] + x1) * step, (origin[1] + y1) * step, SIDEWALK_HEIGHT_M),
-              raw=RAW_ID["sidewalk"], material=Material.PAVING, colour=colour, seed=seed, params=(0.5,))
-
-
-def _rectangles(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
-    """Cover a 2D mask (X, Y) with disjoint rectangles [x0, x1) x [y0, y1): runs along x merged across rows."""
-    rects = []
-    active: dict[tuple[int, int], int] = {}
-    for j in range(mask.shape[1] + 1):
-        runs: set[tuple[int, int]] = set()
-        if j < mask.shape[1]:
-            col = mask[:, j].astype(np.int8)
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], col, [0]])))
-            runs = {(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])}
-        for run in list(active):
-            if run not in runs:
-                rects.append((run[0], run[1], active.pop(run), j))
-        for run in runs:
-            active.setdefault(run, j)
-    return sorted(rects)
-
-
-def ground_colours(rng: np.random.Generator) -> dict[int, np.ndarray]:
-    """Per-sequence albedo of each ground class."""
-    grey = rng.uniform(0.26, 0.36)
-    return {
-        RAW_ID["road"]: srgb(np.array([grey, grey, grey * 1.02])),
-        RAW_ID["parking"]: srgb(np.array([grey + 0.06, grey + 0.05, grey + 0.04]) * rng.uniform(0.95, 1.1)),
-        RAW_ID["terrain"]: srgb(np.array([0.30, 0.40, 0.17]) * rng.uniform(0.85, 1.15)),
-        RAW_ID["other-ground"]: srgb(np.array([0.52, 0.50, 0.46]) * rng.uniform(0.9, 1.1)),
-        RAW_ID["sidewalk"]: srgb(np.array([0.58, 0.56, 0.53]) * rng.uniform(0.9, 1.1)),
-        RAW_ID["building"]: srgb(np.array([0.4, 0.4, 0.4])),
-    }
+def draw_lots(rng: np.random.Generator, side: Side, s_min: float, s_max: float, *, building_p: float | None = None
+              ) -> list[Lot]:
+    """Lots of 8-30 m along one side from s_min to s_max; their kinds, raises and surfaces."""
+    kinds = list(_LOT_P)
+    p = np.array([_LOT_P[k] for k in kinds])
+    if building_p is not None:
+        p[0] = building_p
+    p = p / p.sum()
+    lots = []
+    s = s_min
+    while s < s_max:
+        kind = kinds[int(rng.choice(len(kinds), p=p))]
+        length = float(rng.uniform(8.0, 30.0)) if kind != "plaza" else float(rng.uniform(12.0, 30.0))
+        s1 = min(s + length, s_max)
+        if kind == "plaza":
+            raise_m, raw = float(rng.uniform(0.3, 1.2)), RAW_ID["sidewalk"] if rng.random() < 0.4 else RAW_ID["other-ground"]
+        elif kind == "garden":
+            raise_m, raw = float(rng.uniform(-0.1, 0.4)), RAW_ID["terrain"]
+        elif kind == "parking_lot":
+            raise_m, raw = 0.0, RAW_ID["parking"]
+        elif kind == "open":
+            raise_m, raw = float(rng.uniform(-0.2, 0.6)), RAW_ID["terrain"]
+        else:
+            raise_m = float(rng.uniform(0.0, 0.15))
+            raw = RAW_ID["terrain"] if rng.random() < 0.55 else RAW_ID["other-ground"]
+        yard = _choice(rng, [0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 6.0]) if kind == "building" else 0.0
+        lots.append(Lot(side=side.sign, s0=s, s1=s1, kind=kind, raise_m=raise_m, raw=raw, yard=yard,
+                        seed=int(rng.integers(2**32))))
+        s = s1
+    return lots

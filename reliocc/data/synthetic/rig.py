@@ -4,9 +4,9 @@ The colour cameras (left P2, right P3) and the velodyne -> camera 0 transform (T
 odometry's published values; both cameras are rendered exactly where their projections put them
 (P3 = K [I | t3] with P2's K; camera 3's centre 0.535 m right of camera 2's). Intrinsics refer to
 the 1220 x 370 crop SSC methods use (a top-left crop, so the numbers are those of the 1241 x 376
-image) and are scaled to the rendered size. The velodyne sits ``VELODYNE_HEIGHT_M`` above the
-road (KITTI: about 1.73 m; 1.8 m here puts the road surface on a voxel boundary of the
-SemanticKITTI grid, whose z starts 2 m below the velodyne).
+image) and are scaled to the rendered size. The velodyne's height above the road is drawn per
+drive (``ego``); KITTI's is about 1.73 m. Views are built without BLAS (``transforms``), so they
+are the same on every CPU.
 """
 
 from __future__ import annotations
@@ -15,14 +15,14 @@ import numpy as np
 
 from reliocc.data.camera import scale_projection
 from reliocc.data.semantickitti import Calib
+from reliocc.data.synthetic import transforms as tf
 from reliocc.data.synthetic.raycast import PinholeView
 from reliocc.errors import ConfigError
 
-__all__ = ["KITTI_IMAGE_SIZE", "VELODYNE_HEIGHT_M", "CAMERA_IDS", "kitti_calib", "camera_view", "projection_view"]
+__all__ = ["KITTI_IMAGE_SIZE", "CAMERA_IDS", "kitti_calib", "camera_view", "projection_view"]
 
 KITTI_IMAGE_SIZE = (1220, 370)
 """(W, H) of the crop the KITTI intrinsics below are quoted for."""
-VELODYNE_HEIGHT_M = 1.8
 CAMERA_IDS = (2, 3)
 """KITTI's colour cameras: 2 (left, ``P2``, ``image_2/``) and 3 (right, ``P3``, ``image_3/``)."""
 
@@ -64,6 +64,7 @@ def projection_view(P: np.ndarray, Tr: np.ndarray, world_from_velo: np.ndarray, 
     K = np.asarray(P, dtype=np.float64)[:, :3]
     if np.any(K[2] != (0.0, 0.0, 1.0)) or K[1, 0] != 0.0:
         raise ConfigError(f"expected a rectified projection K [I | t] (K upper triangular, last row 0 0 1), got {K.tolist()}")
-    full = P @ Tr @ np.linalg.inv(world_from_velo)
+    full = tf.matmul(tf.matmul(np.asarray(P, dtype=np.float64), np.asarray(Tr, dtype=np.float64)),
+                     tf.rigid_inverse(world_from_velo))
     A, b = full[:, :3], full[:, 3]
-    return PinholeView(K=K.copy(), M=np.linalg.solve(K, A), centre=-np.linalg.solve(A, b), width=width, height=height)
+    return PinholeView(K=K.copy(), M=tf.solve(K, A), centre=-tf.solve(A, b), width=width, height=height)

@@ -1,120 +1,135 @@
-"""The moving parts of a street: traffic in the lanes, bicyclists in bike lanes, people on the sidewalks.
+"""The moving parts of a street: traffic in the lanes, bicyclists in bike lanes, people walking on sidewalks.
 
-Every actor moves at a constant velocity; all actors of one lane (or walking lane) share its speed,
-so they keep their spacing and never run into each other, and no actor shares a lane with the ego
-car except a lead vehicle at the ego's own speed.
+Every actor moves along its street at a constant speed; all actors of one lane (or walking lane)
+share its speed, so they keep their spacing and never run into each other. The ego's lane holds
+at most a lead vehicle, never slower than the ego; a lane the ego changes into holds nothing; the
+side street's lane towards the main street holds a queue waiting at the junction.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from reliocc.classes import RAW_ID
 from reliocc.data.synthetic import objects as obj
-from reliocc.data.synthetic.boxes import BoxBuilder, BoxSet
-from reliocc.data.synthetic.layout import SIDEWALK_HEIGHT_M, StreetLayout
+from reliocc.data.synthetic.draws import poisson
+from reliocc.data.synthetic.boxes import BoxSet
+from reliocc.data.synthetic.layout import Street
 from reliocc.data.synthetic.world import Actor
 
-__all__ = ["traffic", "pedestrians"]
+__all__ = ["EgoLanes", "traffic", "pedestrians"]
 
 
-def _snap(v: float, step: float = 0.2) -> float:
-    return float(np.round(v / step) * step)
+@dataclass(frozen=True, slots=True, kw_only=True)
+class EgoLanes:
+    """Where the ego drives: (street, lane centre d) of its lanes, the s range it covers, its top speed (m/frame)."""
+
+    lanes: tuple[tuple[int, float], ...]
+    empty: tuple[tuple[int, float], ...]
+    s_start: float
+    v_max: float
 
 
-def _vehicle(rng, x: float, y: float, *, allow_tall: bool = True, rider_p: float = 0.0) -> BoxSet:
-    """A car (mostly), van, truck or, with probability ``rider_p``, a motorcyclist, centred at (x, y)."""
-    sub = BoxBuilder()
-    u = rng.random()
+def _vehicle(rng: np.random.Generator, *, allow_tall: bool = True, rider_p: float = 0.0) -> BoxSet:
+    """A car (mostly), a van or bus, a truck or, with probability ``rider_p``, a motorcyclist."""
     if rng.random() < rider_p:
-        obj.add_motorcycle(sub, rng, _snap(x), _snap(y), 0.0)
-        obj.add_person(sub, rng, _snap(x), _snap(y), 1.0)
-        built = sub.build()
-        return BoxSet(lo=built.lo, hi=built.hi, raw=np.full(len(built), RAW_ID["motorcyclist"], np.uint16),
-                      material=built.material, colour=built.colour, seed=built.seed, params=built.params)
-    if u < 0.86 or not allow_tall:
-        obj.add_car(sub, rng, _snap(x), _snap(y))
-    elif u < 0.95:
-        obj.add_van(sub, rng, _snap(x), _snap(y))
-    else:
-        obj.add_truck(sub, rng, _snap(x), _snap(y))
-    return sub.build()
+        bike, _ = obj.motorcycle(rng)
+        rider, _ = obj.person(rng, z0=0.7)
+        return BoxSet.concat([bike, rider]).with_raw(RAW_ID["motorcyclist"])
+    u = rng.random()
+    if u < 0.84 or not allow_tall:
+        return obj.car(rng)[0]
+    if u < 0.94:
+        return obj.van(rng)[0]
+    return obj.truck(rng)[0]
 
 
-def traffic(rng: np.random.Generator, layout: StreetLayout, *, ego_y: float, ego_x0: float, speed: float,
-            frames: int) -> list[Actor]:
-    """Vehicles in every lane but the ego's (maybe a lead car there at the ego's speed), bicyclists in bike lanes.
+def traffic(rng: np.random.Generator, streets: tuple[Street, ...], *, ego: EgoLanes, frames: int,
+            junction_s: dict[int, float]) -> list[Actor]:
+    """Vehicles in the lanes of every street (a lead car in the ego's lane), bicyclists in bike lanes.
 
-    All vehicles of one lane share its speed, so they keep their spacing and never collide.
+    ``junction_s``: per side street, the s where it leaves the main street (its queue waits there).
     """
     actors: list[Actor] = []
-    span = (-1.6 * frames, layout.x_max + 1.6 * frames)
-    density = float(rng.uniform(0.4, 1.0))
-    rider_p = float(rng.uniform(0.03, 0.1))  # share of motorcyclists among the vehicles in the lanes
-    for s in (-1, 1):
-        for k in range(layout.lanes):
-            y = s * (layout.median / 2 + (k + 0.5) * layout.lane_width)
-            if abs(y - ego_y) < 0.5:
-                if rng.random() < 0.45:
-                    lead = ego_x0 + float(rng.uniform(12.0, 30.0))
-                    actors.append(Actor(boxes=_vehicle(rng, lead, y, allow_tall=rng.random() < 0.3),
-                                        velocity=(speed, 0.0)))
+    density = float(rng.uniform(0.3, 0.9))
+    rider_p = float(rng.uniform(0.03, 0.1))
+    for street in streets:
+        lo, hi = street.s_min, street.s_max
+        for d, direction in street.section.lanes:
+            key = (street.index, d)
+            if key in ego.empty:
                 continue
-            v = float(rng.uniform(0.7, 1.4)) * (1 if s < 0 else -1)
-            x = span[0] + float(rng.uniform(0, 30))
-            while x < span[1]:
+            if key in ego.lanes:
+                if key == ego.lanes[0] and rng.random() < 0.45:
+                    s0 = ego.s_start + float(rng.uniform(12.0, 30.0))
+                    speed = ego.v_max + float(rng.uniform(0.02, 0.3))
+                    actors.append(Actor(boxes=_vehicle(rng, allow_tall=rng.random() < 0.3), street=street.index,
+                                        d=d, s0=s0, speed=speed, facing=1))
+                continue
+            if street.index in junction_s and direction < 0:
+                # a queue waiting to enter the main street
+                s = junction_s[street.index] + float(rng.uniform(3.0, 6.0))
+                for _ in range(int(rng.integers(0, 4))):
+                    boxes = _vehicle(rng, rider_p=rider_p)
+                    actors.append(Actor(boxes=boxes, street=street.index, d=d, s0=s + 2.6, speed=0.0, facing=-1))
+                    s += float(rng.uniform(6.5, 9.0))
+                continue
+            v = float(rng.uniform(0.6, 1.4)) * direction
+            start = lo - abs(v) * frames if direction > 0 else lo
+            stop = hi if direction > 0 else hi + abs(v) * frames
+            if street.index in junction_s:
+                start = max(start, junction_s[street.index] + 25.0)
+            s = start + float(rng.uniform(0, 20))
+            while s < stop:
                 if rng.random() < density:
-                    actors.append(Actor(boxes=_vehicle(rng, x, y, rider_p=rider_p), velocity=(v, 0.0)))
-                x += float(rng.uniform(16.0, 40.0))
-    for s in (-1, 1):
-        side = layout.side(s)
-        if side.bike_lane <= 0:
-            continue
-        y = s * (layout.road + side.bike_lane / 2)
-        v = float(rng.uniform(0.3, 0.6)) * (1 if s < 0 else -1)
-        x = float(rng.uniform(ego_x0 - 20, ego_x0 + 20))
-        while x < layout.x_max - 20:
-            if rng.random() < 0.4:
-                sub = BoxBuilder()
-                obj.add_bicycle(sub, rng, _snap(x), _snap(y), 0.0, raw_name="bicyclist")
-                obj.add_person(sub, rng, _snap(x), _snap(y), 0.8, raw_name="bicyclist")
-                actors.append(Actor(boxes=sub.build(), velocity=(v, 0.0)))
-            x += float(rng.uniform(8.0, 30.0))
+                    actors.append(Actor(boxes=_vehicle(rng, rider_p=rider_p), street=street.index, d=d, s0=s, speed=v,
+                                        facing=direction))
+                s += float(rng.uniform(14.0, 40.0))
+        for side in street.section.sides:
+            if side.bike <= 0:
+                continue
+            d = side.sign * (side.road - 0.2 - side.bike / 2)
+            direction = -side.sign
+            v = float(rng.uniform(0.3, 0.6)) * direction
+            s = lo + float(rng.uniform(0, 20))
+            while s < hi:
+                if rng.random() < 0.35:
+                    bike, _ = obj.bicycle(rng, raw_name="bicyclist")
+                    rider, _ = obj.person(rng, raw_name="bicyclist", z0=0.75)
+                    actors.append(Actor(boxes=BoxSet.concat([bike, rider]), street=street.index, d=d, s0=s, speed=v,
+                                        facing=direction))
+                s += float(rng.uniform(8.0, 30.0))
     return actors
 
 
-def pedestrians(rng: np.random.Generator, layout: StreetLayout, *, frames: int,
-                busy: dict[int, list[tuple[float, float]]]) -> list[Actor]:
-    """People walking along the middle of the sidewalks (one speed per walking lane) or standing at its back.
-
-    ``busy`` holds, per side, the x ranges of the sidewalk's back strip taken by parked bicycles.
-    """
+def pedestrians(rng: np.random.Generator, streets: tuple[Street, ...], *, frames: int, lanes: dict) -> list[Actor]:
+    """People walking along the sidewalks: ``lanes[(street, sign)]`` = the free walking band (d0, d1), or absent."""
     actors: list[Actor] = []
-    for s in (-1, 1):
-        side = layout.side(s)
-        kerb = side.r_sidewalk(layout.road)
-        walk0, walk1 = kerb + 0.8, kerb + side.sidewalk - (0.6 if side.sidewalk >= 2.2 else 0.0)
-        lanes = [walk0 + 0.2] if walk1 - walk0 < 1.0 else [walk0 + 0.2, walk1 - 0.2]
-        speeds = [float(rng.uniform(0.08, 0.16)) * (1 if k == 0 else -1) for k in range(len(lanes))]
-        placed: list[list[float]] = [[] for _ in lanes]
-        count = int(rng.poisson(float(rng.uniform(3.0, 10.0)) * layout.x_max / 100.0))
-        travel = 0.16 * frames
-        for _ in range(count):
-            lane = int(rng.integers(len(lanes)))
-            x = _snap(float(rng.uniform(14.0 + travel, layout.x_max - 14.0 - travel)))
-            if layout.in_cross(x - travel - 1, x + travel + 1, 0.0) or any(abs(x - q) < 1.2 for q in placed[lane]):
+    for street in streets:
+        for side in street.section.sides:
+            band = lanes.get((street.index, side.sign))
+            if band is None:
                 continue
-            placed[lane].append(x)
-            sub = BoxBuilder()
-            obj.add_person(sub, rng, x, _snap(s * lanes[lane]), SIDEWALK_HEIGHT_M)
-            actors.append(Actor(boxes=sub.build(), velocity=(speeds[lane], 0.0)))
-        if side.sidewalk >= 2.2:
-            for _ in range(int(rng.integers(0, 4))):
-                x = _snap(float(rng.uniform(14.0, layout.x_max - 14.0)))
-                if layout.in_cross(x - 1, x + 1, 0.0) or any(a - 0.6 < x < b + 0.6 for a, b in busy[s]):
+            d0, d1 = band
+            walk_lanes = [0.5 * (d0 + d1)] if abs(d1 - d0) < 1.0 else [d0 + 0.25 * side.sign, d1 - 0.25 * side.sign]
+            speeds = [float(rng.uniform(0.08, 0.16)) * (1 if k == 0 else -1) for k in range(len(walk_lanes))]
+            placed: list[list[float]] = [[] for _ in walk_lanes]
+            length = street.s_max - street.s_min
+            count = int(poisson(rng, float(rng.uniform(3.0, 12.0)) * length / 100.0))
+            travel = 0.16 * frames
+            for _ in range(count):
+                lane = int(rng.integers(len(walk_lanes)))
+                s = float(rng.uniform(street.s_min + 10 + travel, street.s_max - 10 - travel))
+                if street.cut(side.sign, s - travel - 2, s + travel + 2) or any(abs(s - q) < 1.2 for q in placed[lane]):
                     continue
-                busy[s].append((x - 0.4, x + 0.4))
-                sub = BoxBuilder()
-                obj.add_person(sub, rng, x, _snap(s * (kerb + side.sidewalk - 0.3)), SIDEWALK_HEIGHT_M)
-                actors.append(Actor(boxes=sub.build(), velocity=(0.0, 0.0)))
+                start = street.starts.get((side.sign, "walk"))
+                if start is not None and s - travel < start + 3:
+                    continue
+                placed[lane].append(s)
+                boxes, _ = obj.person(rng)
+                v = speeds[lane]
+                actors.append(Actor(boxes=boxes, street=street.index, d=walk_lanes[lane], s0=s, speed=v,
+                                    facing=1 if v >= 0 else -1, on_walk=True))
     return actors

@@ -1,88 +1,46 @@
-"""The synthetic world of one sequence: static boxes, a ground map, moving actors, the ego path, light.
+"""The synthetic world of one sequence: streets, static boxes, moving actors, the ego's poses, light.
 
-World frame: x along the street (the ego drives towards +x), y to the left, z up, the road surface
-at z = 0. Everything lies on a lattice of ``step`` metres. The ground is the plane z = 0 with a
-class map (road, parking, terrain, ...): its voxels are the layer just below the plane; raised
-ground (sidewalks) and everything else are boxes. The velodyne of frame t sits at
-``(ego_x0 + ego_speed * t, ego_y, VELODYNE_HEIGHT_M)`` with its axes along the world's.
+World frame: x, y horizontal (metres), z up; streets run in any direction and follow their own
+profile. Everything is an oriented box (``boxes``); the ground is a set of tiles among the static
+boxes. The velodyne of frame t sits at ``poses[t]`` (world-from-velodyne, 4 x 4, with heading,
+pitch and roll); ``sweep`` holds the poses the LiDAR is swept over to decide which voxels are ever
+observed.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import math
-
 import numpy as np
 
-from reliocc.classes import RAW_ID
+from reliocc.data.synthetic import exactmath as em
+from reliocc.data.synthetic import transforms as tf
 from reliocc.data.synthetic.boxes import BoxSet
-from reliocc.data.synthetic.rig import VELODYNE_HEIGHT_M
+from reliocc.data.synthetic.ground import Markings
+from reliocc.data.synthetic.layout import Street
 
-__all__ = ["GroundMap", "Actor", "Lighting", "World", "draw_lighting"]
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class GroundMap:
-    """Raw class of the ground layer per lattice cell and road paint.
-
-    Attributes:
-        raw: (GX, GY) uint16 raw ids of cells [x0 + i, x0 + i + 1) x [y0 + j, ...) (lattice units).
-        origin: (x0, y0) lattice indices of cell (0, 0); cells outside the map are terrain.
-        paint: (PX, PY) bool, road markings at ``paint_step`` metres from ``paint_origin`` (metres).
-        colours: raw id -> (3,) linear albedo of that ground class in this sequence.
-        seed: texture salt of the ground.
-    """
-
-    raw: np.ndarray
-    origin: tuple[int, int]
-    paint: np.ndarray
-    paint_origin: tuple[float, float]
-    paint_step: float
-    colours: dict[int, np.ndarray]
-    seed: int
-
-    def raw_at(self, x_m: np.ndarray, y_m: np.ndarray, step: float) -> np.ndarray:
-        """Raw ground class under points (metres)."""
-        i = np.floor(x_m / step).astype(np.int64) - self.origin[0]
-        j = np.floor(y_m / step).astype(np.int64) - self.origin[1]
-        inside = (i >= 0) & (i < self.raw.shape[0]) & (j >= 0) & (j < self.raw.shape[1])
-        out = np.full(np.shape(x_m), RAW_ID["terrain"], dtype=np.uint16)
-        out[inside] = self.raw[i[inside], j[inside]]
-        return out
-
-    def paint_at(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
-        """Whether points (metres) lie on a road marking."""
-        i = np.floor((x_m - self.paint_origin[0]) / self.paint_step).astype(np.int64)
-        j = np.floor((y_m - self.paint_origin[1]) / self.paint_step).astype(np.int64)
-        inside = (i >= 0) & (i < self.paint.shape[0]) & (j >= 0) & (j < self.paint.shape[1])
-        out = np.zeros(np.shape(x_m), dtype=bool)
-        out[inside] = self.paint[i[inside], j[inside]]
-        return out
-
-    def layer(self, x_range: tuple[int, int], y_range: tuple[int, int]) -> np.ndarray:
-        """Raw ids of the ground cells over lattice ranges [x0, x1) x [y0, y1), (X, Y) uint16."""
-        (a, b), (c, d) = x_range, y_range
-        out = np.full((b - a, d - c), RAW_ID["terrain"], dtype=np.uint16)
-        ia0, ia1 = max(a, self.origin[0]), min(b, self.origin[0] + self.raw.shape[0])
-        jc0, jc1 = max(c, self.origin[1]), min(d, self.origin[1] + self.raw.shape[1])
-        if ia1 > ia0 and jc1 > jc0:
-            out[ia0 - a: ia1 - a, jc0 - c: jc1 - c] = self.raw[ia0 - self.origin[0]: ia1 - self.origin[0],
-                                                              jc0 - self.origin[1]: jc1 - self.origin[1]]
-        return out
+__all__ = ["Actor", "Lighting", "World", "draw_lighting"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Actor:
-    """Boxes that move at a constant ``velocity`` (vx, vy) metres per frame; ``boxes`` are at frame 0."""
+    """Boxes (in their own frame) moving along a street: lateral offset ``d``, ``s0`` at frame 0, ``speed`` m/frame.
+
+    ``speed`` is signed along the street's s; the actor faces its direction of travel (``facing``
+    +1 along s, -1 against). ``lift`` raises it above the street surface at its position (people
+    on a sidewalk stand on the walk height, which ``on_walk`` selects).
+    """
 
     boxes: BoxSet
-    velocity: tuple[float, float]
+    street: int
+    d: float
+    s0: float
+    speed: float
+    facing: int
+    on_walk: bool = False
 
-    def offset(self, frame: float, step: float) -> np.ndarray:
-        """Lattice offset (3,) int64 of the actor at ``frame`` (rounded to whole steps)."""
-        return np.array([np.floor(self.velocity[0] * frame / step + 0.5), np.floor(self.velocity[1] * frame / step + 0.5),
-                         0], dtype=np.int64)
+    def s_at(self, frame: float) -> float:
+        return self.s0 + self.speed * frame
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -102,34 +60,43 @@ class Lighting:
     noise_sigma: float
 
     def exposure_at(self, frame: int) -> float:
-        return float(self.exposure * (1 + self.exposure_wobble * np.sin(2 * np.pi * frame / self.exposure_period
-                                                                         + self.exposure_phase)))
+        phase = 2 * em.PI * frame / self.exposure_period + self.exposure_phase
+        return float(self.exposure * (1 + self.exposure_wobble * float(em.sin(phase))))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class World:
-    step: float
+    """One sequence's world (see the module docstring); ``bounds`` = (x0, y0, x1, y1) of the ground, metres."""
+
     static: BoxSet
-    ground: GroundMap
+    streets: tuple[Street, ...]
+    markings: tuple[Markings, ...]
     actors: tuple[Actor, ...]
-    ego_x0: float
-    ego_y: float
-    ego_speed: float
+    poses: np.ndarray
+    sweep: np.ndarray
     lighting: Lighting
-    x_range: tuple[float, float]
+    bounds: tuple[float, float, float, float]
+    floor_z: float
+    sky_seed: int
 
-    def ego_x(self, frame: float) -> float:
-        return self.ego_x0 + self.ego_speed * frame
-
-    def world_from_velo(self, frame: float) -> np.ndarray:
-        """(4, 4) pose of the velodyne of ``frame`` in the world (a translation)."""
-        pose = np.eye(4)
-        pose[:3, 3] = (self.ego_x(frame), self.ego_y, VELODYNE_HEIGHT_M)
-        return pose
+    def world_from_velo(self, frame: int) -> np.ndarray:
+        """(4, 4) pose of the velodyne of ``frame`` in the world."""
+        return self.poses[frame].copy()
 
     def dynamic_at(self, frame: float) -> BoxSet:
-        """The actors' boxes at ``frame``."""
-        return BoxSet.concat([a.boxes.shifted(a.offset(frame, self.step)) for a in self.actors])
+        """The actors' boxes at ``frame``, each on its street's surface with the street's grade."""
+        placed = []
+        for a in self.actors:
+            street = self.streets[a.street]
+            s = a.s_at(frame)
+            (xy, tangent, _) = street.plan.frame(s)
+            z = float(street.walk_height(s, a.d) if a.on_walk else street.road_height(s, a.d))
+            grade = float(street.profile.grade(s)) * a.facing
+            fx, fy = float(tangent[0]) * a.facing, float(tangent[1]) * a.facing
+            R = tf.frame_from_axes(np.array([fx, fy, grade]), np.array([-fy, fx, 0.0]))
+            x, y = street.plan.point(s, a.d)
+            placed.append(a.boxes.placed(R, np.array([float(x), float(y), z])))
+        return BoxSet.concat(placed)
 
     def boxes_at(self, frame: float) -> BoxSet:
         """Static and moving boxes at ``frame``."""
@@ -139,10 +106,11 @@ class World:
 def draw_lighting(rng: np.random.Generator) -> Lighting:
     """Sun direction and colour, ambient light, sky and camera response of a sequence."""
     overcast = rng.random() < 0.3
-    elevation = math.radians(float(rng.uniform(15.0, 65.0)))
-    azimuth = float(rng.uniform(0, 2 * math.pi))
-    sun = np.array([math.cos(elevation) * math.cos(azimuth), math.cos(elevation) * math.sin(azimuth), math.sin(elevation)])
-    warm = max(0.0, (math.radians(30) - elevation) / math.radians(15))
+    elevation = float(em.radians(rng.uniform(15.0, 65.0)))
+    azimuth = float(rng.uniform(0, 2 * em.PI))
+    (se, ce), (sa, ca) = em.sincos(elevation), em.sincos(azimuth)
+    sun = np.array([float(ce * ca), float(ce * sa), float(se)])
+    warm = max(0.0, (float(em.radians(30.0)) - elevation) / float(em.radians(15.0)))
     sun_rgb = np.array([1.0, 0.93 - 0.1 * warm, 0.85 - 0.2 * warm]) * (float(rng.uniform(0.6, 1.0)) if overcast
                                                                        else float(rng.uniform(2.6, 3.4)))
     ambient = np.array([0.62, 0.68, 0.80]) * (float(rng.uniform(1.1, 1.4)) if overcast else float(rng.uniform(0.55, 0.8)))
@@ -151,5 +119,5 @@ def draw_lighting(rng: np.random.Generator) -> Lighting:
     return Lighting(sun=sun, sun_rgb=sun_rgb, ambient_rgb=ambient, sky_horizon=horizon, sky_zenith=zenith,
                     cloud_cover=float(rng.uniform(0.6, 1.0) if overcast else rng.uniform(0.0, 0.5)),
                     exposure=float(rng.uniform(1.6, 2.2)), exposure_wobble=float(rng.uniform(0.03, 0.12)),
-                    exposure_period=float(rng.uniform(20.0, 60.0)), exposure_phase=float(rng.uniform(0, 2 * math.pi)),
+                    exposure_period=float(rng.uniform(20.0, 60.0)), exposure_phase=float(rng.uniform(0, 2 * em.PI)),
                     noise_sigma=float(rng.uniform(0.006, 0.02)))

@@ -25,8 +25,9 @@ from reliocc.data.manifest import MANIFEST_VERSION, content_hash, grid_to_json, 
 from reliocc.data.semantickitti import (
     CAMERAS, depth_path, frame_name, image_path, sequence_dir, write_calib, write_depth, write_image, write_poses, write_voxels,
 )
+from reliocc.data.synthetic import transforms as tf
 from reliocc.data.synthetic.config import GENERATOR_VERSION, SENSOR_STREAMS, SPLITS, STREAM_WORLD, SyntheticConfig, sequence_rng
-from reliocc.data.synthetic.labels import SweepSpec, label_frames
+from reliocc.data.synthetic.labels import label_frames
 from reliocc.data.synthetic.lidar import LidarSpec
 from reliocc.data.synthetic.render import Renderer
 from reliocc.data.synthetic.rig import CAMERA_IDS, kitti_calib
@@ -44,8 +45,8 @@ _FOLDER = dict(zip(CAMERA_IDS, CAMERAS))
 
 def build_sequence_world(config: SyntheticConfig, split: str, index: int) -> World:
     """The world of sequence ``index`` of ``split`` (deterministic in the config)."""
-    return build_world(sequence_rng(config.seed, split, index, STREAM_WORLD), frames=config.frames_per_sequence,
-                       label_every=config.label_every, grid_voxel=config.stored_grid.voxel_size, step=config.world_voxel)
+    return build_world(sequence_rng(config.seed, split, index, STREAM_WORLD), frames=config.frames_of(split),
+                       sweep_step_m=config.sweep_step_m)
 
 
 def _truth_job(config: SyntheticConfig, name: str, split: str, index: int, out: str) -> dict[str, Any]:
@@ -53,12 +54,11 @@ def _truth_job(config: SyntheticConfig, name: str, split: str, index: int, out: 
     folder = sequence_dir(out, name)
     calib = kitti_calib(config.image_width, config.image_height)
     write_calib(folder / "calib.txt", calib)
-    cam0_to_world = [world.world_from_velo(t) @ np.linalg.inv(calib.Tr) for t in range(config.frames_per_sequence)]
-    first = np.linalg.inv(cam0_to_world[0])
-    write_poses(folder / "poses.txt", np.stack([first @ p for p in cam0_to_world]))
+    cam0_to_world = tf.matmul(world.poses, tf.inverse(calib.Tr))   # (F, 4, 4), without BLAS
+    write_poses(folder / "poses.txt", tf.matmul(tf.inverse(cam0_to_world[0]), cam0_to_world))
     counts = np.zeros(256, dtype=np.int64)
-    sweep = SweepSpec(lidar=LidarSpec.for_voxel(config.stored_grid.voxel_size), step_m=config.sweep_step_m)
-    for fl in label_frames(world, config.stored_grid, config.labelled_frames(), sweep):
+    lidar = LidarSpec.for_voxel(config.stored_grid.voxel_size)
+    for fl in label_frames(world, config.stored_grid, config.labelled_frames(split), lidar, fine_step=config.world_voxel):
         write_voxels(folder / "voxels" / frame_name(fl.frame), fl.raw, fl.invalid, fl.occupancy)
         train = _RAW_TO_TRAIN[fl.raw]
         train[fl.invalid] = IGNORE
@@ -70,7 +70,8 @@ def _render_job(config: SyntheticConfig, name: str, split: str, index: int, fram
                 out: str) -> dict[str, Any]:
     world = build_sequence_world(config, split, index)
     calib = kitti_calib(config.image_width, config.image_height)
-    renderer = Renderer.for_world(world, calib, config.image_width, config.image_height, cameras=CAMERA_IDS)
+    renderer = Renderer.for_world(world, calib, config.image_width, config.image_height, cameras=CAMERA_IDS,
+                                  frames=frames)
     for t in range(*frames):
         rngs = {c: sequence_rng(config.seed, split, index, SENSOR_STREAMS[c], t) for c in CAMERA_IDS}
         for camera, (image, depth) in renderer.render_cameras(t, rngs).items():
@@ -83,8 +84,8 @@ def _jobs(config: SyntheticConfig, out: str) -> list[tuple[Callable[..., dict[st
     truth, render = [], []
     for name, split, index in config.sequence_plan():
         truth.append((_truth_job, (config, name, split, index, out)))
-        for a in range(0, config.frames_per_sequence, RENDER_CHUNK):
-            b = min(a + RENDER_CHUNK, config.frames_per_sequence)
+        for a in range(0, config.frames_of(split), RENDER_CHUNK):
+            b = min(a + RENDER_CHUNK, config.frames_of(split))
             render.append((_render_job, (config, name, split, index, (a, b), out)))
     return truth + render  # the longer ground-truth jobs first balances the workers
 
@@ -160,8 +161,8 @@ def _manifest(config: SyntheticConfig, root: Path, results: list[dict[str, Any]]
         names = [name for name, s, _ in plan if s == split]
         splits[split] = {
             "sequences": names,
-            "frames": len(names) * config.frames_per_sequence,
-            "labelled_frames": len(names) * len(config.labelled_frames()),
+            "frames": len(names) * config.frames_of(split),
+            "labelled_frames": len(names) * len(config.labelled_frames(split)),
             "class_histogram": histogram_to_json(counts[split]),
         }
     files = tree_files(root)
