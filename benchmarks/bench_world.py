@@ -2,6 +2,7 @@
 
     python benchmarks/bench_world.py DATASET [--json OUT]        # a generated tree (reliocc data generate)
     python benchmarks/bench_world.py --params P [--set k=v ...]   # generate it first into a temporary folder (timed)
+    python benchmarks/bench_world.py --params P --truth-only      # labels and poses only, no images (quick, same numbers)
 
 Everything is measured the way the evaluation does it, on the model grid (stored grid /
 ``data.grid_downsample``, SemanticKITTI's 1:N rule) over valid voxels:
@@ -32,18 +33,71 @@ sys.path.insert(0, str(ROOT))
 from reliocc.classes import CLASS_NAMES, IGNORE, NUM_CLASSES  # noqa: E402
 from reliocc.data.downsample import downsample_labels  # noqa: E402
 from reliocc.data.manifest import grid_from_manifest, resolve_tree, splits_for  # noqa: E402
-from reliocc.data.semantickitti import list_labelled_frames, read_poses, read_voxels, sequence_dir, frame_name  # noqa: E402
+from reliocc.data.semantickitti import frame_name, list_labelled_frames, read_poses, read_voxels, sequence_dir  # noqa: E402
 from reliocc.metrics.functional import class_iou, mean_iou, occupancy_scores  # noqa: E402
 
 GROUND = [CLASS_NAMES.index(n) for n in ("road", "parking", "sidewalk", "other-ground", "terrain")]
 ROAD = CLASS_NAMES.index("road")
 
 
-def _scans(root: Path, manifest: dict, split: str):
-    grid = grid_from_manifest(manifest)
-    for seq in splits_for(root, manifest, split):
-        for frame in list_labelled_frames(root, seq):
-            yield seq, frame, read_voxels(sequence_dir(root, seq) / "voxels" / frame_name(frame), grid)
+class _Tree:
+    """Scans (stored-grid training ids, 255 = ignore) and camera-0 poses of a generated tree."""
+
+    def __init__(self, dataset: Path) -> None:
+        self.root, self.manifest = resolve_tree(dataset)
+        self.grid = grid_from_manifest(self.manifest)
+
+    def sequences(self, split: str) -> list[str]:
+        return splits_for(self.root, self.manifest, split)
+
+    def scans(self, split: str):
+        for seq in self.sequences(split):
+            for frame in list_labelled_frames(self.root, seq):
+                yield read_voxels(sequence_dir(self.root, seq) / "voxels" / frame_name(frame), self.grid)
+
+    def poses(self, seq: str) -> np.ndarray:
+        return read_poses(sequence_dir(self.root, seq) / "poses.txt")
+
+
+class _Truth:
+    """The same, computed from the generator without writing a tree (no images)."""
+
+    def __init__(self, config) -> None:
+        from reliocc.classes import remap_lut
+        from reliocc.data.synthetic.labels import label_frames
+        from reliocc.data.synthetic.lidar import LidarSpec
+        from reliocc.data.synthetic.rig import kitti_calib
+        from reliocc.data.synthetic import transforms as tf
+        from reliocc.data.synthetic.writer import build_sequence_world
+
+        self.grid = config.stored_grid
+        lut = remap_lut()
+        self._scans: dict[str, list[np.ndarray]] = {}
+        self._poses: dict[str, np.ndarray] = {}
+        self._seqs: dict[str, list[str]] = {}
+        tr_inv = tf.inverse(kitti_calib(config.image_width, config.image_height).Tr)
+        for name, split, index in config.sequence_plan():
+            if split == "calib":
+                continue
+            world = build_sequence_world(config, split, index)
+            self._seqs.setdefault(split, []).append(name)
+            cam0 = tf.matmul(world.poses, tr_inv)
+            self._poses[name] = tf.matmul(tf.inverse(cam0[0]), cam0)
+            for fl in label_frames(world, self.grid, config.labelled_frames(split), LidarSpec.for_voxel(self.grid.voxel_size),
+                                   fine_step=config.world_voxel):
+                train = lut[fl.raw]
+                train[fl.invalid] = IGNORE
+                self._scans.setdefault(name, []).append(train.astype(np.uint8))
+
+    def sequences(self, split: str) -> list[str]:
+        return self._seqs.get(split, [])
+
+    def scans(self, split: str):
+        for seq in self.sequences(split):
+            yield from self._scans[seq]
+
+    def poses(self, seq: str) -> np.ndarray:
+        return self._poses[seq]
 
 
 def _ground_spread(stored: np.ndarray, voxel: float, classes: list[int]) -> float:
@@ -64,11 +118,10 @@ def _heading_change(poses: np.ndarray) -> float:
     return float(np.degrees(heading.max() - heading.min()))
 
 
-def measure(dataset: Path, factor: int) -> dict:
-    root, manifest = resolve_tree(dataset)
-    grid = grid_from_manifest(manifest)
+def measure(source, factor: int) -> dict:
+    grid = source.grid
     counts = None
-    for _, _, stored in _scans(root, manifest, "train"):
+    for stored in source.scans("train"):
         model = downsample_labels(stored, factor)
         if counts is None:
             counts = np.zeros((NUM_CLASSES,) + model.shape, dtype=np.int64)
@@ -79,7 +132,7 @@ def measure(dataset: Path, factor: int) -> dict:
     prior = np.argmax(counts + 1.0 / NUM_CLASSES, axis=0)
     confusion = np.zeros((NUM_CLASSES, NUM_CLASSES), dtype=np.int64)
     spreads, road_spreads = [], []
-    for _, _, stored in _scans(root, manifest, "val"):
+    for stored in source.scans("val"):
         model = downsample_labels(stored, factor)
         valid = model != IGNORE
         confusion += np.bincount(model[valid].astype(np.int64) * NUM_CLASSES + prior[valid],
@@ -91,11 +144,10 @@ def measure(dataset: Path, factor: int) -> dict:
     miou, miou_present, present = mean_iou(confusion, list(range(1, NUM_CLASSES)))
     occupied = support[1:].sum()
     shares = {CLASS_NAMES[c]: float(support[c] / occupied) for c in range(1, NUM_CLASSES)}
-    headings = [_heading_change(read_poses(sequence_dir(root, seq) / "poses.txt"))
-                for seq in splits_for(root, manifest, "val")]
+    headings = [_heading_change(source.poses(seq)) for seq in source.sequences("val")]
     spreads_a, road_a = np.asarray(spreads), np.asarray(road_spreads)
     return {
-        "dataset": str(dataset), "model_grid": list(counts.shape[1:]),
+        "model_grid": list(counts.shape[1:]),
         "val_streets": len(headings), "val_scans": len(spreads),
         "class_voxels": {CLASS_NAMES[c]: int(support[c]) for c in range(NUM_CLASSES)},
         "shares_of_occupied": shares,
@@ -118,11 +170,21 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], dest="sets")
     ap.add_argument("--factor", type=int, default=2, help="model grid = stored grid / factor (data.grid_downsample)")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--truth-only", action="store_true", help="labels and poses from the generator, no images written")
     args = ap.parse_args()
     timing = None
     with tempfile.TemporaryDirectory() as tmp:
         dataset = args.dataset
-        if dataset is None:
+        if args.truth_only:
+            from pipeline.params import load_params
+            from pipeline.params.data import DataParams
+
+            params = load_params(args.params or ROOT / "params.yaml", args.sets, data=DataParams)
+            start = time.perf_counter()
+            source = _Truth(params.data.synthetic)
+            result = measure(source, args.factor)
+            result["truth_s"] = time.perf_counter() - start
+        elif dataset is None:
             if args.params is None:
                 ap.error("give a DATASET or --params")
             dataset = Path(tmp) / "world"
@@ -133,7 +195,9 @@ def main() -> None:
             before = _children_cpu()
             subprocess.run(cmd, check=True, cwd=ROOT)
             timing = {"wall_s": time.perf_counter() - start, "cpu_s": _children_cpu() - before}
-        result = measure(dataset, args.factor)
+        if not args.truth_only:
+            result = measure(_Tree(dataset), args.factor)
+            result["dataset"] = str(dataset)
         if timing is not None:
             result["generation"] = timing
             result["size_mb"] = sum(p.stat().st_size for p in dataset.rglob("*") if p.is_file()) / 1e6

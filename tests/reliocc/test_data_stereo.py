@@ -85,8 +85,8 @@ def test_depth_3_is_the_distance_along_camera_3_rays(tree: Path, renderer: Rende
             centre = world.world_from_velo(frame) @ np.linalg.inv(velo_to_cam) @ np.array([0, 0, 0, 1.0])
             dirs = p - centre[:3]
             dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-            before = _world_raw_at(p - 0.003 * dirs, boxes, world, world.step)
-            after = _world_raw_at(p + 0.003 * dirs, boxes, world, world.step)
+            before = _world_raw_at(p - 0.003 * dirs, boxes, world)
+            after = _world_raw_at(p + 0.003 * dirs, boxes, world)
             fractions.append(((before == 0).mean(), (after != 0).mean()))
         (free, occupied), (_, occupied_wrong) = fractions
         assert free > 0.999 and occupied > 0.995, (frame, fractions)
@@ -220,7 +220,7 @@ def test_sgbm_depth_from_calib_alone_matches_depth_2(tree: Path) -> None:
 def test_manifest_and_reader_list_both_cameras(tree: Path, tmp_path: Path) -> None:
     manifest = json.loads((tree / "manifest.json").read_text())
     assert manifest["cameras"] == {SEQ: ["image_2", "image_3"]}
-    assert manifest["generator"]["version"] == "synthetic-street-2"
+    assert manifest["generator"]["version"] == "synthetic-street-3"
     assert cameras_for(*resolve_tree(tree)) == {SEQ: ["image_2", "image_3"]}
     assert sequence_cameras(tree, SEQ) == ["image_2", "image_3"]
     check_stereo_sequence(tree, SEQ)

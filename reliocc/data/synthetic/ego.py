@@ -80,7 +80,8 @@ class Motion:
 
 def draw_motion(rng: np.random.Generator, frames: int, *, u_start: float, turning: bool) -> Motion:
     """A speed profile (m per frame at 10 Hz) and the body's suspension for ``frames`` frames from ``u_start``."""
-    kind = rng.choice(["cruise", "accelerate", "brake", "stand"], p=[0.5, 0.2, 0.22, 0.08])
+    kind = rng.choice(["cruise", "accelerate", "brake", "stand"], p=[0.5, 0.2, 0.22, 0.08] if not turning
+                      else [0.6, 0.2, 0.2, 0.0])  # nobody stops in the middle of a turn
     v_max = float(rng.uniform(0.45, 0.8)) if turning else float(rng.uniform(0.6, 1.5))
     if kind == "cruise":
         v0, a = v_max, float(rng.uniform(-0.004, 0.004))

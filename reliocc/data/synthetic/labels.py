@@ -46,10 +46,13 @@ class FrameLabels:
 
 def rasterise(volume: np.ndarray, boxes: BoxSet, grid_pose: np.ndarray, origin: np.ndarray, step: float,
               touched: np.ndarray | None = None) -> None:
-    """Write each box's training id into ``volume`` (X, Y, Z) where the box holds a lattice centre, in order.
+    """Write each box's training id into the voxels of ``volume`` (X, Y, Z) it overlaps, in order (later on top).
 
-    The lattice lives in the frame ``grid_pose`` (world-from-grid 4 x 4): voxel (i, j, k) has its
-    centre at ``origin + (i + 0.5, j + 0.5, k + 0.5) * step`` there.
+    The lattice lives in the frame ``grid_pose`` (world-from-grid 4 x 4): voxel (i, j, k) is the cube
+    of side ``step`` at ``origin + (i, j, k) * step`` there. A voxel is the box's when its cube
+    overlaps the box on each of the box's own axes (the separating-axis test on the box's faces: a
+    voxel a surface passes through is occupied, as a LiDAR point in it would make it, and a
+    10 cm fence or pole still fills a line of voxels whatever its angle to the grid).
     """
     if not len(boxes):
         return
@@ -57,8 +60,8 @@ def rasterise(volume: np.ndarray, boxes: BoxSet, grid_pose: np.ndarray, origin: 
     Rg, tg = grid_pose[:3, :3], grid_pose[:3, 3]
     Rgt = np.ascontiguousarray(Rg.T)
     corners = tf.apply_rotation(Rgt, boxes.corners() - tg)          # (N, 8, 3) in the grid frame
-    lo_i = np.floor((corners.min(axis=1) - origin) / step - 0.5).astype(np.int64) + 1
-    hi_i = np.floor((corners.max(axis=1) - origin) / step - 0.5).astype(np.int64) + 1
+    lo_i = np.floor((corners.min(axis=1) - origin) / step).astype(np.int64)
+    hi_i = np.floor((corners.max(axis=1) - origin) / step).astype(np.int64) + 1
     lo_i = np.maximum(lo_i, 0)
     hi_i = np.minimum(hi_i, shape)
     keep = np.flatnonzero(np.all(hi_i > lo_i, axis=1))
@@ -67,6 +70,7 @@ def rasterise(volume: np.ndarray, boxes: BoxSet, grid_pose: np.ndarray, origin: 
     A = tf.matmul(np.swapaxes(boxes.rot[keep], -1, -2), Rg)            # grid -> box local rotation
     b = tf.apply_rotation(np.swapaxes(boxes.rot[keep], -1, -2), tg - boxes.pos[keep])
     ids = _RAW_TO_TRAIN[boxes.raw[keep]]
+    reach = 0.5 * step * np.abs(A).sum(axis=2) - 1e-9                   # (K, 3) a voxel's half extent on each box axis
     for n, i in enumerate(keep):
         (x0, y0, z0), (x1, y1, z1) = lo_i[i], hi_i[i]
         gx = origin[0] + (np.arange(x0, x1) + 0.5) * step
@@ -75,7 +79,7 @@ def rasterise(volume: np.ndarray, boxes: BoxSet, grid_pose: np.ndarray, origin: 
         inside = None
         for a in range(3):
             la = (A[n, a, 0] * gx)[:, None, None] + (A[n, a, 1] * gy)[None, :, None] + (A[n, a, 2] * gz + b[n, a])[None, None, :]
-            m = (la >= boxes.lo[i, a]) & (la < boxes.hi[i, a])
+            m = (la > boxes.lo[i, a] - reach[n, a]) & (la < boxes.hi[i, a] + reach[n, a])
             inside = m if inside is None else inside & m
         block = volume[x0:x1, y0:y1, z0:z1]
         block[inside] = ids[n]

@@ -236,7 +236,7 @@ def draw_cross_section(rng: np.random.Generator, *, lanes_total: int | None = No
                         sides=(sides[0], sides[1]))
 
 
-_LOT_P = {"building": 0.42, "garden": 0.24, "parking_lot": 0.12, "plaza": 0.10, "open": 0.12}
+_LOT_P = {"building": 0.5, "garden": 0.26, "parking_lot": 0.05, "plaza": 0.08, "open": 0.11}
 
 
 def draw_lots(rng: np.random.Generator, side: Side, s_min: float, s_max: float, *, building_p: float | None = None
@@ -254,7 +254,7 @@ def draw_lots(rng: np.random.Generator, side: Side, s_min: float, s_max: float, 
         length = float(rng.uniform(8.0, 30.0)) if kind != "plaza" else float(rng.uniform(12.0, 30.0))
         s1 = min(s + length, s_max)
         if kind == "plaza":
-            raise_m, raw = float(rng.uniform(0.3, 1.2)), RAW_ID["sidewalk"] if rng.random() < 0.4 else RAW_ID["other-ground"]
+            raise_m, raw = float(rng.uniform(0.3, 1.2)), RAW_ID["sidewalk"] if rng.random() < 0.6 else RAW_ID["other-ground"]
         elif kind == "garden":
             raise_m, raw = float(rng.uniform(-0.1, 0.4)), RAW_ID["terrain"]
         elif kind == "parking_lot":
@@ -264,7 +264,7 @@ def draw_lots(rng: np.random.Generator, side: Side, s_min: float, s_max: float, 
         else:
             raise_m = float(rng.uniform(0.0, 0.15))
             raw = RAW_ID["terrain"] if rng.random() < 0.55 else RAW_ID["other-ground"]
-        yard = _choice(rng, [0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 6.0]) if kind == "building" else 0.0
+        yard = _choice(rng, [0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 5.0]) if kind == "building" else 0.0
         lots.append(Lot(side=side.sign, s0=s, s1=s1, kind=kind, raise_m=raise_m, raw=raw, yard=yard,
                         seed=int(rng.integers(2**32))))
         s = s1

@@ -354,27 +354,34 @@ def surface(hit: Hit, boxes: BoxSet, mask: np.ndarray | None = None) -> Surface:
     index = hit.index[mask]
     tt = hit.t[mask]
     rays = hit.rays
-    d = np.stack([np.broadcast_to(c, rays.shape)[mask] for c in rays.d], axis=-1)
-    o = np.stack([np.broadcast_to(c, rays.shape)[mask] for c in rays.o], axis=-1)
-    points = o + tt[:, None] * d
-    local = points.copy()
+    if rays.point is not None:  # one origin: no per-pixel gather of it
+        points = np.stack([rays.o[a] + tt * rays.d[a][mask] for a in range(3)], axis=-1)
+    else:
+        points = np.stack([rays.o[a][mask] + tt * rays.d[a] for a in range(3)], axis=-1)
     axis = np.full(index.shape, 2, dtype=np.int8)
     sign = np.ones(index.shape, dtype=np.int8)
     normal = np.zeros(points.shape)
     normal[:, 2] = 1.0
     on_box = index >= 0
+    if on_box.all():
+        local = np.empty_like(points)
+    else:
+        local = points.copy()
     if on_box.any():
         idx = index[on_box]
-        p = boxes.to_local(points[on_box], idx)
+        rot = boxes.rot[idx]                                    # (N, 3, 3) world-from-local
+        q = points[on_box] - boxes.pos[idx]
+        p = np.stack([rot[:, 0, a] * q[:, 0] + rot[:, 1, a] * q[:, 1] + rot[:, 2, a] * q[:, 2] for a in range(3)],
+                     axis=-1)                                   # R^T q, as BoxSet.to_local
         local[on_box] = p
-        lo, hi = boxes.lo[idx], boxes.hi[idx]
-        d_lo, d_hi = np.abs(p - lo), np.abs(p - hi)
-        a = np.minimum(d_lo, d_hi).argmin(axis=1)
+        d_lo, d_hi = np.abs(p - boxes.lo[idx]), np.abs(p - boxes.hi[idx])
+        near_lo = d_lo < d_hi
+        a = np.where(near_lo, d_lo, d_hi).argmin(axis=1)
         rows = np.arange(a.size)
-        s = np.where(d_lo[rows, a] < d_hi[rows, a], -1, 1)
+        s = np.where(near_lo[rows, a], -1, 1)
         axis[on_box] = a
         sign[on_box] = s
-        normal[on_box] = boxes.rot[idx, :, a] * s[:, None]
+        normal[on_box] = rot[rows, :, a] * s[:, None]
     return Surface(points=points, local=local, axis=axis, sign=sign, normal=normal, index=index)
 
 

@@ -37,7 +37,7 @@ from reliocc.data.synthetic.world import World, draw_lighting
 
 __all__ = ["build_world", "TURN_P", "SIDE_STREET_P", "BEHIND_M", "AHEAD_M", "SWEEP_BEFORE_M", "SWEEP_AFTER_M"]
 
-TURN_P = 0.45
+TURN_P = 0.5
 """Share of drives that turn into a side street at a junction."""
 SIDE_STREET_P = 0.4
 """Share of the other drives that pass a side street."""
@@ -411,10 +411,10 @@ def _kerbside(P: Placer, rng, st: Street, side: Side) -> list[tuple[float, float
         s = st.s_min + 2.0
         while s < st.s_max:
             length = _u(rng, 1.0, 4.0)
-            if _free(st, sg, s, length / 2) and rng.random() < 0.55 and all(abs(s - t) > 1.0 for t, _ in trees):
+            if _free(st, sg, s, length / 2) and rng.random() < 0.8 and all(abs(s - t) > 1.0 for t, _ in trees):
                 P.put(obj.bush(rng, length=length, width=max(0.4, side.verge - 0.5), max_height=1.3), st.index, s,
                       sg * (side.kerb + side.verge / 2))
-            s += length + _u(rng, 0.5, 4.0)
+            s += length + _u(rng, 0.3, 2.5)
 
     def clear(sq: float, gap: float) -> bool:
         return _free(st, sg, sq, 0.5) and all(abs(sq - t) > 1.2 for t, _ in trees) and all(abs(sq - u) > gap for u in used)
@@ -524,6 +524,11 @@ def _lot_objects(P: Placer, rng, st: Street, side: Side, lot: Lot) -> None:
         return
     front, back = side.front, side.back
     sub = np.random.default_rng(lot.seed)
+    if lot.kind in ("building", "garden", "open") and sub.random() < 0.5:
+        # a fence (or a hedge) between this lot and the one before it, across the lot's depth
+        depth = side.lot_depth - 1.5
+        edge = obj.fence(sub, length=depth) if sub.random() < 0.7 else obj.hedge(sub, length=depth, width=0.7)
+        P.put(edge, st.index, s0 + 0.2, sg * (front + 0.4 + depth / 2), yaw=em.PI / 2, lift=lot.raise_m)
     if lot.kind == "building":
         g0, g1 = _u(sub, 0.0, 1.5), _u(sub, 0.0, 1.5)
         depth = min(_u(sub, 8.0, 16.0), side.lot_depth - lot.yard - 1.0)
@@ -534,10 +539,10 @@ def _lot_objects(P: Placer, rng, st: Street, side: Side, lot: Lot) -> None:
             _building(P, sub, st, side, s0 + g0, s1 - g1, front + lot.yard, depth, lot.raise_m, height, colour,
                       int(sub.integers(2**32)))
         if lot.yard >= 1.0:
-            if sub.random() < 0.45:
+            if sub.random() < 0.35:
                 P.put(obj.hedge(sub, length=s1 - s0 - 0.4, width=min(0.8, lot.yard - 0.2)), st.index, 0.5 * (s0 + s1),
                       sg * (front + 0.1 + min(0.8, lot.yard - 0.2) / 2), lift=lot.raise_m)
-            elif sub.random() < 0.4:
+            elif sub.random() < 0.6:
                 P.put(obj.fence(sub, length=s1 - s0 - 0.4), st.index, 0.5 * (s0 + s1), sg * (front + 0.15),
                       lift=lot.raise_m)
             if lot.yard >= 2.0:
@@ -549,14 +554,14 @@ def _lot_objects(P: Placer, rng, st: Street, side: Side, lot: Lot) -> None:
                 P.put(obj.tree(sub, max_half_width=min(2.4, lot.yard / 2)), st.index, _u(sub, s0 + 2, s1 - 2),
                       sg * (front + lot.yard / 2), lift=lot.raise_m)
     elif lot.kind == "garden":
-        if sub.random() < 0.7:
-            if sub.random() < 0.6:
+        if sub.random() < 0.8:
+            if sub.random() < 0.5:
                 P.put(obj.hedge(sub, length=s1 - s0 - 0.4, width=_u(sub, 0.6, 1.2)), st.index, 0.5 * (s0 + s1),
                       sg * (front + 0.7), lift=lot.raise_m)
             else:
                 P.put(obj.fence(sub, length=s1 - s0 - 0.4), st.index, 0.5 * (s0 + s1), sg * (front + 0.2), lift=lot.raise_m)
-        for _ in range(int(poisson(sub, (s1 - s0) / 3.0))):
-            P.put(obj.bush(sub, length=_u(sub, 1.0, 4.0), width=_u(sub, 1.0, 3.5), max_height=2.2),
+        for _ in range(int(poisson(sub, (s1 - s0) * side.lot_depth / 14.0))):
+            P.put(obj.bush(sub, length=_u(sub, 1.5, 5.0), width=_u(sub, 1.5, 4.5), max_height=2.2),
                   st.index, _u(sub, s0 + 1, s1 - 1), sg * _u(sub, front + 2.5, back - 2.0),
                   lift=lot.raise_m, yaw=_u(sub, -0.5, 0.5))
         for _ in range(int(poisson(sub, (s1 - s0) / 9.0))):
@@ -596,8 +601,8 @@ def _lot_objects(P: Placer, rng, st: Street, side: Side, lot: Lot) -> None:
                 P.put(obj.bollard(sub), st.index, s0 + 1.0 + 1.6 * k, sg * (front + 0.4), lift=lot.raise_m)
         _steps(P, sub, st, side, lot, s0, s1)
     else:  # open ground: shrubs, tall grass, maybe a tree
-        for _ in range(int(poisson(sub, (s1 - s0) / 4.0))):
-            P.put(obj.bush(sub, length=_u(sub, 0.8, 3.0), width=_u(sub, 0.8, 3.0),
+        for _ in range(int(poisson(sub, (s1 - s0) * side.lot_depth / 16.0))):
+            P.put(obj.bush(sub, length=_u(sub, 1.0, 4.0), width=_u(sub, 1.0, 4.0),
                            max_height=_u(sub, 0.4, 1.6)), st.index, _u(sub, s0 + 1, s1 - 1),
                   sg * _u(sub, front + 1.0, back - 1.0), lift=lot.raise_m, yaw=_u(sub, -0.8, 0.8))
         if sub.random() < 0.5:
@@ -633,7 +638,7 @@ def _backland(P: Placer, rng, st: Street, side: Side) -> None:
     far = BACKLAND_M - 1.0
     if side.back + 4.0 > far:
         return
-    for _ in range(int(poisson(rng, (st.s_max - s_lo) / 12.0))):
+    for _ in range(int(poisson(rng, (st.s_max - s_lo) / 8.0))):
         s = _u(rng, s_lo, st.s_max - 10.0)
         if st.cut(sg, s - 3, s + 3, "back"):
             continue
@@ -646,13 +651,25 @@ def _backland(P: Placer, rng, st: Street, side: Side) -> None:
     s = s_lo
     while s < st.s_max - 10.0:
         length = _u(rng, 10.0, 26.0)
-        if rng.random() < 0.55 and not st.cut(sg, s, s + length, "back"):
+        u = rng.random()
+        if u < 0.5 and not st.cut(sg, s, s + length, "back"):
             r0 = side.back + _u(rng, 3.0, 10.0)
             depth = min(12.0, far - r0)
             if depth > 4.0:
                 colour = obj.srgb(BUILDING_COLOURS[int(rng.integers(len(BUILDING_COLOURS)))] * rng.uniform(0.85, 1.05))
                 _building(P, rng, st, side, s, min(s + length, st.s_max - 10.0), r0, depth, 0.0,
                           _u(rng, 6.0, 22.0), colour, int(rng.integers(2**32)))
+        elif u < 0.85 and not st.cut(sg, s, s + length, "back"):
+            # a thicket: shrubs and young trees over the backland's front, sometimes behind a fence
+            if rng.random() < 0.35:
+                P.put(obj.fence(rng, length=length), st.index, s + length / 2, sg * (side.back + 0.3))
+            depth = min(_u(rng, 4.0, 12.0), far - side.back - 1.0)
+            a = s
+            while a < s + length - 1.0:
+                piece = _u(rng, 2.0, 6.0)
+                P.put(obj.bush(rng, length=piece, width=depth, max_height=2.4), st.index, a + piece / 2,
+                      sg * (side.back + 0.8 + depth / 2), yaw=_u(rng, -0.15, 0.15))
+                a += piece * _u(rng, 0.8, 1.1)
         s += length + _u(rng, 0.0, 4.0)
 
 

@@ -87,16 +87,29 @@ def _plane_coords(p: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def albedo(material: np.ndarray, base: np.ndarray, p: np.ndarray, axis: np.ndarray, seed: np.ndarray,
            params: np.ndarray) -> np.ndarray:
-    """Albedo (N, 3) of hit points ``p`` (N, 3) on faces of ``axis`` (N,) given each box's material and base colour."""
-    out = base.astype(np.float64).copy()
-    h, v = _plane_coords(p, axis)
-    top = axis == 2
-    for mat in np.flatnonzero(np.bincount(material, minlength=len(Material))):
-        m = material == mat
-        fn = _PATTERNS.get(Material(int(mat)))
+    """Albedo (N, 3) of hit points ``p`` (N, 3) on faces of ``axis`` (N,) given each box's material and base colour.
+
+    Points are grouped by material once (a stable sort), so each pattern runs on a contiguous slice.
+    """
+    order = np.argsort(material, kind="stable")
+    counts = np.bincount(material, minlength=len(Material))
+    ps, axs = p[order], axis[order]
+    out = base[order].astype(np.float64)
+    h, v = _plane_coords(ps, axs)
+    top = axs == 2
+    seed, params = seed[order], params[order]
+    start = 0
+    for mat, n in enumerate(counts.tolist()):
+        if n == 0:
+            continue
+        fn = _PATTERNS.get(Material(mat))
+        sl = slice(start, start + n)
         if fn is not None:
-            out[m] = fn(out[m], p[m], h[m], v[m], top[m], seed[m], params[m])
-    return np.clip(out, 0.0, 1.0)
+            out[sl] = fn(out[sl], ps[sl], h[sl], v[sl], top[sl], seed[sl], params[sl])
+        start += n
+    result = np.empty_like(out)
+    result[order] = np.clip(out, 0.0, 1.0)
+    return result
 
 
 def _speckle(base, h, v, seed, scale, amount, octaves=2):

@@ -101,7 +101,7 @@ def inverse(M) -> np.ndarray:
     for col in range(n):
         pivot = max(range(col, n), key=lambda r: abs(A[r][col]))
         if A[pivot][col] == 0.0:
-            raise np.linalg.LinAlgError("singular matrix")
+            raise np.linalg.LinAlgError("singular matrix")  # exact-ok: only the exception type
         A[col], A[pivot] = A[pivot], A[col]
         inv[col], inv[pivot] = inv[pivot], inv[col]
         p = A[col][col]

@@ -1,7 +1,8 @@
 """Write the synthetic world as a SemanticKITTI tree with a manifest, in parallel, reproducibly.
 
 The work is cut into jobs that each depend only on the config: per sequence one ground-truth job
-(calib, poses, voxels) and render jobs of ``RENDER_CHUNK`` frames (images and depth of both
+(calib, poses, voxels) and render jobs of ``RENDER_CHUNK`` frames (a sequence of at most that many
+frames is one job) (images and depth of both
 cameras: ``image_2/``, ``depth_2/`` for camera 2, ``image_3/``, ``depth_3/`` for camera 3). Every job
 rebuilds its sequence's world from the sequence seed, so the files are the same whatever the
 number of worker processes or the order the jobs finish in. The tree is written into a temporary
@@ -49,8 +50,9 @@ def build_sequence_world(config: SyntheticConfig, split: str, index: int) -> Wor
                        sweep_step_m=config.sweep_step_m)
 
 
-def _truth_job(config: SyntheticConfig, name: str, split: str, index: int, out: str) -> dict[str, Any]:
-    world = build_sequence_world(config, split, index)
+def _truth_job(config: SyntheticConfig, name: str, split: str, index: int, out: str,
+               world: World | None = None) -> dict[str, Any]:
+    world = build_sequence_world(config, split, index) if world is None else world
     folder = sequence_dir(out, name)
     calib = kitti_calib(config.image_width, config.image_height)
     write_calib(folder / "calib.txt", calib)
@@ -67,8 +69,8 @@ def _truth_job(config: SyntheticConfig, name: str, split: str, index: int, out: 
 
 
 def _render_job(config: SyntheticConfig, name: str, split: str, index: int, frames: tuple[int, int],
-                out: str) -> dict[str, Any]:
-    world = build_sequence_world(config, split, index)
+                out: str, world: World | None = None) -> dict[str, Any]:
+    world = build_sequence_world(config, split, index) if world is None else world
     calib = kitti_calib(config.image_width, config.image_height)
     renderer = Renderer.for_world(world, calib, config.image_width, config.image_height, cameras=CAMERA_IDS,
                                   frames=frames)
@@ -80,9 +82,19 @@ def _render_job(config: SyntheticConfig, name: str, split: str, index: int, fram
     return {"kind": "render", "name": name, "split": split, "frames": frames[1] - frames[0]}
 
 
+def _sequence_job(config: SyntheticConfig, name: str, split: str, index: int, out: str) -> dict[str, Any]:
+    """A short sequence (at most ``RENDER_CHUNK`` frames) in one job: its world is built once."""
+    world = build_sequence_world(config, split, index)
+    _render_job(config, name, split, index, (0, config.frames_of(split)), out, world)
+    return _truth_job(config, name, split, index, out, world)
+
+
 def _jobs(config: SyntheticConfig, out: str) -> list[tuple[Callable[..., dict[str, Any]], tuple]]:
     truth, render = [], []
     for name, split, index in config.sequence_plan():
+        if config.frames_of(split) <= RENDER_CHUNK:
+            truth.append((_sequence_job, (config, name, split, index, out)))
+            continue
         truth.append((_truth_job, (config, name, split, index, out)))
         for a in range(0, config.frames_of(split), RENDER_CHUNK):
             b = min(a + RENDER_CHUNK, config.frames_of(split))
