@@ -6,7 +6,7 @@ process-CPU milliseconds (CPU is what an unloaded core takes; this machine's 2 c
 - ``render frame``: one camera frame of a default-profile sequence (ray casting, shading, noise);
 - ``cast, small boxes batched`` vs ``cast, one box at a time``: the exact ray cast of that frame,
   with the vectorised pass for boxes covering <= 64 pixels (what the renderer uses) and without;
-- ``lidar scan``: the four range images of one sensor position (the sweep casts ~60 per sequence);
+- ``lidar scan``: the four range images of one sensor pose (the sweep casts ~20 per sequence);
 - ``ground truth / sequence``: voxels, invalid mask and scan occupancy of one default sequence;
 - ``downsample 256x256x32 1:2``: the SemanticKITTI rule on a full-size real grid;
 - ``dataset sample``: one ``OccupancyDataset`` item (5 frames resized to data.image_size + labels),
@@ -29,17 +29,17 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipeline.data import synthetic_config  # noqa: E402
 from pipeline.params import load_params  # noqa: E402
+from pipeline.params.data import DataParams  # noqa: E402
 from reliocc.data.dataset import OccupancyDataset  # noqa: E402
 from reliocc.data.downsample import downsample_labels  # noqa: E402
-from reliocc.data.synthetic.config import SyntheticConfig
+from reliocc.data.synthetic.config import SyntheticConfig  # noqa: E402
 from reliocc.data.synthetic.writer import generate_dataset  # noqa: E402
 from reliocc.data.synthetic import raycast  # noqa: E402
-from reliocc.data.synthetic.labels import SweepSpec, label_frames  # noqa: E402
+from reliocc.data.synthetic.labels import label_frames  # noqa: E402
 from reliocc.data.synthetic.lidar import LidarSpec, Scanner  # noqa: E402
 from reliocc.data.synthetic.render import Renderer  # noqa: E402
-from reliocc.data.synthetic.rig import VELODYNE_HEIGHT_M, camera_view, kitti_calib  # noqa: E402
+from reliocc.data.synthetic.rig import camera_view, kitti_calib  # noqa: E402
 from reliocc.data.synthetic.writer import build_sequence_world  # noqa: E402
 
 
@@ -54,41 +54,33 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--params", default=str(ROOT / "params.yaml"))
     args = ap.parse_args()
-    params = load_params(args.params)
-    config = synthetic_config(params)
+    params = load_params(args.params, data=DataParams)
+    config = params.data.synthetic
     world = build_sequence_world(config, "train", 0)
+    frame = config.frames_of("train") // 2
     calib = kitti_calib(config.image_width, config.image_height)
     renderer = Renderer.for_world(world, calib, config.image_width, config.image_height)
-    view = camera_view(calib, world.world_from_velo(30), config.image_width, config.image_height)
-    boxes = world.boxes_at(30)
+    view = camera_view(calib, world.world_from_velo(frame), config.image_width, config.image_height)
+    boxes = world.boxes_at(frame)
     grid = config.stored_grid
     lidar = LidarSpec.for_voxel(grid.voxel_size)
     scanner = Scanner(lidar)
-    position = np.array([world.ego_x(30), world.ego_y, VELODYNE_HEIGHT_M])
     real_labels = np.random.default_rng(0).choice(np.array([0, 0, 0, 9, 13, 15, 255], np.uint8), (256, 256, 32))
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_data_"))
-    tiny = SyntheticConfig(seed=0, sequences={"train": 1, "calib": 0, "val": 0}, frames_per_sequence=6,
+    tiny = SyntheticConfig(seed=0, sequences={"train": 1, "calib": 0, "val": 0}, frames_per_sequence=6, first_label=1,
                            image_width=config.image_width, image_height=config.image_height, grid=tuple(config.grid))
     generate_dataset(tmp / "tree", tiny)
     ds = OccupancyDataset(tmp / "tree", ["00"], window=params.data.window, image_size=params.data.image_size,
                           grid_downsample=params.data.grid_downsample, cache_labels=False)
 
-    def loop_cast() -> None:
-        saved = raycast._SMALL_AREA
-        raycast._SMALL_AREA = -1
-        try:
-            raycast.cast(view, boxes, world.step)
-        finally:
-            raycast._SMALL_AREA = saved
-
     rows = {
-        "render frame": lambda: renderer.render(30, np.random.default_rng(0)),
-        "cast, small boxes batched": lambda: raycast.cast(view, boxes, world.step),
-        "cast, one box at a time": loop_cast,
-        "lidar scan (4 faces)": lambda: scanner.ranges(world.static, position, world.step),
-        "ground truth / sequence": lambda: list(label_frames(world, grid, config.labelled_frames(),
-                                                              SweepSpec(lidar=lidar, step_m=config.sweep_step_m))),
+        "render frame": lambda: renderer.render(frame, np.random.default_rng(0)),
+        "cast, small boxes batched": lambda: raycast.cast(view, boxes, floor_z=world.floor_z),
+        "cast, one box at a time": lambda: raycast.cast(view, boxes, floor_z=world.floor_z, small_area=-1),
+        "lidar scan (4 faces)": lambda: scanner.ranges(world.static, world.poses[frame]),
+        "ground truth / sequence": lambda: list(label_frames(world, grid, config.labelled_frames("train"), lidar,
+                                                              fine_step=config.world_voxel)),
         "downsample 256x256x32 1:2": lambda: downsample_labels(real_labels, 2),
         "dataset sample": lambda: ds[1],
     }

@@ -10,8 +10,8 @@ road); raised strips (kerbs, sidewalks, plazas) reach down to below the road, so
 are the kerbs and retaining walls. Tiles overlap their neighbours a little so no ray slips
 through a seam on a curve.
 
-A tile's ``params`` hold its texture origin: (s, d) of the local origin and the street index, so
-textures and road markings are continuous across tiles.
+A tile's ``params`` hold its texture origin: (s, d) of the local origin, the street index and 1
+(``render.TILE_FLAG``: a ground tile), so textures and road markings are continuous across tiles.
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ def tiles(street: Street, s0: np.ndarray, s1: np.ndarray, d0: float, d1: float, 
     hi = np.stack([half_len + overlap + wedge, half_w, np.zeros(n)], axis=-1)
     pos = np.stack([xm, ym, 0.5 * (za + zb)], axis=-1)
     mat = _MATERIAL.get(raw, Material.CONCRETE) if material is None else material
-    params = np.stack([sm, np.full(n, dm), np.full(n, float(street.index)), np.zeros(n)], axis=-1).astype(np.float32)
+    params = np.stack([sm, np.full(n, dm), np.full(n, float(street.index)), np.ones(n)], axis=-1).astype(np.float32)
     return BoxSet(lo=lo, hi=hi, rot=rot, pos=pos, raw=np.full(n, raw, np.uint16), material=np.full(n, mat, np.uint8),
                   colour=np.broadcast_to(np.asarray(colour, np.float32), (n, 3)).copy(),
                   seed=np.full(n, seed & 0xFFFFFFFF, np.uint32), params=params)

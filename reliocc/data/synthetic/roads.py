@@ -107,15 +107,21 @@ class PlanCurve:
         return np.where((s < 0) | (s > self.length), 0.0, k)
 
     def locate(self, x, y) -> tuple[np.ndarray, np.ndarray]:
-        """Curvilinear (s, d) of world points: the nearest piece's foot point (s may fall beyond the ends)."""
+        """Curvilinear (s, d) of world points: the nearest foot point on a piece or on the straight
+        continuations beyond the ends (where ``at`` continues), so s may fall outside [0, length]."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
         best_s = np.zeros(x.shape)
         best_d = np.full(x.shape, np.inf)
         best_gap = np.full(x.shape, np.inf)
         n = len(self.lengths)
-        for p in range(n):
-            (x0, y0), h0, k, length = self._xy0[p], self._h0[p], self.curvatures[p], self.lengths[p]
-            sh, ch = em.sincos(h0)
+        end_x, end_y, end_h = self._advance(self._xy0[n - 1], self._h0[n - 1], self.lengths[n - 1], self.curvatures[n - 1])
+        # (start point, heading, curvature, length, s at its start, allowed u range)
+        pieces = [((self._xy0[p][0], self._xy0[p][1]), self._h0[p], self.curvatures[p], self.lengths[p], self._s0[p],
+                   (0.0, self.lengths[p])) for p in range(n)]
+        pieces.append(((self._xy0[0][0], self._xy0[0][1]), self._h0[0], 0.0, 0.0, 0.0, (-np.inf, 0.0)))
+        pieces.append(((float(end_x), float(end_y)), float(end_h), 0.0, 0.0, self.length, (0.0, np.inf)))
+        for (x0, y0), h0, k, length, s_start, (lo, hi) in pieces:
+            sh, ch = (float(v) for v in em.sincos(h0))
             if k == 0:
                 u = (x - x0) * ch + (y - y0) * sh
                 d = -(x - x0) * sh + (y - y0) * ch
@@ -127,11 +133,9 @@ class PlanCurve:
                 h = phi + (em.PI / 2 if k > 0 else -em.PI / 2)
                 u = wrap_angle(h - h0) / k
                 d = (1 / k - r) if k > 0 else (r - 1 / abs(k))
-            lo = -np.inf if p == 0 else 0.0
-            hi = np.inf if p == n - 1 else length
             gap = np.maximum(lo - u, 0) + np.maximum(u - hi, 0)
             better = (gap < best_gap) | ((gap == best_gap) & (np.abs(d) < np.abs(best_d)))
-            best_s = np.where(better, self._s0[p] + u, best_s)
+            best_s = np.where(better, s_start + u, best_s)
             best_d = np.where(better, d, best_d)
             best_gap = np.where(better, gap, best_gap)
         return best_s, best_d
