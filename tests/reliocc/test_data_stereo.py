@@ -125,9 +125,13 @@ def test_points_projected_with_p3_land_where_depth_3_says(tree: Path) -> None:
 def test_noise_free_radiance_agrees_at_the_stereo_disparity(renderer: Renderer) -> None:
     """Camera 3's noise-free radiance at u - f B / Z equals camera 2's at u (B from P2, P3 alone).
 
-    Measured on frame 2 (pixels closer than 40 m whose shifted position is within 0.15 px of a
-    pixel centre): median relative difference 0.136 % at the disparity, 0.60 % / 0.71 % one pixel
-    off (-1 / +1), 8.5 % with no shift.
+    Measured on frame 2 of the synthetic-street-3 world (pixels closer than 40 m whose shifted
+    position is within 0.15 px of a pixel centre): median relative difference 0.67 % at the
+    disparity, 1.68 % / 2.07 % one pixel off (-1 / +1), 10.7 % with no shift (frames 1 and 3: 0.51 /
+    0.63 % at the disparity). Version 2's world gave 0.136 %; version 3's finer ground textures (grass
+    and asphalt speckle at 6-12 cycles a metre, point-sampled) differ more between the two
+    cameras' pixels; a 0.05 px window gives the same median, and pixels whose depth agrees in both
+    cameras have 0.64 %.
     """
     calib = renderer.calib
     K, fx, baseline = calib.K2, calib.K2[0, 0], calib.stereo_baseline_m
@@ -149,7 +153,7 @@ def test_noise_free_radiance_agrees_at_the_stereo_disparity(renderer: Renderer) 
         disparity = np.where(near, fx * baseline / z, 0.0)
     right = median_difference(disparity)
     off = [median_difference(disparity + e) for e in (-1.0, 1.0)]
-    assert right < 0.004, right
+    assert right < 0.01, right
     assert min(off) > 2 * right and median_difference(np.zeros_like(disparity)) > 0.05, (right, off)
 
 

@@ -166,7 +166,7 @@ def test_the_car_turns_pitches_and_rolls_smoothly_on_the_ground() -> None:
         turned += (yaw.max() - yaw.min()) >= 15.0
         assert np.abs(pitch).max() < 9.0 and np.abs(roll).max() < 8.0, seed
         assert np.abs(np.diff(pitch)).max() < 1.5 and np.abs(np.diff(roll)).max() < 1.5, seed
-        tiles = world.static.select(world.static.params[:, 3] == 1.0)
+        tiles = world.static.select(world.static.params[:, 3] <= -1.0)
         below = ground_heights(tiles, world.poses[:, :2, 3])
         assert np.isfinite(below).all(), seed
         heights.append(world.poses[:, 2, 3] - below)
@@ -181,17 +181,20 @@ def test_the_car_turns_pitches_and_rolls_smoothly_on_the_ground() -> None:
 
 
 def test_val_streets_turn_and_their_ground_climbs() -> None:
-    """The issue's pose checks on the default profile's val streets (params.yaml: 30 streets of 8 frames).
+    """The issue's pose checks on the default profile's val streets (params.yaml's ``data.synthetic``).
 
     Heading: >= 15 degrees within a street in >= 1/3 of the streets (measured: see docs/dataset.md).
     Ground: the height of the ground tiles under a 32 x 32 grid of columns over the labelled frame's
     grid, in that frame's velodyne coordinates, spreads (5th to 95th percentile) by >= 1 m in >= 1/3
-    of the scans.
+    of the scans. Worlds only (poses and boxes; no images or labels): ~10 s for the 30 streets.
     """
+    import yaml
+
     from reliocc.data.synthetic.config import sequence_rng
 
-    config = SyntheticConfig(seed=0, sequences={"train": 12, "calib": 4, "val": 30},
-                             frames_per_sequence={"train": 30, "calib": 30, "val": 8}, first_label={"train": 4, "calib": 4, "val": 7})
+    params = Path(__file__).resolve().parents[2] / "params.yaml"
+    config = SyntheticConfig(**yaml.safe_load(params.read_text())["data"]["synthetic"])
+    assert config.sequences["val"] >= 24  # the issue: >= 24 independent val streets
     xs = (np.arange(32) + 0.5) * 51.2 / 32
     ys = (np.arange(32) + 0.5) * 51.2 / 32 - 25.6
     cols = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
@@ -202,7 +205,7 @@ def test_val_streets_turn_and_their_ground_climbs() -> None:
         turning.append(yaw.max() - yaw.min() >= 15.0)
         pose = world.poses[config.labelled_frames("val")[0]]
         points = tf.apply(pose, np.concatenate([cols, np.zeros((len(cols), 1))], axis=1))
-        tiles = world.static.select(world.static.params[:, 3] == 1.0)
+        tiles = world.static.select(world.static.params[:, 3] <= -1.0)
         z_world = ground_heights(tiles, points[:, :2])
         ok = np.isfinite(z_world)
         local = tf.apply(tf.rigid_inverse(pose), np.concatenate([points[ok, :2], z_world[ok, None]], axis=1))

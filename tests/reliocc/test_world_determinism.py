@@ -37,7 +37,7 @@ SWITCHES = {
 TINY = dict(seed=11, sequences={"train": 1, "calib": 0, "val": 1}, frames_per_sequence={"train": 6, "calib": 6, "val": 6},
             first_label={"train": 0, "calib": 0, "val": 5}, label_every=5, image_width=96, image_height=32,
             grid=(64, 64, 8), sweep_step_m=8.0)
-TINY_HASH = "sha256:"
+TINY_HASH = "sha256:ec709ba82fa8594644c491816f0b7fe37f201146535d577d80e3235324e67f0d"
 """Content hash of the TINY world (generator version synthetic-street-3); update it with the version."""
 
 _FORBIDDEN_NP = {"exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "sin", "cos", "tan", "arcsin", "arccos",

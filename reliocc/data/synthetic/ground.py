@@ -10,8 +10,9 @@ road); raised strips (kerbs, sidewalks, plazas) reach down to below the road, so
 are the kerbs and retaining walls. Tiles overlap their neighbours a little so no ray slips
 through a seam on a curve.
 
-A tile's ``params`` hold its texture origin: (s, d) of the local origin, the street index and 1
-(``render.TILE_FLAG``: a ground tile), so textures and road markings are continuous across tiles.
+A tile's ``params`` hold its texture origin: (s, d) of the local origin, the street index, and
+``-1 - visible`` (<= ``render.TILE_FLAG``: a ground tile; objects' params are never negative), so
+textures and road markings are continuous across tiles.
 """
 
 from __future__ import annotations
@@ -63,8 +64,13 @@ def split_s(street: Street, s0: float, s1: float, d: float, max_len: float) -> n
 
 
 def tiles(street: Street, s0: np.ndarray, s1: np.ndarray, d0: float, d1: float, height: Callable, *, raw: int,
-          thickness: float, material: int | None = None, colour: np.ndarray, seed: int, overlap: float = 0.06) -> BoxSet:
-    """Tiles over [s0_i, s1_i] x [d0, d1]; each top is the plane through ``height(s, d)`` at the tile's edges."""
+          thickness: float, material: int | None = None, colour: np.ndarray, seed: int, overlap: float = 0.06,
+          visible: float = 0.0) -> BoxSet:
+    """Tiles over [s0_i, s1_i] x [d0, d1]; each top is the plane through ``height(s, d)`` at the tile's edges.
+
+    ``visible``: how far the tile stands above the ground next to it (a kerb's height; 0 for a surface):
+    only its top ``visible`` metres are labelled (``labels``), the rest is under the ground.
+    """
     s0 = np.asarray(s0, dtype=np.float64)
     s1 = np.asarray(s1, dtype=np.float64)
     n = s0.size
@@ -86,7 +92,8 @@ def tiles(street: Street, s0: np.ndarray, s1: np.ndarray, d0: float, d1: float, 
     hi = np.stack([half_len + overlap + wedge, half_w, np.zeros(n)], axis=-1)
     pos = np.stack([xm, ym, 0.5 * (za + zb)], axis=-1)
     mat = _MATERIAL.get(raw, Material.CONCRETE) if material is None else material
-    params = np.stack([sm, np.full(n, dm), np.full(n, float(street.index)), np.ones(n)], axis=-1).astype(np.float32)
+    params = np.stack([sm, np.full(n, dm), np.full(n, float(street.index)), np.full(n, -1.0 - visible)],
+                      axis=-1).astype(np.float32)
     return BoxSet(lo=lo, hi=hi, rot=rot, pos=pos, raw=np.full(n, raw, np.uint16), material=np.full(n, mat, np.uint8),
                   colour=np.broadcast_to(np.asarray(colour, np.float32), (n, 3)).copy(),
                   seed=np.full(n, seed & 0xFFFFFFFF, np.uint32), params=params)
@@ -115,12 +122,13 @@ def street_tiles(street: Street, colours: dict[int, np.ndarray], seed: int) -> B
     out: list[BoxSet] = []
 
     def strip(s_a: float, s_b: float, d0: float, d1: float, height: Callable, raw: int, thickness: float, max_len: float,
-              material: int | None = None, colour: np.ndarray | None = None) -> None:
+              material: int | None = None, colour: np.ndarray | None = None, visible: float = 0.0) -> None:
         if d1 - d0 < 0.05 or s_b - s_a < 0.3:
             return
         edges = split_s(street, s_a, s_b, d1 if abs(d1) > abs(d0) else d0, max_len)
         out.append(tiles(street, edges[:-1], edges[1:], d0, d1, height, raw=raw, thickness=thickness,
-                         material=material, colour=colours[raw] if colour is None else colour, seed=seed))
+                         material=material, colour=colours[raw] if colour is None else colour, seed=seed,
+                         visible=visible))
 
     road = street.road_height
     s_lo, s_hi = street.s_min, street.s_max
@@ -140,13 +148,13 @@ def street_tiles(street: Street, colours: dict[int, np.ndarray], seed: int) -> B
         for s_a, s_b in _ranges(start("walk"), s_hi, street.cuts.get((sg, "walk"), ())):
             if side.verge > 0:
                 a, b = sorted((sg * side.kerb, sg * (side.kerb + 0.16)))
-                strip(s_a, s_b, a, b, walk, RAW_ID["sidewalk"], depth, 12.0, material=Material.KERB)
+                strip(s_a, s_b, a, b, walk, RAW_ID["sidewalk"], depth, 12.0, material=Material.KERB, visible=side.kerb_h)
                 a, b = sorted((sg * (side.kerb + 0.16), sg * side.walk0))
-                strip(s_a, s_b, a, b, walk, RAW_ID["terrain"], depth, 12.0)
+                strip(s_a, s_b, a, b, walk, RAW_ID["terrain"], depth, 12.0, visible=side.kerb_h)
                 a, b = sorted((sg * side.walk0, sg * side.front))
             else:
                 a, b = sorted((sg * side.kerb, sg * side.front))
-            strip(s_a, s_b, a, b, walk, RAW_ID["sidewalk"], depth, 12.0)
+            strip(s_a, s_b, a, b, walk, RAW_ID["sidewalk"], depth, 12.0, visible=side.kerb_h)
         lot_ranges = _ranges(start("lots"), s_hi, street.cuts.get((sg, "lots"), ()))
         for lot in street.lots:
             if lot.side != sg:
@@ -167,7 +175,7 @@ def street_tiles(street: Street, colours: dict[int, np.ndarray], seed: int) -> B
     if sec.median > 0:
         def median_top(s, d):
             return street.profile.z(s) + 0.15 + 0.0 * np.asarray(d)
-        strip(s_lo, s_hi, -sec.median / 2, sec.median / 2, median_top, RAW_ID["terrain"], 0.55, 12.0)
+        strip(s_lo, s_hi, -sec.median / 2, sec.median / 2, median_top, RAW_ID["terrain"], 0.55, 12.0, visible=0.15)
     return BoxSet.concat(out)
 
 
@@ -189,7 +197,7 @@ def _lot_tile(street: Street, lot: Lot, s_a: float, s_b: float, strip) -> None:
         return street.front_height(s, _lot.side) + _lot.raise_m + 0.0 * np.asarray(d)
 
     thickness = GROUND_LAYER_M + max(0.0, lot.raise_m) + 0.25
-    strip(s_a, s_b, a, b, top, lot.raw, thickness, 16.0)
+    strip(s_a, s_b, a, b, top, lot.raw, thickness, 16.0, visible=max(0.0, lot.raise_m))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

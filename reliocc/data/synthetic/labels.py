@@ -52,7 +52,9 @@ def rasterise(volume: np.ndarray, boxes: BoxSet, grid_pose: np.ndarray, origin: 
     of side ``step`` at ``origin + (i, j, k) * step`` there. A voxel is the box's when its cube
     overlaps the box on each of the box's own axes (the separating-axis test on the box's faces: a
     voxel a surface passes through is occupied, as a LiDAR point in it would make it, and a
-    10 cm fence or pole still fills a line of voxels whatever its angle to the grid).
+    10 cm fence or pole still fills a line of voxels whatever its angle to the grid). A ground tile
+    (``params[:, 3] <= -1``) counts only from ``-1 - params[:, 3]`` metres below its top up: its top face
+    and the sides it shows above its neighbours, not the slab under the ground.
     """
     if not len(boxes):
         return
@@ -71,6 +73,9 @@ def rasterise(volume: np.ndarray, boxes: BoxSet, grid_pose: np.ndarray, origin: 
     b = tf.apply_rotation(np.swapaxes(boxes.rot[keep], -1, -2), tg - boxes.pos[keep])
     ids = _RAW_TO_TRAIN[boxes.raw[keep]]
     reach = 0.5 * step * np.abs(A).sum(axis=2) - 1e-9                   # (K, 3) a voxel's half extent on each box axis
+    lo = boxes.lo[keep].copy()
+    tile = boxes.params[keep, 3] <= -1.0
+    lo[tile, 2] = np.maximum(lo[tile, 2], boxes.hi[keep][tile, 2] - (-1.0 - boxes.params[keep][tile, 3]) - 1e-3)
     for n, i in enumerate(keep):
         (x0, y0, z0), (x1, y1, z1) = lo_i[i], hi_i[i]
         gx = origin[0] + (np.arange(x0, x1) + 0.5) * step
@@ -79,7 +84,7 @@ def rasterise(volume: np.ndarray, boxes: BoxSet, grid_pose: np.ndarray, origin: 
         inside = None
         for a in range(3):
             la = (A[n, a, 0] * gx)[:, None, None] + (A[n, a, 1] * gy)[None, :, None] + (A[n, a, 2] * gz + b[n, a])[None, None, :]
-            m = (la > boxes.lo[i, a] - reach[n, a]) & (la < boxes.hi[i, a] + reach[n, a])
+            m = (la > lo[n, a] - reach[n, a]) & (la < boxes.hi[i, a] + reach[n, a])
             inside = m if inside is None else inside & m
         block = volume[x0:x1, y0:y1, z0:z1]
         block[inside] = ids[n]

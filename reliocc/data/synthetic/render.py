@@ -33,8 +33,9 @@ from reliocc.data.synthetic.world import Lighting, World
 
 __all__ = ["ShadowMap", "Renderer", "render_frame", "sky_radiance", "TILE_FLAG"]
 
-TILE_FLAG = 1.0
-"""``params[:, 3]`` of a ground tile: its texture coordinates are the street's (s, d) (``ground``)."""
+TILE_FLAG = -1.0
+"""``params[:, 3] <= TILE_FLAG``: a ground tile; its texture coordinates are the street's (s, d), and
+``TILE_FLAG - params[:, 3]`` is how high it stands above the ground next to it (``ground``)."""
 _PAINT_ALBEDO = np.array([0.62, 0.62, 0.60])
 _SHADOW_REACH_M = 75.0
 _SHADOW_RESOLUTION_M = 0.3
@@ -193,7 +194,7 @@ def _frame_scene(r: Renderer, frame: int) -> _FrameScene:
 def _texture_points(boxes: BoxSet, index: np.ndarray, local: np.ndarray) -> np.ndarray:
     """Texture coordinates (N, 3): box-local points, or for ground tiles the street's (s, d) and the local height."""
     p = local.copy()
-    tile = boxes.params[index, 3] == TILE_FLAG
+    tile = boxes.params[index, 3] <= TILE_FLAG
     if tile.any():
         prm = boxes.params[index[tile]].astype(np.float64)
         p[tile, 0] = prm[:, 0] + local[tile, 0]
@@ -223,7 +224,7 @@ def _radiance(r: Renderer, scene: _FrameScene, frame: int, camera: int) -> tuple
                    boxes.params[bi])
     # road paint on the top faces of road and parking tiles, in the street's (s, d)
     paintable = ((boxes.raw[bi] == RAW_ID["road"]) | (boxes.raw[bi] == RAW_ID["parking"])) & (surf.axis[on_box] == 2) \
-        & (surf.sign[on_box] > 0) & (boxes.params[bi, 3] == TILE_FLAG)
+        & (surf.sign[on_box] > 0) & (boxes.params[bi, 3] <= TILE_FLAG)
     if paintable.any():
         street_of = boxes.params[bi, 2].astype(np.int64)
         painted = np.zeros(bi.size, dtype=bool)
