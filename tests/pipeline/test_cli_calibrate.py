@@ -19,6 +19,7 @@ ROOT = Path(__file__).resolve().parents[2]
 TINY = str(ROOT / "configs/tiny.yaml")
 SMALL_DATA = [
     "--set", "data.synthetic.frames_per_sequence=5",
+    "--set", "data.synthetic.first_label=0",
     "--set", "data.synthetic.sequences={train: 1, calib: 1, val: 1}",
 ]
 FAST = ["--set", "calibrate.fit.steps=15", "--set", "calibrate.fit.batch_size=256", "--set", "calibrate.fit.log_every=5"]

@@ -14,6 +14,7 @@ from pipeline.cli import app
 ROOT = Path(__file__).resolve().parents[2]
 TINY = str(ROOT / "configs" / "tiny.yaml")
 SMALL = ["--set", "data.synthetic.sequences={train: 1, calib: 1, val: 1}", "--set", "data.synthetic.frames_per_sequence=6",
+         "--set", "data.synthetic.first_label=0",
          "--set", "data.synthetic.image_width=160", "--set", "data.synthetic.image_height=48",
          "--set", "data.workers=1"]
 

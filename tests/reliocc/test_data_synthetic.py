@@ -188,12 +188,9 @@ def test_val_streets_turn_and_their_ground_climbs() -> None:
     grid, in that frame's velodyne coordinates, spreads (5th to 95th percentile) by >= 1 m in >= 1/3
     of the scans. Worlds only (poses and boxes; no images or labels): ~10 s for the 30 streets.
     """
-    import yaml
-
     from reliocc.data.synthetic.config import sequence_rng
 
-    params = Path(__file__).resolve().parents[2] / "params.yaml"
-    config = SyntheticConfig(**yaml.safe_load(params.read_text())["data"]["synthetic"])
+    config = _default_config()
     assert config.sequences["val"] >= 24  # the issue: >= 24 independent val streets
     xs = (np.arange(32) + 0.5) * 51.2 / 32
     ys = (np.arange(32) + 0.5) * 51.2 / 32 - 25.6
@@ -212,6 +209,44 @@ def test_val_streets_turn_and_their_ground_climbs() -> None:
         spreads.append(np.percentile(local[:, 2], 95) - np.percentile(local[:, 2], 5))
     assert np.mean(turning) >= 1 / 3, np.mean(turning)
     assert np.mean(np.asarray(spreads) >= 1.0) >= 1 / 3, spreads
+
+
+def _default_config() -> SyntheticConfig:
+    import yaml
+
+    params = Path(__file__).resolve().parents[2] / "params.yaml"
+    return SyntheticConfig(**yaml.safe_load(params.read_text())["data"]["synthetic"])
+
+
+def test_the_occupied_mass_is_not_mostly_ground() -> None:
+    """The issue's class shares on the default world's first 8 val scans (labels only, no images; ~30 s).
+
+    Ground (road, parking, sidewalk, other-ground, terrain) <= 45 % and vegetation >= 15 % of the valid
+    occupied voxels of the model grid (stored grid / 2, SemanticKITTI's 1:N rule), as the evaluation
+    counts them. All 30 val scans, by ``benchmarks/bench_world.py --truth-only``: docs/dataset.md.
+    """
+    from reliocc.classes import CLASS_NAMES, IGNORE, NUM_CLASSES
+    from reliocc.data.downsample import downsample_labels
+    from reliocc.data.synthetic.labels import label_frames
+    from reliocc.data.synthetic.lidar import LidarSpec
+    from reliocc.data.synthetic.writer import build_sequence_world
+
+    config = _default_config()
+    lut = remap_lut()
+    support = np.zeros(NUM_CLASSES, dtype=np.int64)
+    for i in range(8):
+        world = build_sequence_world(config, "val", i)
+        for fl in label_frames(world, config.stored_grid, config.labelled_frames("val"),
+                               LidarSpec.for_voxel(config.stored_grid.voxel_size), fine_step=config.world_voxel):
+            train = lut[fl.raw]
+            train[fl.invalid] = IGNORE
+            model = downsample_labels(train.astype(np.uint8), 2)
+            support += np.bincount(model[model != IGNORE].astype(np.int64), minlength=NUM_CLASSES)[:NUM_CLASSES]
+    occupied = support[1:].sum()
+    ground = sum(support[CLASS_NAMES.index(n)] for n in ("road", "parking", "sidewalk", "other-ground", "terrain"))
+    vegetation = support[CLASS_NAMES.index("vegetation")]
+    assert occupied > 10_000
+    assert ground / occupied <= 0.45 and vegetation / occupied >= 0.15, (ground / occupied, vegetation / occupied)
 
 
 # ----------------------------------------------------------------------------- images, depth and voxels
