@@ -56,15 +56,16 @@ import numpy as np  # noqa: E402
 
 def design_of(params: Path) -> dict:
     """Streets, scans per street and seeds of the params file's val split (None where it does not say)."""
-    from pipeline.params import read_tree
+    from pipeline.params import load_params, read_tree
+    from pipeline.params.data import DataParams
 
     tree = read_tree(params)
-    data, train = tree.get("data") or {}, tree.get("train") or {}
-    synthetic = data.get("synthetic") or {}
+    train = tree.get("train") or {}
+    data = load_params(params, data=DataParams).data
     streets = scans = None
-    if data.get("root") is None and synthetic:
-        streets = int((synthetic.get("sequences") or {}).get("val", 0)) or None
-        scans = int(synthetic.get("frames_per_sequence", 0)) // max(int(synthetic.get("label_every", 1)), 1) or None
+    if data.root is None:
+        streets = data.synthetic.sequences["val"] or None
+        scans = len(data.synthetic.labelled_frames("val")) or None
     extra = (train.get("extra_seeds") or {}).get("seeds") or []
     return {"streets": streets, "scans": scans, "seeds": len(train.get("seeds") or [0]) + len(extra)}
 

@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_models import make_samples, median_interval, round_robin, with_evidence  # noqa: E402
 from pipeline.params import load_params  # noqa: E402
 from pipeline.params.data import DataParams  # noqa: E402
-from pipeline.params.models import ModelsParams  # noqa: E402
+from pipeline.params.models import NetworkParams  # noqa: E402
 from reliocc.classes import CLASS_NAMES, IGNORE, NUM_CLASSES, remap_lut  # noqa: E402
 from reliocc.data.dataset import collate_samples  # noqa: E402
 from reliocc.data.downsample import downsample_labels  # noqa: E402
@@ -126,7 +126,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=5)
     ap.add_argument("--sections", default="labels,compute")
     args = ap.parse_args()
-    p = load_params(args.params, (), data=DataParams, models=ModelsParams, train=TrainSettings, stereo=StereoSettings)
+    p = load_params(args.params, (), data=DataParams, models=NetworkParams, train=TrainSettings, stereo=StereoSettings)
     torch.set_num_threads(p.train.threads)
     print(f"bench_grid  {time.strftime('%Y-%m-%d %H:%M')}  torch {torch.__version__}, shared cores")
     if "labels" in args.sections:

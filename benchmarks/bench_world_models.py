@@ -34,30 +34,25 @@ from reliocc.classes import CLASS_NAMES, NUM_CLASSES  # noqa: E402
 
 def _evaluate(name: str, checkpoint: Path, sets: list[str], args, images: Path | None = None) -> tuple[dict, object]:
     from pipeline.params.evaluation import EvaluateParams
-    from pipeline.params.models import ModelsParams
+    from pipeline.params.models import NetworkParams
     from reliocc.engine.settings import TrainSettings
     from reliocc.data.dataset import open_split
-    from reliocc.engine.evaluation import EvaluationSettings, evaluate_checkpoint
-    from reliocc.models.config import is_trivial
+    from reliocc.engine.evaluation import evaluate_checkpoint
 
-    p = load_params(args.params, sets, data=DataParams, models=ModelsParams, evaluate=EvaluateParams, train=TrainSettings)
-    method = "prior" if name == "prior" else name.split(":", 1)[0]
+    p = load_params(args.params, sets, data=DataParams, models=NetworkParams, evaluate=EvaluateParams, train=TrainSettings)
+    model = "prior" if name == "prior" else name.split(":", 1)[0]
     import torch
 
     torch.set_num_threads(p.evaluate.threads)
-    dataset, fingerprint = open_split(args.data, "val", window=p.data.window, image_size=p.data.image_size,
-                                      grid_downsample=p.data.grid_downsample,
+    dataset, fingerprint = open_split(args.data, "val", **p.data.sample_args(),
                                       stereo_root=args.stereo if images is None else images, image_root=images)
-    e = p.evaluate
-    settings = EvaluationSettings(batch_size=e.batch_size, workers=0, ece_bins=e.metrics.ece_bins,
-                                  prr_bins=e.metrics.prr_bins, save_samples=0, seed=p.train.seeds[0],
-                                  state_prr_bins=e.states.prr_bins)
-    trivial = is_trivial(method)
-    result = evaluate_checkpoint(checkpoint, dataset, name=method, architecture=None if trivial else p.models.architecture,
-                                 method=None if trivial else p.models.online[method], fingerprint=fingerprint,
-                                 condition="clean" if images is None else images.name, settings=settings, device="cpu",
-                                 calibrators={}, with_samples=False, split="val", images=images)
-    return result.documents[method], result.states[method]
+    method = p.models.method(model)
+    result = evaluate_checkpoint(checkpoint, dataset, name=model, architecture=None if method.reference else
+                                 p.models.architecture, method=method, fingerprint=fingerprint,
+                                 condition="clean" if images is None else images.name,
+                                 settings=p.evaluate.evaluation_settings(p.train.seeds[0], states=True, samples=False),
+                                 device="cpu", calibrators={}, with_samples=False, split="val", images=images)
+    return result.documents[model], result.states[model]
 
 
 def main() -> None:
