@@ -292,7 +292,7 @@ evaluate:
   save_samples: 2           # val samples per (model, condition) kept for the error/uncertainty figures
   external:                 # a foreign stereo-voxel model (it imports nothing of ours), run as the field's codebases are
     - name: foreign
-      command: python examples/foreign_model/run.py --dataset {dataset} --predictions {predictions} --sequences {sequences} --grid {grid}
+      command: python examples/foreign_model/run.py --dataset {dataset} --predictions {predictions} --sequences {sequences} --grid {grid} --first-label 7  # the val labels start at data.synthetic.first_label.val
       deps: examples/foreign_model
 
 report:

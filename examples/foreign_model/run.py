@@ -1,11 +1,12 @@
 """A foreign SSC model: stereo voxels from a SemanticKITTI tree, written in the official prediction format.
 
     python examples/foreign_model/run.py --dataset DIR --predictions PRED --sequences 08 [09 ...]
-        [--grid 256 256 32] [--history 4] [--label-every 5] [--min-depth 2.5] [--ray-stride 2]
+        [--grid 256 256 32] [--history 4] [--label-every 5] [--first-label 0] [--min-depth 2.5] [--ray-stride 2]
 
 Reads ``DIR/sequences/SS/{image_2,image_3,calib.txt,poses.txt}`` (never ``voxels/``: a model does not
-see labels) and writes, for every frame whose number is a multiple of ``--label-every`` (SemanticKITTI
-labels every 5th frame: 000000, 000005, ...), ``PRED/sequences/SS/predictions/FFFFFF.label`` (uint16 raw
+see labels) and writes, for every ``--label-every``-th frame from ``--first-label`` on (SemanticKITTI
+labels every 5th frame from the first: 000000, 000005, ...; reliocc's synthetic world starts later, at
+``data.synthetic.first_label``, so that each labelled frame has its history: frame 7 of a val street), ``PRED/sequences/SS/predictions/FFFFFF.label`` (uint16 raw
 ids at the ``--grid`` label grid) and ``FFFFFF.conf.npz`` (``confidence``, ``p_empty``, float16).
 ``--grid`` must be the label grid of the tree: 256 256 32 for SemanticKITTI, the ``grid.shape`` of a
 reliocc synthetic tree's manifest.json (64 64 8 on the tiny profile, 128 128 16 by default).
@@ -34,12 +35,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--grid", nargs=3, type=int, default=[256, 256, 32], metavar=("X", "Y", "Z"),
                         help="the tree's label grid (default: SemanticKITTI's 256 256 32)")
     parser.add_argument("--history", type=int, default=4, help="previous frames fused through poses.txt (0: none)")
-    parser.add_argument("--label-every", type=int, default=5, help="predict frames whose number is a multiple of this")
+    parser.add_argument("--label-every", type=int, default=5, help="predict every N-th frame from --first-label on")
+    parser.add_argument("--first-label", type=int, default=0, help="the first frame to predict (SemanticKITTI: 0)")
     parser.add_argument("--min-depth", type=float, default=2.5, help="nearest stereo depth searched, metres")
     parser.add_argument("--ray-stride", type=int, default=2, help="every N-th stereo point casts a free-space ray")
     args = parser.parse_args(argv)
-    if args.history < 0 or args.label_every < 1 or args.min_depth <= 0 or args.ray_stride < 1:
-        parser.error("expected --history >= 0, --label-every >= 1, --min-depth > 0, --ray-stride >= 1")
+    if args.history < 0 or args.label_every < 1 or args.first_label < 0 or args.min_depth <= 0 or args.ray_stride < 1:
+        parser.error("expected --history >= 0, --label-every >= 1, --first-label >= 0, --min-depth > 0, --ray-stride >= 1")
     return args
 
 
@@ -52,7 +54,7 @@ def run_sequence(root: Path, out: Path, sequence: str, grid: Grid, args: argpars
         raise InputError(f"{seq / 'poses.txt'}: {len(poses)} poses, but image_2 has frame {left[-1]}")
     available = [f for f in left if f in right]
     have = set(available)
-    targets = [f for f in available if f % args.label_every == 0]
+    targets = [f for f in available if f >= args.first_label and (f - args.first_label) % args.label_every == 0]
     cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     centre = camera_centre_velo(camera)
     for frame in targets:
@@ -86,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
             written = run_sequence(args.dataset, args.predictions, sequence, grid, args)
             if written == 0:
                 raise InputError(f"{args.dataset / 'sequences' / sequence}: no stereo frame (image_2 and image_3) "
-                                 f"whose number is a multiple of {args.label_every}")
+                                 f"at {args.first_label} + a multiple of {args.label_every}")
             total += written
     except (InputError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)

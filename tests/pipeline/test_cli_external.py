@@ -29,10 +29,14 @@ def project(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from tests.corruptions.scene import synthetic_tree
 
     folder = tmp_path_factory.mktemp("project")
+    # The tiny profile's command predicts from the world's first val label (frame 7); this world labels from 0.
+    text = PARAMS_FILE.read_text()
+    assert "--first-label 7" in text
+    (folder / "params.yaml").write_text(text.replace("--first-label 7", "--first-label 0"))
     (folder / "data").mkdir()
     (folder / "data" / "dataset").symlink_to(synthetic_tree())
     (folder / "examples").symlink_to(ROOT / "examples")
-    made = invoke("corrupt", "dataset", "--params", PARAMS_FILE, "--condition", "clean", "--data", folder / "data" / "dataset",
+    made = invoke("corrupt", "dataset", "--params", folder / "params.yaml", "--condition", "clean", "--data", folder / "data" / "dataset",
                   "--out", folder / "data" / "conditions" / "clean")
     assert made.exit_code == 0, made.output
     return folder
@@ -41,7 +45,7 @@ def project(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_the_foreign_model_is_run_and_scored(project: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(project)
     monkeypatch.setenv("PATH", f"{Path(sys.executable).parent}:{os.environ['PATH']}")  # `python` as `make` finds it
-    result = invoke("evaluate", "external", "--model", "foreign", "--condition", "clean", "--params", PARAMS_FILE)
+    result = invoke("evaluate", "external", "--model", "foreign", "--condition", "clean", "--params", project / "params.yaml")
     assert result.exit_code == 0, result.output
     document = json.loads((project / "reports/external/clean/foreign.json").read_text())
     assert document["run"]["external"] is True and document["run"]["format"] == "label" and document["run"]["confidence"]
@@ -57,9 +61,9 @@ def test_the_foreign_model_is_run_and_scored(project: Path, monkeypatch: pytest.
 def test_a_failing_command_leaves_no_result(project: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(project)
     broken = ["--set", 'evaluate.external=[{name: broken, command: "echo no weights >&2; exit 1", deps: examples}]']
-    line = error_line(invoke("evaluate", "external", "--model", "broken", "--condition", "clean", "--params", PARAMS_FILE, *broken))
+    line = error_line(invoke("evaluate", "external", "--model", "broken", "--condition", "clean", "--params", project / "params.yaml", *broken))
     assert "exited with 1" in line and "no weights" in line
     assert not (project / "reports/external/clean/broken.json").exists()
     assert not (project / "artifacts/predictions/broken/clean").exists()  # at most its (empty) parent folder
-    unknown = error_line(invoke("evaluate", "external", "--model", "nobody", "--condition", "clean", "--params", PARAMS_FILE))
+    unknown = error_line(invoke("evaluate", "external", "--model", "nobody", "--condition", "clean", "--params", project / "params.yaml"))
     assert "no model 'nobody'" in unknown and "foreign" in unknown
