@@ -241,7 +241,9 @@ def build_report(
     train_dirs = [d for d in (sources.train, sources.calibration) if d is not None]
     inputs = gather_inputs(sources.metrics, train_dirs, sources.samples, settings.roles, sources.stereo, sources.states,
                            seeds=settings.seeds, conditions=settings.conditions, plan=settings.plan,
-                           external_dir=sources.external)
+                           external_dir=sources.external,
+                           variants=tuple(variant_name(c, v) for c in settings.attribution_conditions
+                                          for v in ATTRIBUTION_VARIANTS))
     fingerprint = dataset_fingerprint(sources.data)
     unverified = check_one_run(inputs, fingerprint)
     _check_preview(sources.preview)

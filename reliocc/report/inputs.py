@@ -268,15 +268,21 @@ def read_stereo(path: Path) -> dict[str, Any]:
 
 
 def _by_run(root: Path | None, suffix: str, roles: Roles, seeds: tuple[int, ...],
-            conditions: tuple[str, ...] = ()) -> dict[tuple[str, str], dict]:
+            conditions: tuple[str, ...] = (), plan: SeedPlan | None = None,
+            variants: tuple[str, ...] | None = None) -> dict[tuple[str, str], dict]:
     """(model, condition) -> seed -> path of the tree under ``root`` (``seeds.assign_seeds``); with ``conditions``
-    (and roles), only the runs the params ask for: a file of another profile or an older run is not read."""
+    (and roles), only the runs the params ask for: a file of another profile or an older run is not read, nor a
+    seed folder of a seed the ``plan`` does not give that model, nor an attribution variant outside ``variants``."""
     found: dict[tuple[str, str], dict[int | None, Path]] = {}
     wanted = set(roles.online) | set(roles.offline) | set(roles.references) | set(roles.external)
     if root is not None and root.is_dir():
         for model, condition, seed, path in condition_files(root, suffix):
             base = (variant_of(condition) or (condition, None))[0]
             if conditions and wanted and (model not in wanted or base not in conditions):
+                continue
+            if conditions and wanted and plan is not None and seed is not None and seed not in plan.of(model):
+                continue
+            if conditions and wanted and variants is not None and base != condition and condition not in variants:
                 continue
             found.setdefault((model, condition), {})[seed] = path
     return {run: assign_seeds(paths, seeds, roles.unseeded(run[0])) for run, paths in sorted(found.items())}
@@ -285,18 +291,20 @@ def _by_run(root: Path | None, suffix: str, roles: Roles, seeds: tuple[int, ...]
 def gather_inputs(metrics_dir: Path | None, train_dirs: list[Path] | tuple[Path, ...] = (), samples_dir: Path | None = None,
                   roles: Roles | None = None, stereo_dir: Path | None = None, states_dir: Path | None = None,
                   seeds: tuple[int, ...] = (0,), conditions: tuple[str, ...] = (),
-                  plan: SeedPlan | None = None, external_dir: Path | None = None) -> ReportInputs:
+                  plan: SeedPlan | None = None, external_dir: Path | None = None,
+                  variants: tuple[str, ...] | None = None) -> ReportInputs:
     """Read the metrics files, training logs and stereo diagnostics found (in sorted order); index the samples
     and states files. ``seeds``: the expected training seeds (``train.seeds``), the first standing for a flat file.
     With ``conditions`` and ``roles`` (what the params ask for), only their files are read: the models of the
     roles under those conditions, their logs, the conditions' stereo diagnostics (and ``train+calib``).
-    ``external_dir`` holds the external models' ``<condition>/<name>.json`` and ``.npz`` (their states)."""
+    ``external_dir`` holds the external models' ``<condition>/<name>.json`` and ``.npz`` (their states);
+    ``variants``: the attribution variants the params ask for (``<condition>@clean-stereo``, ...; None: any)."""
     roles = roles or Roles()
     inputs = ReportInputs(roles=roles, seeds=tuple(sorted(seeds)) or (0,),
                           plan=plan or SeedPlan(seeds=tuple(sorted(seeds)) or (0,)))
     selective = bool(conditions) and bool(roles.online or roles.offline or roles.references)
-    found = _by_run(metrics_dir, ".json", roles, inputs.seeds, conditions)
-    external = _by_run(external_dir, ".json", roles, inputs.seeds, conditions)
+    found = _by_run(metrics_dir, ".json", roles, inputs.seeds, conditions, inputs.plan, variants)
+    external = _by_run(external_dir, ".json", roles, inputs.seeds, conditions, inputs.plan)
     for run, paths in {**found, **{r: p for r, p in external.items() if r[0] in roles.external}}.items():
         records = {seed: read_run(path) for seed, path in paths.items()}
         inputs.seed_runs[run] = records
@@ -315,10 +323,10 @@ def gather_inputs(metrics_dir: Path | None, train_dirs: list[Path] | tuple[Path,
                 continue
             doc = read_stereo(path)
             inputs.stereo[doc["condition"]] = doc
-    for run, paths in _by_run(samples_dir, ".npz", roles, inputs.seeds, conditions).items():
+    for run, paths in _by_run(samples_dir, ".npz", roles, inputs.seeds, conditions, inputs.plan).items():
         inputs.sample_paths[run] = first_seed(paths)
-    inputs.state_paths = _by_run(states_dir, ".npz", roles, inputs.seeds, conditions)
-    inputs.state_paths.update({r: p for r, p in _by_run(external_dir, ".npz", roles, inputs.seeds, conditions).items()
+    inputs.state_paths = _by_run(states_dir, ".npz", roles, inputs.seeds, conditions, inputs.plan, variants)
+    inputs.state_paths.update({r: p for r, p in _by_run(external_dir, ".npz", roles, inputs.seeds, conditions, inputs.plan).items()
                                if r[0] in roles.external})
     return inputs
 

@@ -46,6 +46,25 @@ def test_files_of_heads_and_conditions_the_params_do_not_name_are_not_read(tmp_p
     assert result.num_runs == 6
 
 
+def test_seed_folders_and_variants_the_params_do_not_ask_for_are_not_read(tmp_path: Path) -> None:
+    tree = write_tree(tmp_path)
+    stamp(tmp_path, TINY)
+    flat = tmp_path / "metrics" / "clean" / "baseline.json"
+    (flat.parent / "seed0").mkdir()
+    flat.rename(flat.parent / "seed0" / "baseline.json")  # this run's seed 0
+    stale(tmp_path, "baseline", "clean").rename(flat.parent / "seed1.json")  # the default profile's seed 1 of baseline
+    (flat.parent / "seed1").mkdir()
+    (flat.parent / "seed1.json").rename(flat.parent / "seed1" / "baseline.json")
+    stale(tmp_path, "baseline", "fog-strong@clean-stereo")  # an attribution run the params do not ask for
+    result = build(tree, tmp_path / "out")  # one seed asked for: the files of another dataset are not read
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert result.num_runs == 6 and "seed1" not in json.dumps(summary["provenance"])
+    with pytest.raises(DataFormatError, match="seed1/baseline.json"):  # asked for, it is read and refused
+        build(tree, tmp_path / "out2", extra_seeds=(1,), extra_seed_models=("baseline",))
+    with pytest.raises(DataFormatError, match="fog-strong@clean-stereo"):  # asked for, it is read and refused
+        build(tree, tmp_path / "out3", attribution_models=("baseline",), attribution_conditions=("fog-strong",))
+
+
 def test_a_metrics_file_of_another_dataset_is_refused_naming_it(tmp_path: Path) -> None:
     tree = write_tree(tmp_path)
     stamp(tmp_path, TINY)
