@@ -273,6 +273,7 @@ def build_report(
     summary["missing"] = missing
     summary["calibrator_spread"] = calibrator_spread(sources.metrics, settings.offline_methods, settings.seeds)
     summary["lidar_table"] = lidar_table(sources.metrics, sources.states, lidar=settings.lidar_models, seeds=settings.seeds,
+                                         plan=settings.plan,
                                          intervals=settings.intervals)
     write_json(out / "summary.json", summary)
     with atomic_dir(out / HEADLINE_DIR) as tmp:

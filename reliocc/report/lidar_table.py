@@ -33,6 +33,7 @@ from reliocc.report.catalog import BASELINE, CLEAN, PAPER_COLUMNS, Roles
 from reliocc.report.estimates import BETTER, NOT_RESOLVED, WORSE
 from reliocc.report.inputs import gather_inputs
 from reliocc.report.intervals import IntervalSettings, Stats
+from reliocc.report.seeds import SeedPlan
 
 RELIABILITY = ("prr_sem", "ece_sem", "prr_geo", "ece_geo")
 """The numbers the claim "LiDAR models are the more reliable" is judged on."""
@@ -58,14 +59,17 @@ def claim_verdict(verdicts: dict[str, str]) -> str:
 
 
 def lidar_table(metrics_dir: Path, states_dir: Path | None, *, lidar: Sequence[str], seeds: Sequence[int],
-                intervals: IntervalSettings, camera: str = BASELINE, condition: str = CLEAN) -> dict:
+                intervals: IntervalSettings, camera: str = BASELINE, condition: str = CLEAN,
+                plan: SeedPlan | None = None) -> dict:
     """The block of the module docstring from the metrics files (and per-scan states, for the intervals) of
-    ``camera`` and the ``lidar`` models under ``condition``; an absent model is listed in ``missing``."""
+    ``camera`` and the ``lidar`` models under ``condition``; an absent model is listed in ``missing``. ``plan``: each
+    model's training seeds (default ``seeds`` for all), so the camera row is the mean of its seeds as in Table 2."""
     models = (camera, *lidar)
     if not lidar:  # no LiDAR model asked for: no table
         return {"condition": condition, "camera": camera, "lidar": [], "metrics": list(PAPER_COLUMNS), "claim": CLAIM,
                 "rows": {}, "differences": {}, "verdicts": {}, "missing": [], "problems": []}
     inputs = gather_inputs(metrics_dir, (), None, Roles(online=models), None, states_dir, seeds=tuple(seeds) or (0,),
+                           plan=plan,
                            conditions=(condition,))
     stats = Stats(inputs, settings=intervals)
     block: dict = {"condition": condition, "camera": camera, "lidar": list(lidar), "metrics": list(PAPER_COLUMNS),
