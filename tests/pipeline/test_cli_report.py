@@ -22,7 +22,12 @@ def invoke(tmp_path: Path, *extra: str):
     args = [
         "report", "--params", str(PARAMS), "--metrics", str(tmp_path / "metrics"),
         "--train-logs", str(tmp_path / "train"), "--samples", str(tmp_path / "samples"),
-        "--out", str(tmp_path / "out"), *extra,
+        "--out", str(tmp_path / "out"),
+        # every other input under tmp_path too: the defaults are the working folder's (a repo where the tiny
+        # pipeline ran holds reports/external, reports/stereo, ...), never this test's
+        "--calibration-logs", str(tmp_path / "calibration"), "--stereo", str(tmp_path / "stereo"),
+        "--states", str(tmp_path / "states"), "--external", str(tmp_path / "external"),
+        "--timings", str(tmp_path / "timings"), *extra,
     ]
     return CliRunner().invoke(app, args)
 
