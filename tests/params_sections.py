@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -23,3 +24,16 @@ ALL_SECTIONS: dict[str, Any] = {
 def load_all(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Any:
     """``load_params`` with every section validated."""
     return load_params(path, overrides, **ALL_SECTIONS)
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def default_profile_text() -> str:
+    """The committed default profile (``git show HEAD:params.yaml``): after ``make repro PARAMS=configs/tiny.yaml``
+    the working ``params.yaml`` is the tiny one, as the README says; outside a git checkout, the working file."""
+    try:
+        return subprocess.run(["git", "-C", str(REPO), "show", "HEAD:params.yaml"], capture_output=True, text=True,
+                              check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return (REPO / "params.yaml").read_text()

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.params import read_tree
 from reliocc.imports import ROOT
 from reliocc.layout import ATTRIBUTION_VARIANTS, Layout, variant_name
 
@@ -59,7 +60,9 @@ def test_stage_outputs_are_the_layouts(stage: str) -> None:
 
 def test_the_layout_names_the_stage_of_each_artifact() -> None:
     assert L.checkpoint("baseline", 0) == Path("models/seed0/baseline.pt") and L.checkpoint_stage("baseline", 0) in OUTS
-    assert L.checkpoint_stage("reliocc", 2, extra=True) in OUTS  # params.yaml: train.extra_seeds
+    extra = (read_tree(ROOT / "params.yaml").get("train") or {}).get("extra_seeds") or {}  # the working profile's
+    wanted = {L.checkpoint_stage(m, s, extra=True) for m in extra.get("models", []) for s in extra.get("seeds", [])}
+    assert wanted == {stage for stage in OUTS if stage.startswith("train_extra@")}
     assert L.checkpoint("prior", None) == Path("models/reference/prior.pt") and L.checkpoint_stage("prior", None) in OUTS
     assert L.calibrator("temps", 0) == Path("models/seed0/offline/temps.pt") and L.calibrator_stage(0) in OUTS
     # The resampled fits live inside the calibrate@S output folder, their clean results inside evaluate@clean's.

@@ -43,6 +43,7 @@ def apply_overlay(overlay: Path, target: Path) -> None:
         raise ParamsError(f"{overlay}: expected a mapping of params keys")
     editor = YAML()  # round trip: comments, key order and quotes survive
     editor.width = 4096
+    editor.indent(mapping=2, sequence=4, offset=2)  # a list of mappings as the profiles write it: "    - name: ..."
     editor.preserve_quotes = True
     editor.representer.add_representer(type(None), lambda r, _: r.represent_scalar("tag:yaml.org,2002:null", "null"))
     tree = editor.load(target.read_text())

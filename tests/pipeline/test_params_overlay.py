@@ -8,16 +8,16 @@ import pytest
 
 from pipeline.params import ParamsError
 from pipeline.params.overlay import apply_overlay, main
-from tests.params_sections import load_all
+from tests.params_sections import default_profile_text, load_all
 
 REPO = Path(__file__).resolve().parents[2]
 
 
 def test_seeds_profile_changes_only_its_keys(tmp_path: Path) -> None:
     target = tmp_path / "params.yaml"
-    target.write_text((REPO / "params.yaml").read_text())
+    target.write_text(default_profile_text())
     apply_overlay(REPO / "configs" / "seeds.yaml", target)
-    before, after = (REPO / "params.yaml").read_text().splitlines(), target.read_text().splitlines()
+    before, after = default_profile_text().splitlines(), target.read_text().splitlines()
     changed = [(a, b) for a, b in zip(before, after) if a != b]
     assert len(before) == len(after) and len(changed) == 4  # seeds, extra seeds, models, calibrators: on their own lines
     assert all(b.split("#")[1:] == a.split("#")[1:] for a, b in changed)  # their comments kept
@@ -28,11 +28,11 @@ def test_seeds_profile_changes_only_its_keys(tmp_path: Path) -> None:
 
 def test_unknown_key_is_one_line_and_nothing_is_written(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     target = tmp_path / "params.yaml"
-    target.write_text((REPO / "params.yaml").read_text())
+    target.write_text(default_profile_text())
     overlay = tmp_path / "typo.yaml"
     overlay.write_text("train:\n  seed: [1]\n")
     with pytest.raises(ParamsError, match=r"typo.yaml: train.seed: not a key"):
         apply_overlay(overlay, target)
     assert main([str(overlay), str(target)]) == 1
     assert capsys.readouterr().err.count("\n") == 1
-    assert target.read_text() == (REPO / "params.yaml").read_text()
+    assert target.read_text() == default_profile_text()

@@ -214,8 +214,9 @@ def test_val_streets_turn_and_their_ground_climbs() -> None:
 def _default_config() -> SyntheticConfig:
     import yaml
 
-    params = Path(__file__).resolve().parents[2] / "params.yaml"
-    return SyntheticConfig(**yaml.safe_load(params.read_text())["data"]["synthetic"])
+    from tests.params_sections import default_profile_text
+
+    return SyntheticConfig(**yaml.safe_load(default_profile_text())["data"]["synthetic"])
 
 
 def test_the_occupied_mass_is_not_mostly_ground() -> None:

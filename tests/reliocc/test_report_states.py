@@ -219,9 +219,10 @@ def test_extra_seeds_of_the_claims_models_are_read_from_the_params_and_checked(t
     from pipeline.report import seed_design
     from reliocc.engine.settings import TrainSettings
 
-    params = Path(__file__).resolve().parents[2] / "params.yaml"
-    text = params.read_text().replace("extra_seeds: {models: [baseline, reliocc], seeds: [1, 2]}",
-                                      "extra_seeds: {models: [baseline, reliocc], seeds: [2, 1]}", 1)
+    from tests.params_sections import default_profile_text
+
+    text = default_profile_text().replace("extra_seeds: {models: [baseline, reliocc], seeds: [1, 2]}",
+                                          "extra_seeds: {models: [baseline, reliocc], seeds: [2, 1]}", 1)
     assert "seeds: [2, 1]" in text  # the default profile's own line, rewritten
     path = tmp_path / "params.yaml"
     path.write_text(text)
