@@ -29,11 +29,17 @@ def load_all(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> A
 REPO = Path(__file__).resolve().parents[1]
 
 
-def default_profile_text() -> str:
-    """The committed default profile (``git show HEAD:params.yaml``): after ``make repro PARAMS=configs/tiny.yaml``
-    the working ``params.yaml`` is the tiny one, as the README says; outside a git checkout, the working file."""
+def committed_text(path: str) -> str:
+    """The file ``path`` of the repository as committed (``git show HEAD:path``): after the README's
+    ``make repro PARAMS=configs/tiny.yaml`` the working ``params.yaml`` and ``reports/`` are the tiny run's;
+    outside a git checkout, the working file."""
     try:
-        return subprocess.run(["git", "-C", str(REPO), "show", "HEAD:params.yaml"], capture_output=True, text=True,
+        return subprocess.run(["git", "-C", str(REPO), "show", f"HEAD:{path}"], capture_output=True, text=True,
                               check=True).stdout
     except (OSError, subprocess.CalledProcessError):
-        return (REPO / "params.yaml").read_text()
+        return (REPO / path).read_text()
+
+
+def default_profile_text() -> str:
+    """The committed default profile (see :func:`committed_text`)."""
+    return committed_text("params.yaml")

@@ -11,6 +11,7 @@ import pytest
 
 from reliocc.atomic import write_json
 from reliocc.errors import DataFormatError
+from tests.params_sections import committed_text
 from tests.reliocc.report_specimen import specimen_metrics
 from tests.reliocc.test_report_build import build, write_tree
 
@@ -109,5 +110,5 @@ def test_the_committed_reading_names_the_committed_run() -> None:
 
     root = Path(__file__).resolve().parents[2]
     match = NOTES_FOR.search((root / "docs" / "reading.md").read_text())
-    summary = json.loads((root / "reports" / "summary.json").read_text())
+    summary = json.loads(committed_text("reports/summary.json"))  # the committed run's, not a local tiny run's
     assert match is not None and match.group(1) == summary["provenance"]["data_manifest"]["content_hash"]
