@@ -193,7 +193,7 @@ def test_command_line_reads_states_interval_params_and_train_seeds(tmp_path: Pat
     write_tree(tmp_path)
     params = Path(__file__).resolve().parents[2] / "configs" / "tiny.yaml"
     args = ["report", "--params", str(params), "--metrics", str(tmp_path / "metrics"), "--states", str(tmp_path / "states"),
-            "--train-logs", str(tmp_path / "train"), "--samples", str(tmp_path / "samples"), "--out", str(tmp_path / "out"),
+            "--train-logs", str(tmp_path / "train"), "--samples", str(tmp_path / "samples"), "--out", str(tmp_path / "out"), "--external", str(tmp_path / "external"),
             "--set", "report.intervals.level=0.9", "--set", "report.figure_dpi=30", "--set", "report.map_samples=0",
             "--set", "report.non_inferiority.iou.margin=0.02"]
     result = CliRunner().invoke(app, args)
